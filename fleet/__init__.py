@@ -1,0 +1,1 @@
+"""The Django project and the farm's own records (the ground floor)."""

@@ -1,0 +1,71 @@
+"""Typed readers for settings that come from the environment.
+
+A bad value stops start-up with a message that names the variable, so a
+mistyped deployment fails loudly instead of running with a surprise default.
+"""
+
+import os
+
+
+class BadSetting(Exception):
+    """An environment variable holds a value the program cannot use."""
+
+
+def env_str(name: str, default: str | None = None) -> str | None:
+    value = os.environ.get(name)
+    return default if value is None or value == "" else value
+
+
+def env_bool(name: str, default: bool) -> bool:
+    value = env_str(name)
+    if value is None:
+        return default
+    lowered = value.strip().lower()
+    if lowered in {"1", "true", "yes", "on"}:
+        return True
+    if lowered in {"0", "false", "no", "off"}:
+        return False
+    raise BadSetting(f"{name}={value!r}: expected true/false (1/0, yes/no, on/off)")
+
+
+def env_float(name: str, default: float, minimum: float | None = None) -> float:
+    value = env_str(name)
+    if value is None:
+        return default
+    try:
+        number = float(value)
+    except ValueError:
+        raise BadSetting(f"{name}={value!r}: expected a number") from None
+    if number != number or (minimum is not None and number < minimum):
+        raise BadSetting(f"{name}={value!r}: expected a number of at least {minimum}")
+    return number
+
+
+def env_int(name: str, default: int, minimum: int | None = None) -> int:
+    value = env_str(name)
+    if value is None:
+        return default
+    try:
+        number = int(value)
+    except ValueError:
+        raise BadSetting(f"{name}={value!r}: expected a whole number") from None
+    if minimum is not None and number < minimum:
+        raise BadSetting(f"{name}={value!r}: expected a whole number of at least {minimum}")
+    return number
+
+
+def env_list(name: str, default: list[str]) -> list[str]:
+    value = env_str(name)
+    if value is None:
+        return default
+    return [item.strip() for item in value.split(",") if item.strip()]
+
+
+def env_url(name: str, schemes: tuple[str, ...]) -> str | None:
+    value = env_str(name)
+    if value is None:
+        return None
+    scheme = value.split("://", 1)[0] if "://" in value else ""
+    if scheme not in schemes:
+        raise BadSetting(f"{name}={value!r}: expected a URL starting with one of {schemes}")
+    return value

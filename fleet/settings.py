@@ -1,0 +1,208 @@
+"""Settings for the farm fleet manager, read from the environment.
+
+Two shapes: the embedded default (SQLite in WAL mode, in-memory channel layer,
+jobs in-process) that `make demo` and `make test` use with no servers, and
+production (PostgreSQL, Redis for channels, cache and Celery) chosen simply by
+setting DATABASE_URL and REDIS_URL.
+"""
+
+import sys
+from pathlib import Path
+
+import dj_database_url
+
+from fleet.env import BadSetting, env_bool, env_float, env_int, env_list, env_str, env_url
+
+BASE_DIR = Path(__file__).resolve().parent.parent
+VAR_DIR = Path(env_str("FLEET_VAR_DIR", str(BASE_DIR / "var")) or "")
+
+# demo and dev run without a secret; anything else must be given one.
+PROFILE = env_str("FLEET_PROFILE", "test" if "pytest" in sys.modules else "production")
+if PROFILE not in {"production", "demo", "dev", "test"}:
+    raise BadSetting(f"FLEET_PROFILE={PROFILE!r}: expected production, demo, dev or test")
+_relaxed = PROFILE != "production"
+
+SECRET_KEY = env_str("SECRET_KEY", "insecure-dev-key-not-for-production" if _relaxed else None)
+if not SECRET_KEY:
+    raise BadSetting("SECRET_KEY is required (or set FLEET_PROFILE=dev for a development run)")
+DEBUG = env_bool("DEBUG", False)
+ALLOWED_HOSTS = env_list("ALLOWED_HOSTS", ["127.0.0.1", "localhost", "testserver"])
+CSRF_TRUSTED_ORIGINS = env_list("CSRF_TRUSTED_ORIGINS", [])
+
+INSTALLED_APPS = [
+    "daphne",
+    "django.contrib.admin",
+    "django.contrib.auth",
+    "django.contrib.contenttypes",
+    "django.contrib.sessions",
+    "django.contrib.messages",
+    "django.contrib.staticfiles",
+    "rest_framework",
+    "drf_spectacular",
+    "drf_spectacular_sidecar",
+    "leaflet",
+    "channels",
+    "fleet",
+    "vehicles",
+    "tasks",
+]
+
+MIDDLEWARE = [
+    "django.middleware.security.SecurityMiddleware",
+    "django.contrib.sessions.middleware.SessionMiddleware",
+    "django.middleware.common.CommonMiddleware",
+    "django.middleware.csrf.CsrfViewMiddleware",
+    "django.contrib.auth.middleware.AuthenticationMiddleware",
+    "django.contrib.messages.middleware.MessageMiddleware",
+    "django.middleware.clickjacking.XFrameOptionsMiddleware",
+]
+
+ROOT_URLCONF = "fleet.urls"
+ASGI_APPLICATION = "fleet.asgi.application"
+WSGI_APPLICATION = "fleet.wsgi.application"
+
+TEMPLATES = [
+    {
+        "BACKEND": "django.template.backends.django.DjangoTemplates",
+        "DIRS": [BASE_DIR / "templates"],
+        "APP_DIRS": True,
+        "OPTIONS": {
+            "context_processors": [
+                "django.template.context_processors.request",
+                "django.contrib.auth.context_processors.auth",
+                "django.contrib.messages.context_processors.messages",
+            ],
+        },
+    },
+]
+
+
+def _database() -> dict:
+    url = env_url("DATABASE_URL", ("sqlite", "postgres", "postgresql"))
+    if url is None:
+        VAR_DIR.mkdir(parents=True, exist_ok=True)
+        url = f"sqlite:///{VAR_DIR / 'fleet.sqlite3'}"
+    config = dj_database_url.parse(url, conn_max_age=env_int("DB_CONN_MAX_AGE", 60, 0))
+    if config["ENGINE"].endswith("sqlite3"):
+        # WAL lets the map read while reports write; IMMEDIATE avoids the
+        # lock-upgrade deadlock two concurrent writers hit in DEFERRED mode.
+        config["OPTIONS"] = {
+            "init_command": "PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL;",
+            "transaction_mode": "IMMEDIATE",
+            "timeout": 20,
+        }
+        config["CONN_MAX_AGE"] = 0
+    return config
+
+
+DATABASES = {"default": _database()}
+DEFAULT_AUTO_FIELD = "django.db.models.BigAutoField"
+
+REDIS_URL = env_url("REDIS_URL", ("redis", "rediss"))
+if REDIS_URL:
+    CHANNEL_LAYERS = {
+        "default": {
+            "BACKEND": "channels_redis.core.RedisChannelLayer",
+            "CONFIG": {"hosts": [REDIS_URL], "capacity": 1000, "expiry": 10},
+        }
+    }
+    CACHES = {"default": {"BACKEND": "django.core.cache.backends.redis.RedisCache",
+                          "LOCATION": REDIS_URL}}
+else:
+    CHANNEL_LAYERS = {"default": {"BACKEND": "channels.layers.InMemoryChannelLayer"}}
+    CACHES = {"default": {"BACKEND": "django.core.cache.backends.locmem.LocMemCache"}}
+
+# Celery: Redis in production; without it the same jobs run in-process.
+CELERY_BROKER_URL = REDIS_URL or "memory://"
+CELERY_RESULT_BACKEND = None
+CELERY_TASK_ALWAYS_EAGER = not REDIS_URL
+CELERY_TASK_EAGER_PROPAGATES = True
+CELERY_TASK_SERIALIZER = "json"
+CELERY_ACCEPT_CONTENT = ["json"]
+CELERY_TASK_TIME_LIMIT = 300
+CELERY_TASK_SOFT_TIME_LIMIT = 240
+CELERY_TIMEZONE = "UTC"
+
+AUTH_PASSWORD_VALIDATORS = [
+    {"NAME": "django.contrib.auth.password_validation.MinimumLengthValidator"},
+    {"NAME": "django.contrib.auth.password_validation.CommonPasswordValidator"},
+]
+LOGIN_URL = "login"
+LOGIN_REDIRECT_URL = "home"
+LOGOUT_REDIRECT_URL = "login"
+
+LANGUAGE_CODE = "en"
+TIME_ZONE = "UTC"
+USE_I18N = True
+USE_TZ = True
+
+STATIC_URL = "static/"
+STATICFILES_DIRS = [BASE_DIR / "static"]
+STATIC_ROOT = VAR_DIR / "static"
+MEDIA_ROOT = VAR_DIR / "media"
+
+REST_FRAMEWORK = {
+    "DEFAULT_AUTHENTICATION_CLASSES": [
+        "rest_framework.authentication.SessionAuthentication",
+    ],
+    "DEFAULT_PERMISSION_CLASSES": ["rest_framework.permissions.IsAuthenticated"],
+    "DEFAULT_SCHEMA_CLASS": "drf_spectacular.openapi.AutoSchema",
+    "DEFAULT_PAGINATION_CLASS": "rest_framework.pagination.LimitOffsetPagination",
+    "PAGE_SIZE": 100,
+    "EXCEPTION_HANDLER": "fleet.api_errors.exception_handler",
+}
+SPECTACULAR_SETTINGS = {
+    "TITLE": "Farm fleet manager API",
+    "DESCRIPTION": "The farmer's API (/api/v1/) and the vehicles' agent protocol (/api/agent/v1/).",
+    "VERSION": "1",
+    "SERVE_INCLUDE_SCHEMA": False,
+    "SWAGGER_UI_DIST": "SIDECAR",
+    "SWAGGER_UI_FAVICON_HREF": "SIDECAR",
+    "REDOC_DIST": "SIDECAR",
+    "COMPONENT_SPLIT_REQUEST": True,
+}
+
+# Map: base layers the farmer can pick; the page works with no tiles at all.
+LEAFLET_CONFIG = {
+    "DEFAULT_CENTER": (60.8707, 10.6108),
+    "DEFAULT_ZOOM": 15,
+    "TILES": [
+        ("Street map", env_str("MAP_STREET_TILES",
+                               "https://tile.openstreetmap.org/{z}/{x}/{y}.png"),
+         {"attribution": "© OpenStreetMap contributors", "maxZoom": 19}),
+        ("Aerial", env_str("MAP_AERIAL_TILES",
+                           "https://server.arcgisonline.com/ArcGIS/rest/services/"
+                           "World_Imagery/MapServer/tile/{z}/{y}/{x}"),
+         {"attribution": "Imagery © Esri", "maxZoom": 19}),
+    ],
+}
+
+# The fleet's own knobs.
+OFFLINE_AFTER = env_float("OFFLINE_AFTER", 5.0, 0.5)
+REPORT_INTERVAL_IDLE = env_float("REPORT_INTERVAL_IDLE", 1.0, 0.05)
+REPORT_INTERVAL_MOVING = env_float("REPORT_INTERVAL_MOVING", 0.2, 0.05)
+DIRECTIVE_TTL = env_float("DIRECTIVE_TTL", 600.0, 1.0)
+TASK_LEASE = env_float("TASK_LEASE", 10.0, 1.0)
+BATTERY_LOW = env_float("BATTERY_LOW", 25.0, 0.0)
+BATTERY_TARGET = env_float("BATTERY_TARGET", 90.0, 0.0)
+MAX_SAMPLES_PER_REPORT = env_int("MAX_SAMPLES_PER_REPORT", 500, 1)
+MAX_SAMPLE_AGE_DAYS = env_float("MAX_SAMPLE_AGE_DAYS", 30.0, 0.0)
+MAX_SAMPLE_FUTURE_S = env_float("MAX_SAMPLE_FUTURE_S", 300.0, 0.0)
+LIVE_MIN_INTERVAL = env_float("LIVE_MIN_INTERVAL", 0.25, 0.0)
+TELEMETRY_RAW_DAYS = env_float("TELEMETRY_RAW_DAYS", 14.0, 0.0)
+UPLOAD_MAX_BYTES = env_int("UPLOAD_MAX_BYTES", 10 * 1024 * 1024, 1)
+UPLOAD_MAX_POINTS = env_int("UPLOAD_MAX_POINTS", 100_000, 2)
+CAMERA_MAX_BYTES = env_int("CAMERA_MAX_BYTES", 2 * 1024 * 1024, 1)
+DATA_UPLOAD_MAX_MEMORY_SIZE = UPLOAD_MAX_BYTES + 1024 * 1024
+
+EMAIL_BACKEND = env_str("EMAIL_BACKEND", "django.core.mail.backends.console.EmailBackend")
+EMAIL_HOST = env_str("EMAIL_HOST", "localhost")
+EMAIL_PORT = env_int("EMAIL_PORT", 25, 1)
+DEFAULT_FROM_EMAIL = env_str("DEFAULT_FROM_EMAIL", "fleet@localhost")
+
+LOGGING = {
+    "version": 1,
+    "disable_existing_loggers": False,
+    "handlers": {"console": {"class": "logging.StreamHandler"}},
+    "root": {"handlers": ["console"], "level": env_str("LOG_LEVEL", "WARNING")},
+}
