@@ -1,0 +1,1 @@
+"""Vehicle hardware: the interface behaviours use, a simulator and real GNSS input."""

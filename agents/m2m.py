@@ -1,0 +1,327 @@
+"""Vehicle to vehicle over UDP: the leader's pose stream and the charging protocol.
+
+Every datagram is one JSON object `{"v": 1, "type", "from", "seq", "t", ...}`
+(docs/protocol.md, "Vehicle to vehicle"). Anything else (bad JSON, another
+version, an unknown type, missing fields) is dropped and counted by reason;
+nothing a neighbour sends can crash an agent.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import secrets
+import socket
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any
+
+log = logging.getLogger(__name__)
+
+VERSION = 1
+MAX_DATAGRAM = 8192
+Address = tuple[str, int]
+
+POSE_INTERVAL_S = 0.1  # 10 Hz
+SUBSCRIBE_INTERVAL_S = 1.0
+SUBSCRIBER_TTL_S = 3.0
+LEADER_TIMEOUT_S = 1.0
+REQUEST_RETRY_S = 0.5
+REQUEST_TIMEOUT_S = 10.0
+
+_NUMBER = (int, float)
+# Required fields per type; values are the accepted Python types.
+SCHEMAS: dict[str, dict[str, tuple[type, ...]]] = {
+    "subscribe": {},
+    "pose": {
+        "lat": _NUMBER,
+        "lon": _NUMBER,
+        "heading": _NUMBER,
+        "speed": _NUMBER,
+        "yaw_rate": _NUMBER,
+        "in_field": (bool,),
+    },
+    "plug_request": {"request_id": (str,)},
+    "unplug_request": {"request_id": (str,)},
+    "plugged": {},
+    "unplugged": {},
+    "busy": {"queue_position": (int,)},
+    "error": {"message": (str,)},
+}
+
+
+@dataclass(frozen=True)
+class Message:
+    type: str
+    sender: str
+    seq: int
+    t: float
+    body: dict[str, Any]
+    addr: Address
+
+
+def endpoint_address(endpoint: dict[str, Any] | None) -> Address | None:
+    """A protocol endpoint `{"host", "port"}` -> a socket address, or None."""
+    if not endpoint or not endpoint.get("host") or not endpoint.get("port"):
+        return None
+    return str(endpoint["host"]), int(endpoint["port"])
+
+
+def parse_address(text: str) -> Address:
+    host, _, port = text.rpartition(":")
+    return host or "127.0.0.1", int(port)
+
+
+def decode(data: bytes, addr: Address) -> tuple[Message | None, str]:
+    """A datagram -> (message, "") or (None, why it was dropped)."""
+    try:
+        body = json.loads(data)
+    except (ValueError, UnicodeDecodeError):
+        return None, "malformed"
+    if not isinstance(body, dict):
+        return None, "malformed"
+    if body.get("v") != VERSION:
+        return None, "version"
+    kind = body.get("type")
+    if kind not in SCHEMAS:
+        return None, "type"
+    seq, t, sender = body.get("seq"), body.get("t"), body.get("from")
+    if not isinstance(seq, int) or isinstance(seq, bool) or not isinstance(sender, str):
+        return None, "malformed"
+    if not isinstance(t, _NUMBER) or isinstance(t, bool) or not math.isfinite(t):
+        return None, "malformed"
+    for name, types in SCHEMAS[kind].items():
+        value = body.get(name)
+        if not isinstance(value, types) or (types is _NUMBER and isinstance(value, bool)):
+            return None, "malformed"
+        if isinstance(value, float) and not math.isfinite(value):
+            return None, "malformed"
+    return Message(kind, sender, seq, float(t), body, addr), ""
+
+
+class M2MSocket:
+    """A non-blocking UDP socket speaking version 1 of the m2m protocol."""
+
+    def __init__(self, name: str, host: str = "127.0.0.1", port: int = 0, wall: Any = None) -> None:
+        self.name = name
+        self._wall = wall or time.time
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._sock.bind((host, port))
+        self._sock.setblocking(False)
+        self._seq = 0
+        self.received = 0
+        self.dropped: Counter[str] = Counter()
+        self.send_errors = 0
+
+    @property
+    def address(self) -> Address:
+        host, port = self._sock.getsockname()[:2]
+        return str(host), int(port)
+
+    @property
+    def endpoint(self) -> dict[str, Any]:
+        host, port = self.address
+        return {"host": host, "port": port}
+
+    def send(self, addr: Address, kind: str, **fields: Any) -> None:
+        self._seq += 1
+        body = {
+            "v": VERSION,
+            "type": kind,
+            "from": self.name,
+            "seq": self._seq,
+            "t": round(self._wall(), 3),
+            **fields,
+        }
+        try:
+            self._sock.sendto(json.dumps(body).encode(), addr)
+        except OSError as exc:  # no route, port unreachable (ICMP) ...: UDP is best effort
+            self.send_errors += 1
+            log.debug("m2m send to %s failed: %s", addr, exc)
+
+    def poll(self) -> list[Message]:
+        """Every datagram waiting now, decoded; the rest are counted and dropped."""
+        messages: list[Message] = []
+        while True:
+            try:
+                data, addr = self._sock.recvfrom(MAX_DATAGRAM)
+            except (BlockingIOError, InterruptedError):
+                return messages
+            except OSError:  # e.g. ICMP port unreachable surfaced on Linux
+                continue
+            message, reason = decode(data, (str(addr[0]), int(addr[1])))
+            if message is None:
+                self.dropped[reason] += 1
+                continue
+            self.received += 1
+            messages.append(message)
+
+    @property
+    def dropped_total(self) -> int:
+        return sum(self.dropped.values())
+
+    def close(self) -> None:
+        self._sock.close()
+
+
+# --- pose stream -------------------------------------------------------------------
+
+
+@dataclass
+class PoseStreamer:
+    """The leader side: 10 Hz poses to every follower heard from in the last 3 s."""
+
+    sock: M2MSocket
+    subscribers: dict[Address, float] = field(default_factory=dict)  # addr -> last heard
+    _last_sent: float = -math.inf
+
+    def handle(self, message: Message, now: float) -> bool:
+        if message.type != "subscribe":
+            return False
+        if message.addr not in self.subscribers:
+            log.info("follower %s subscribed from %s", message.sender, message.addr)
+        self.subscribers[message.addr] = now
+        return True
+
+    def tick(self, now: float, pose: dict[str, Any]) -> None:
+        if now - self._last_sent < POSE_INTERVAL_S - 1e-9:
+            return
+        self._last_sent = now
+        for addr, heard in list(self.subscribers.items()):
+            if now - heard > SUBSCRIBER_TTL_S:
+                del self.subscribers[addr]
+                continue
+            self.sock.send(addr, "pose", **pose)
+
+
+@dataclass(frozen=True)
+class LeaderPose:
+    lat: float
+    lon: float
+    heading_deg: float
+    speed_mps: float
+    yaw_rate_rps: float
+    in_field: bool
+    received_at: float  # the follower's clock
+
+
+class LeaderLink:
+    """The follower side: subscribes every second, keeps the freshest pose."""
+
+    def __init__(
+        self, sock: M2MSocket, leader: Address, timeout_s: float = LEADER_TIMEOUT_S
+    ) -> None:
+        self.sock = sock
+        self.leader = leader
+        self.timeout_s = timeout_s
+        self.latest: LeaderPose | None = None
+        self._latest_seq = -1
+        self._latest_sender = ""
+        self._last_subscribe = -math.inf
+
+    def tick(self, now: float) -> None:
+        if now - self._last_subscribe >= SUBSCRIBE_INTERVAL_S:
+            self._last_subscribe = now
+            self.sock.send(self.leader, "subscribe")
+
+    def handle(self, message: Message, now: float) -> bool:
+        if message.type != "pose" or message.addr != self.leader:
+            return False
+        # A leader that restarted counts seq from 1 again; otherwise older means reordered.
+        if message.sender == self._latest_sender and message.seq <= self._latest_seq:
+            if self._latest_seq - message.seq < 50:
+                return True
+        self._latest_seq, self._latest_sender = message.seq, message.sender
+        b = message.body
+        self.latest = LeaderPose(
+            float(b["lat"]),
+            float(b["lon"]),
+            float(b["heading"]),
+            float(b["speed"]),
+            float(b["yaw_rate"]),
+            bool(b["in_field"]),
+            now,
+        )
+        return True
+
+    def fresh(self, now: float) -> LeaderPose | None:
+        """The latest pose if it is younger than the link timeout, else None."""
+        if self.latest is None or now - self.latest.received_at > self.timeout_s:
+            return None
+        return self.latest
+
+
+# --- charging protocol (robot side) ------------------------------------------------
+
+
+@dataclass
+class PendingRequest:
+    kind: str
+    request_id: str
+    first_sent: float
+    last_sent: float
+    deadline: float
+    fields: dict[str, Any]
+
+
+class ChargingClient:
+    """The robot side of charging: requests retried every 0.5 s until answered.
+
+    `busy` means "queued or on the way": the request stays open, its deadline
+    renewed, and the robot keeps asking so the station knows it is still there.
+    """
+
+    ANSWERS = ("plugged", "unplugged", "busy", "error")
+
+    def __init__(
+        self, sock: M2MSocket, station: Address, timeout_s: float = REQUEST_TIMEOUT_S
+    ) -> None:
+        self.sock = sock
+        self.station = station
+        self.timeout_s = timeout_s
+        self.pending: PendingRequest | None = None
+        self.queue_position: int | None = None
+
+    def request(self, kind: str, now: float, **fields: Any) -> str:
+        request_id = secrets.token_hex(6)
+        self.pending = PendingRequest(kind, request_id, now, now, now + self.timeout_s, fields)
+        self.queue_position = None
+        self.sock.send(self.station, kind, request_id=request_id, **fields)
+        return request_id
+
+    def tick(self, now: float) -> str | None:
+        """Retry an open request; returns "timeout" once when it has timed out."""
+        request = self.pending
+        if request is None:
+            return None
+        if now >= request.deadline:
+            self.pending = None
+            return "timeout"
+        if now - request.last_sent >= REQUEST_RETRY_S:
+            request.last_sent = now
+            self.sock.send(
+                self.station, request.kind, request_id=request.request_id, **request.fields
+            )
+        return None
+
+    def handle(self, message: Message, now: float) -> str | None:
+        """A station answer -> its type ("plugged", "busy", ...), or None if not for us.
+
+        Unsolicited `plugged`/`unplugged` (the farmer pressed Plug or Unplug) carry no
+        request_id and are passed on too.
+        """
+        if message.type not in self.ANSWERS or message.addr != self.station:
+            return None
+        answer_to = message.body.get("request_id")
+        request = self.pending
+        if answer_to is not None and (request is None or answer_to != request.request_id):
+            return None  # an answer to an older request we already settled
+        if message.type == "busy":
+            self.queue_position = int(message.body["queue_position"])
+            if request is not None:
+                request.deadline = now + self.timeout_s
+            return "busy"
+        self.pending = None
+        return message.type

@@ -1,0 +1,189 @@
+"""The link against a tiny fake server that follows docs/protocol.md."""
+
+import time
+from collections.abc import Callable
+
+import pytest
+
+from agents.clock import VirtualClock, iso_utc
+from agents.link import Backoff, DirectiveGate, Link, SampleBuffer
+from tests.agents.fake_server import FakeFleetServer
+
+
+def wait_for(predicate: Callable[[], bool], timeout_s: float = 10.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise AssertionError("condition not met in time")
+        time.sleep(0.02)
+
+
+def sample(i: int) -> dict:
+    return {
+        "t": iso_utc(time.time()),
+        "lat": 60.87,
+        "lon": 10.61,
+        "heading": 0.0,
+        "speed": 0.0,
+        "battery": 80.0,
+        "state": "idle",
+        "extras": {"i": i},
+    }
+
+
+def make_link(server: FakeFleetServer, tmp_path, **kwargs) -> Link:
+    buffer = SampleBuffer(str(tmp_path / "buffer.sqlite3"), **kwargs)
+    return Link(server.url, server.key, VirtualClock(), buffer=buffer).start()
+
+
+def test_samples_reach_the_server_with_boot_id_and_increasing_seq(fake_server, tmp_path):
+    link = make_link(fake_server, tmp_path)
+    try:
+        for i in range(20):
+            link.submit(sample(i))
+        wait_for(lambda: len(fake_server.samples) == 20)
+        stored = fake_server.samples_in_order()
+        assert [s["seq"] for s in stored] == list(range(20))
+        assert {s["_boot"] for s in stored} == {link.boot_id}
+        assert fake_server.duplicates == 0 and link.buffer.count() == 0
+    finally:
+        link.close()
+
+
+def test_nothing_is_lost_while_the_server_is_away_and_the_oldest_go_first(fake_server, tmp_path):
+    link = make_link(fake_server, tmp_path)
+    try:
+        for i in range(5):
+            link.submit(sample(i))
+        wait_for(lambda: len(fake_server.samples) == 5)
+        fake_server.go_away()
+        for i in range(5, 205):
+            link.submit(sample(i))
+        wait_for(lambda: link.stats.posts_failed >= 2)
+        assert link.buffer.count() == 200  # kept on disk meanwhile
+        reports_before = len(fake_server.reports)
+        fake_server.start()  # back on the same port
+        wait_for(lambda: len(fake_server.samples) == 205)
+        assert link.stats.produced == 205 and link.buffer.count() == 0
+        arrival = [s["seq"] for r in fake_server.reports[reports_before:] for s in r["samples"]]
+        assert arrival == sorted(arrival) and arrival[0] == 5  # oldest first
+        assert max(len(r["samples"]) for r in fake_server.reports) <= 50  # in batches
+        assert link.seconds_since_answer() < 5.0
+    finally:
+        link.close()
+
+
+def test_the_buffer_is_bounded_and_drops_the_oldest_first(tmp_path):
+    buffer = SampleBuffer(str(tmp_path / "b.sqlite3"), capacity=10)
+    for seq in range(15):
+        buffer.put("boot-a", {"seq": seq})
+    assert buffer.count() == 10 and buffer.dropped == 5
+    boot, _, batch = buffer.oldest_batch()
+    assert boot == "boot-a" and [s["seq"] for s in batch] == list(range(5, 15))
+
+
+def test_the_buffer_survives_an_agent_restart_and_keeps_boots_apart(tmp_path):
+    path = str(tmp_path / "b.sqlite3")
+    first = SampleBuffer(path)
+    first.put("boot-old", {"seq": 7})
+    first.close()
+    second = SampleBuffer(path)
+    second.put("boot-new", {"seq": 0})
+    boot, ids, batch = second.oldest_batch()
+    assert boot == "boot-old" and [s["seq"] for s in batch] == [7]
+    second.remove(ids)
+    assert second.oldest_batch()[0] == "boot-new"
+
+
+def test_a_sample_put_twice_is_kept_once(tmp_path):
+    buffer = SampleBuffer(str(tmp_path / "b.sqlite3"))
+    buffer.put("boot-a", {"seq": 1})
+    buffer.put("boot-a", {"seq": 1})
+    assert buffer.count() == 1
+
+
+def directive(task_id: int, revision: int, expires_at: float | None = None) -> dict:
+    return {
+        "task_id": task_id,
+        "revision": revision,
+        "kind": "follow_waypoints",
+        "params": {"waypoints": []},
+        "expires_at": iso_utc(expires_at) if expires_at else None,
+    }
+
+
+def test_a_directive_is_applied_once_per_task_and_revision():
+    gate, now = DirectiveGate(), time.time()
+    assert gate.accept(directive(12, 3), now) is not None
+    assert gate.accept(directive(12, 3), now) is None  # carry on
+    assert gate.accept(directive(12, 2), now) is None  # lower revision: old news
+    assert gate.accept(directive(12, 4), now).revision == 4
+    assert gate.accept(directive(13, 1), now).task_id == 13
+    assert gate.accept(None, now) is None
+
+
+def test_an_expired_directive_is_never_started():
+    gate, now = DirectiveGate(), time.time()
+    assert gate.accept(directive(5, 1, expires_at=now - 1), now) is None
+    assert gate.ignored_expired == 1
+    assert gate.accept(directive(5, 2, expires_at=now + 60), now) is not None
+
+
+def test_task_status_travels_with_reports_and_a_terminal_one_is_delivered(fake_server, tmp_path):
+    link = make_link(fake_server, tmp_path)
+    try:
+        link.report_task_status(12, 3, "running", 0.5)
+        link.report_task_status(12, 3, "succeeded", 1.2)
+        wait_for(lambda: any(s["status"] == "succeeded" for s in fake_server.task_status))
+        final = [s for s in fake_server.task_status if s["status"] == "succeeded"][0]
+        assert final == {
+            "task_id": 12,
+            "revision": 3,
+            "status": "succeeded",
+            "progress": 1.0,
+            "message": "",
+        }
+    finally:
+        link.close()
+
+
+def test_the_answer_carries_directive_and_stop_back(fake_server, tmp_path):
+    fake_server.stop = True
+    fake_server.directive = directive(1, 1)
+    link = make_link(fake_server, tmp_path)
+    try:
+        assert link.seconds_since_answer() == float("inf")
+        link.submit(sample(0))
+        wait_for(lambda: link.latest_answer is not None)
+        assert link.latest_answer["stop"] is True
+        assert link.latest_answer["directive"]["task_id"] == 1
+    finally:
+        link.close()
+
+
+def test_a_wrong_key_keeps_the_samples(fake_server, tmp_path):
+    buffer = SampleBuffer(str(tmp_path / "b.sqlite3"))
+    link = Link(fake_server.url, "not-the-key", VirtualClock(), buffer=buffer).start()
+    try:
+        link.submit(sample(0))
+        wait_for(lambda: link.stats.posts_failed >= 1)
+        assert buffer.count() == 1 and "401" in link.stats.last_error
+    finally:
+        link.close()
+
+
+def test_camera_frames_are_posted_as_jpeg(fake_server, tmp_path):
+    link = make_link(fake_server, tmp_path)
+    try:
+        link.send_camera_frame(b"\xff\xd8fake-jpeg\xff\xd9")
+        wait_for(lambda: len(fake_server.frames) == 1)
+        assert fake_server.frames[0].startswith(b"\xff\xd8")
+    finally:
+        link.close()
+
+
+def test_back_off_doubles_up_to_a_ceiling_and_resets():
+    backoff = Backoff(first_s=0.2, max_s=1.0)
+    assert [backoff.fail() for _ in range(5)] == pytest.approx([0.2, 0.4, 0.8, 1.0, 1.0])
+    backoff.reset()
+    assert backoff.fail() == pytest.approx(0.2)

@@ -1,0 +1,193 @@
+"""Vehicle to vehicle over real UDP sockets on 127.0.0.1."""
+
+import json
+import socket
+import time
+
+import pytest
+
+from agents.clock import ManualClock
+from agents.m2m import ChargingClient, LeaderLink, M2MSocket, PoseStreamer, decode
+
+POSE = {
+    "lat": 60.87,
+    "lon": 10.61,
+    "heading": 90.0,
+    "speed": 1.6,
+    "yaw_rate": 0.0,
+    "in_field": True,
+}
+
+
+def receive(sock: M2MSocket, count: int = 1, timeout_s: float = 2.0) -> list:
+    got: list = []
+    deadline = time.monotonic() + timeout_s
+    while len(got) < count and time.monotonic() < deadline:
+        got.extend(sock.poll())
+        time.sleep(0.005)
+    return got
+
+
+@pytest.fixture
+def pair():
+    a, b = M2MSocket("Arvaker"), M2MSocket("Alsvinn")
+    yield a, b
+    a.close()
+    b.close()
+
+
+def test_a_datagram_carries_version_type_sender_seq_and_time(pair):
+    a, b = pair
+    a.send(b.address, "pose", **POSE)
+    a.send(b.address, "pose", **POSE)
+    first, second = receive(b, 2)
+    assert (first.type, first.sender, first.body["v"]) == ("pose", "Arvaker", 1)
+    assert second.seq == first.seq + 1 and abs(first.t - time.time()) < 5
+
+
+@pytest.mark.parametrize(
+    "data, reason",
+    [
+        (b"\x00\xff garbage", "malformed"),
+        (b"[1, 2, 3]", "malformed"),
+        (json.dumps({"v": 2, "type": "pose"}).encode(), "version"),
+        (
+            json.dumps(
+                {"v": 1, "type": "launch_missiles", "from": "x", "seq": 1, "t": 1.0}
+            ).encode(),
+            "type",
+        ),
+        (
+            json.dumps({"v": 1, "type": "pose", "from": "x", "seq": 1, "t": 1.0}).encode(),
+            "malformed",
+        ),
+        (
+            json.dumps(
+                {"v": 1, "type": "pose", "from": "x", "seq": "1", "t": 1.0, **POSE}
+            ).encode(),
+            "malformed",
+        ),
+        (
+            json.dumps(
+                {"v": 1, "type": "pose", "from": "x", "seq": 1, "t": 1.0, **{**POSE, "lat": True}}
+            ).encode(),
+            "malformed",
+        ),
+        (b'{"v": 1, "type": "pose", "from": "x", "seq": 1, "t": NaN}', "malformed"),
+    ],
+)
+def test_malformed_and_foreign_datagrams_are_dropped_by_reason(data, reason):
+    message, why = decode(data, ("127.0.0.1", 1))
+    assert message is None and why == reason
+
+
+def test_garbage_on_the_wire_is_counted_and_the_socket_keeps_working(pair):
+    a, b = pair
+    raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    for junk in (b"", b"\xff" * 3000, b"{", b'{"v": 1}', b"null"):
+        raw.sendto(junk, b.address)
+    raw.close()
+    a.send(b.address, "subscribe")
+    got = receive(b, 1)
+    assert [m.type for m in got] == ["subscribe"]
+    assert b.dropped_total == 5
+
+
+def test_the_leader_streams_at_10_hz_to_subscribers_heard_in_the_last_3_s(pair):
+    leader_sock, follower_sock = pair
+    clock = ManualClock()
+    streamer = PoseStreamer(leader_sock)
+    follower = LeaderLink(follower_sock, leader_sock.address)
+    follower.tick(clock.now())
+    for message in receive(leader_sock, 1):
+        streamer.handle(message, clock.now())
+    assert follower_sock.address in streamer.subscribers
+    for _ in range(40):  # 2 s of ticks at 20 Hz -> 20 poses at 10 Hz
+        streamer.tick(clock.now(), POSE)
+        clock.advance(0.05)
+    sent = len(receive(follower_sock, 20))
+    assert sent == 20
+    clock.advance(3.1)  # the follower went quiet
+    streamer.tick(clock.now(), POSE)
+    assert streamer.subscribers == {}
+
+
+def test_a_follower_sees_a_stream_older_than_the_timeout_as_no_leader(pair):
+    leader_sock, follower_sock = pair
+    clock = ManualClock()
+    follower = LeaderLink(follower_sock, leader_sock.address, timeout_s=1.0)
+    assert follower.fresh(clock.now()) is None
+    leader_sock.send(follower_sock.address, "pose", **POSE)
+    for message in receive(follower_sock):
+        assert follower.handle(message, clock.now())
+    assert follower.fresh(clock.now()).speed_mps == 1.6
+    clock.advance(1.01)
+    assert follower.fresh(clock.now()) is None
+
+
+def test_a_follower_ignores_poses_from_anyone_but_its_leader(pair):
+    leader_sock, follower_sock = pair
+    stranger = M2MSocket("Stranger")
+    follower = LeaderLink(follower_sock, leader_sock.address)
+    stranger.send(follower_sock.address, "pose", **POSE)
+    for message in receive(follower_sock):
+        assert not follower.handle(message, 0.0)
+    assert follower.latest is None
+    stranger.close()
+
+
+def test_a_reordered_older_pose_does_not_replace_a_newer_one(pair):
+    leader_sock, follower_sock = pair
+    follower = LeaderLink(follower_sock, leader_sock.address)
+    leader_sock.send(follower_sock.address, "pose", **POSE)
+    leader_sock.send(follower_sock.address, "pose", **{**POSE, "speed": 0.5})
+    first, second = receive(follower_sock, 2)
+    follower.handle(second, 0.0)
+    follower.handle(first, 0.1)
+    assert follower.latest.speed_mps == 0.5
+
+
+def test_a_charging_request_is_retried_until_answered(pair):
+    robot_sock, station_sock = pair
+    clock = ManualClock()
+    client = ChargingClient(robot_sock, station_sock.address, timeout_s=10.0)
+    request_id = client.request("plug_request", clock.now(), lat=60.0, lon=10.0)
+    for _ in range(4):
+        clock.advance(0.5)
+        assert client.tick(clock.now()) is None
+    requests = receive(station_sock, 5)
+    assert len(requests) == 5 and {m.body["request_id"] for m in requests} == {request_id}
+    station_sock.send(robot_sock.address, "plugged", request_id=request_id)
+    answers = [client.handle(m, clock.now()) for m in receive(robot_sock)]
+    assert answers == ["plugged"] and client.pending is None
+
+
+def test_a_busy_answer_keeps_the_request_open_and_renews_its_deadline(pair):
+    robot_sock, station_sock = pair
+    clock = ManualClock()
+    client = ChargingClient(robot_sock, station_sock.address, timeout_s=2.0)
+    request_id = client.request("plug_request", clock.now())
+    clock.advance(1.5)
+    station_sock.send(robot_sock.address, "busy", request_id=request_id, queue_position=2)
+    assert [client.handle(m, clock.now()) for m in receive(robot_sock)] == ["busy"]
+    clock.advance(1.5)
+    assert client.tick(clock.now()) is None and client.queue_position == 2
+
+
+def test_an_unanswered_request_times_out_once(pair):
+    robot_sock, station_sock = pair
+    clock = ManualClock()
+    client = ChargingClient(robot_sock, station_sock.address, timeout_s=1.0)
+    client.request("unplug_request", clock.now())
+    clock.advance(1.0)
+    assert client.tick(clock.now()) == "timeout"
+    assert client.tick(clock.now()) is None
+
+
+def test_an_answer_to_an_older_request_is_ignored(pair):
+    robot_sock, station_sock = pair
+    client = ChargingClient(robot_sock, station_sock.address)
+    client.request("plug_request", 0.0)
+    station_sock.send(robot_sock.address, "plugged", request_id="not-this-one")
+    assert [client.handle(m, 0.1) for m in receive(robot_sock)] == [None]
+    assert client.pending is not None
