@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import dj_database_url
+import leaflet
 
 from fleet.env import BadSetting, env_bool, env_float, env_int, env_list, env_str, env_url
 
@@ -40,7 +41,6 @@ INSTALLED_APPS = [
     "rest_framework",
     "drf_spectacular",
     "drf_spectacular_sidecar",
-    "leaflet",
     "channels",
     "fleet",
     "vehicles",
@@ -115,7 +115,8 @@ else:
 # Celery: Redis in production; without it the same jobs run in-process.
 CELERY_BROKER_URL = REDIS_URL or "memory://"
 CELERY_RESULT_BACKEND = None
-CELERY_TASK_ALWAYS_EAGER = not REDIS_URL
+# The suite runs jobs in-process too, except the tests that start a real worker.
+CELERY_TASK_ALWAYS_EAGER = not REDIS_URL or PROFILE == "test"
 CELERY_TASK_EAGER_PROPAGATES = True
 CELERY_TASK_SERIALIZER = "json"
 CELERY_ACCEPT_CONTENT = ["json"]
@@ -127,6 +128,9 @@ AUTH_PASSWORD_VALIDATORS = [
     {"NAME": "django.contrib.auth.password_validation.MinimumLengthValidator"},
     {"NAME": "django.contrib.auth.password_validation.CommonPasswordValidator"},
 ]
+if PROFILE == "test":
+    # Fast hashing for the suite's throwaway users; never outside tests.
+    PASSWORD_HASHERS = ["django.contrib.auth.hashers.MD5PasswordHasher"]
 LOGIN_URL = "login"
 LOGIN_REDIRECT_URL = "home"
 LOGOUT_REDIRECT_URL = "login"
@@ -137,7 +141,9 @@ USE_I18N = True
 USE_TZ = True
 
 STATIC_URL = "static/"
-STATICFILES_DIRS = [BASE_DIR / "static"]
+# Leaflet and Leaflet.draw come from the django-leaflet package's static files. Only
+# the files: its app would pull in GeoDjango (GDAL), which the fleet does not need.
+STATICFILES_DIRS = [BASE_DIR / "static", Path(leaflet.__file__).parent / "static"]
 STATIC_ROOT = VAR_DIR / "static"
 MEDIA_ROOT = VAR_DIR / "media"
 
@@ -160,6 +166,11 @@ SPECTACULAR_SETTINGS = {
     "SWAGGER_UI_FAVICON_HREF": "SIDECAR",
     "REDOC_DIST": "SIDECAR",
     "COMPONENT_SPLIT_REQUEST": True,
+    "ENUM_NAME_OVERRIDES": {
+        "VehicleKindEnum": "vehicles.commands.Kind",
+        "CommandKindEnum": "vehicles.commands.Command",
+        "PlaceKindEnum": "fleet.models.PlaceKind",
+    },
 }
 
 # Map: base layers the farmer can pick; the page works with no tiles at all.

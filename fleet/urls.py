@@ -1,0 +1,36 @@
+"""URLs: pages, the farmer API (/api/v1/), the agent protocol (/api/agent/v1/), docs."""
+
+from django.contrib import admin
+from django.contrib.auth import views as auth_views
+from django.urls import include, path
+from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerView
+from rest_framework.routers import DefaultRouter
+
+from fleet import api as fleet_api
+from fleet import pages
+from tasks import api as tasks_api
+from vehicles import agent_api
+from vehicles import api as vehicles_api
+
+router = DefaultRouter()
+router.register("farms", fleet_api.FarmViewSet, basename="farm")
+router.register("fields", fleet_api.FieldViewSet, basename="field")
+router.register("places", fleet_api.PlaceViewSet, basename="place")
+router.register("vehicles", vehicles_api.VehicleViewSet, basename="vehicle")
+router.register("events", vehicles_api.EventViewSet, basename="event")
+router.register("routes", tasks_api.RouteViewSet, basename="route")
+router.register("tasks", tasks_api.TaskViewSet, basename="task")
+
+urlpatterns = [
+    path("", pages.home, name="home"),
+    path("farms/<slug:slug>/", pages.dashboard, name="dashboard"),
+    path("login/", auth_views.LoginView.as_view(), name="login"),
+    path("logout/", auth_views.LogoutView.as_view(), name="logout"),
+    path("admin/", admin.site.urls),
+    path("api/agent/v1/report", agent_api.report, name="agent-report"),
+    path("api/agent/v1/camera", agent_api.camera, name="agent-camera"),
+    path("api/v1/farms/<slug:slug>/stop-all", tasks_api.stop_all, name="stop-all"),
+    path("api/v1/", include(router.urls)),
+    path("api/schema/", SpectacularAPIView.as_view(), name="schema"),
+    path("api/docs/", SpectacularSwaggerView.as_view(url_name="schema"), name="docs"),
+]

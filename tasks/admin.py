@@ -1,0 +1,40 @@
+from django.contrib import admin
+
+from tasks.models import Route, Task, TaskEvent
+
+
+@admin.register(Route)
+class RouteAdmin(admin.ModelAdmin):
+    list_display = ["name", "farm", "purpose", "waypoint_count", "length_m", "source_format",
+                    "created_at"]
+    list_filter = ["farm", "purpose", "source_format"]
+    search_fields = ["name", "source_name"]
+    readonly_fields = ["length_m", "created_at"]
+
+
+class TaskEventInline(admin.TabularInline):
+    model = TaskEvent
+    extra = 0
+    fields = ["at", "from_state", "to_state", "by", "reason"]
+    readonly_fields = fields
+    can_delete = False
+
+    def has_add_permission(self, request, obj=None) -> bool:
+        return False
+
+
+@admin.register(Task)
+class TaskAdmin(admin.ModelAdmin):
+    """Tasks change only through dispatch, so the admin shows them read-only."""
+
+    list_display = ["id", "vehicle", "kind", "state", "progress", "revision", "created_by",
+                    "created_at", "finished_at"]
+    list_filter = ["state", "kind", "vehicle__farm"]
+    search_fields = ["vehicle__name", "message"]
+    inlines = [TaskEventInline]
+
+    def has_add_permission(self, request) -> bool:
+        return False
+
+    def has_change_permission(self, request, obj=None) -> bool:
+        return False

@@ -1,0 +1,90 @@
+"""Farmer API: routes, tasks (create through dispatch, cancel) and Stop all."""
+
+from django.shortcuts import get_object_or_404
+from drf_spectacular.utils import extend_schema
+from rest_framework import mixins, status, viewsets
+from rest_framework.decorators import action, api_view
+from rest_framework.exceptions import NotFound
+from rest_framework.permissions import IsAuthenticated
+from rest_framework.response import Response
+
+from fleet.models import CAN_COMMAND
+from fleet.permissions import FarmRole, farms_of, require_command
+from tasks import services
+from tasks.models import Route, Task
+from tasks.serializers import (
+    CommandSerializer,
+    RouteSerializer,
+    StopAllSerializer,
+    TaskSerializer,
+)
+from vehicles.models import Vehicle
+
+
+class RouteViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, mixins.DestroyModelMixin,
+                   viewsets.GenericViewSet):
+    serializer_class = RouteSerializer
+    permission_classes = [IsAuthenticated, FarmRole]
+    write_roles = CAN_COMMAND
+
+    def get_queryset(self):
+        routes = Route.objects.filter(farm__in=farms_of(self.request.user)).select_related("farm")
+        farm = self.request.query_params.get("farm")
+        purpose = self.request.query_params.get("purpose")
+        if farm:
+            routes = routes.filter(farm__slug=farm)
+        return routes.filter(purpose=purpose) if purpose else routes
+
+    @staticmethod
+    def farm_id_of(obj) -> int:
+        return obj.farm_id
+
+
+class TaskViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.GenericViewSet):
+    serializer_class = TaskSerializer
+
+    def get_queryset(self):
+        tasks = (Task.objects.filter(vehicle__farm__in=farms_of(self.request.user))
+                 .select_related("vehicle", "created_by").prefetch_related("history__by"))
+        for name, lookup in (("farm", "vehicle__farm__slug"), ("vehicle", "vehicle_id"),
+                             ("state", "state")):
+            value = self.request.query_params.get(name)
+            if value:
+                tasks = tasks.filter(**{lookup: value})
+        if self.request.query_params.get("open") in {"1", "true"}:
+            tasks = tasks.open()
+        return tasks
+
+    @extend_schema(request=CommandSerializer, responses={201: TaskSerializer, 200: None})
+    def create(self, request):
+        """Give a vehicle a command (Table 1 of the paper); Stop answers 200 with no task."""
+        command = CommandSerializer(data=request.data)
+        command.is_valid(raise_exception=True)
+        data = command.validated_data
+        vehicle = Vehicle.objects.filter(farm__in=farms_of(request.user),
+                                         pk=data["vehicle"]).first()
+        if vehicle is None:
+            raise NotFound("no such vehicle")
+        require_command(request.user, vehicle.farm_id)
+        task = services.dispatch(vehicle=vehicle, kind=data["kind"], params=data["params"],
+                                 by=request.user, queue=data["queue"])
+        if task is None:
+            return Response({"stopped": 1}, status=status.HTTP_200_OK)
+        return Response(TaskSerializer(task).data, status=status.HTTP_201_CREATED)
+
+    @extend_schema(request=None, responses={200: TaskSerializer})
+    @action(detail=True, methods=["post"])
+    def cancel(self, request, pk=None):
+        task = self.get_object()
+        require_command(request.user, task.vehicle.farm_id)
+        services.cancel(task=task, by=request.user)
+        return Response(TaskSerializer(task).data)
+
+
+@extend_schema(request=None, responses={200: StopAllSerializer})
+@api_view(["POST"])
+def stop_all(request, slug: str):
+    """Stop every vehicle of the farm at once."""
+    farm = get_object_or_404(farms_of(request.user), slug=slug)
+    require_command(request.user, farm.pk)
+    return Response({"stopped": services.stop_all(farm=farm, by=request.user)})

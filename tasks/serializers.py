@@ -1,0 +1,52 @@
+"""What the farmer API shows of routes and tasks, and what a command must carry."""
+
+from rest_framework import serializers
+
+from tasks.models import Route, Task, TaskEvent
+from vehicles.commands import Command
+
+
+class RouteSerializer(serializers.ModelSerializer):
+    farm = serializers.SlugRelatedField(slug_field="slug", read_only=True)
+    waypoint_count = serializers.IntegerField(read_only=True)
+
+    class Meta:
+        model = Route
+        fields = ["id", "farm", "name", "purpose", "field", "points", "speeds", "length_m",
+                  "waypoint_count", "source_name", "source_format", "created_at"]
+        read_only_fields = fields
+
+
+class TaskEventSerializer(serializers.ModelSerializer):
+    by = serializers.StringRelatedField()
+
+    class Meta:
+        model = TaskEvent
+        fields = ["from_state", "to_state", "at", "by", "reason"]
+
+
+class TaskSerializer(serializers.ModelSerializer):
+    vehicle_name = serializers.CharField(source="vehicle.name", read_only=True)
+    created_by = serializers.StringRelatedField()
+    history = TaskEventSerializer(many=True, read_only=True)
+
+    class Meta:
+        model = Task
+        fields = ["id", "vehicle", "vehicle_name", "kind", "params", "route", "field", "leader",
+                  "station", "state", "revision", "progress", "message", "created_by",
+                  "created_at", "sent_at", "started_at", "finished_at", "expires_at", "history"]
+        read_only_fields = fields
+
+
+class CommandSerializer(serializers.Serializer):
+    """A farmer's command: which vehicle, what to do, and that command's parameters."""
+
+    vehicle = serializers.IntegerField()
+    kind = serializers.ChoiceField(choices=Command.choices)
+    params = serializers.DictField(required=False, default=dict)
+    queue = serializers.BooleanField(required=False, default=False,
+                                     help_text="Run after the current task instead of replacing it")
+
+
+class StopAllSerializer(serializers.Serializer):
+    stopped = serializers.IntegerField()

@@ -1,0 +1,235 @@
+"""Task dispatch: the only way tasks are created or change state.
+
+Every workflow here runs in one transaction with the vehicle row locked, so
+two farmers clicking at once cannot leave a vehicle with two running tasks.
+"""
+
+from django.db import transaction
+from django.utils import timezone
+
+from fleet.live import send_to_farm
+from fleet.models import Field
+from tasks import plans
+from tasks.models import OPEN_STATES, Route, State, Task
+from vehicles.commands import Command, Kind, accepts
+from vehicles.models import Event, EventKind, Vehicle
+
+FOLLOW_MODES = {"back", "left", "right"}
+CONTROLLERS = {"default", "paper"}
+
+
+class Refused(Exception):
+    """The command cannot be given: `field` names the parameter, `message` says why."""
+
+    def __init__(self, message: str, field: str = "kind") -> None:
+        super().__init__(message)
+        self.message = message
+        self.field = field
+
+
+def dispatch(*, vehicle: Vehicle, kind: str, params: dict | None = None, by=None,
+             queue: bool = False) -> Task | None:
+    """Give `vehicle` the command `kind`; Stop returns None (it is a flag, not a task)."""
+    params = params or {}
+    if not accepts(vehicle.kind, kind):
+        raise Refused(f"a {vehicle.get_kind_display().lower()} cannot {kind.replace('_', ' ')}")
+    if kind == Command.STOP:
+        stop(vehicle=vehicle, by=by)
+        return None
+    with transaction.atomic():
+        vehicle = Vehicle.objects.select_for_update().get(pk=vehicle.pk)
+        task = _build(vehicle, kind, params)
+        if not queue:
+            _supersede_open(vehicle, by)
+        vehicle.revision += 1
+        vehicle.stop_requested = False  # another command lifts the Stop
+        vehicle.save(update_fields=["revision", "stop_requested"])
+        task.revision, task.created_by = vehicle.revision, by
+        task.expires_at = Task.default_expiry()
+        task.save()
+        task.history.create(from_state="", to_state=State.QUEUED, by=by, reason="dispatched")
+        send_to_farm(vehicle.farm_id, "task", task.as_message())
+        send_to_farm(vehicle.farm_id, "vehicle", vehicle.live_state())
+    return task
+
+
+def stop(*, vehicle: Vehicle, by=None, reason: str = "Stop") -> None:
+    """Stop preempts any task and holds until the farmer gives another command."""
+    with transaction.atomic():
+        vehicle = Vehicle.objects.select_for_update().get(pk=vehicle.pk)
+        for task in vehicle.tasks.open():
+            task.advance(State.CANCELLED, by=by, reason=reason)
+            send_to_farm(vehicle.farm_id, "task", task.as_message())
+        vehicle.revision += 1
+        vehicle.stop_requested = True
+        vehicle.save(update_fields=["revision", "stop_requested"])
+        who = f" by {by}" if by else ""
+        event = Event.objects.create(farm_id=vehicle.farm_id, vehicle=vehicle,
+                                     kind=EventKind.STOP, message=f"{reason}{who}")
+        send_to_farm(vehicle.farm_id, "event", event.as_message())
+        send_to_farm(vehicle.farm_id, "vehicle", vehicle.live_state())
+
+
+def stop_all(*, farm, by=None) -> int:
+    """Stop every vehicle of the farm (manned tractors too: their agents stop streaming work)."""
+    vehicles = list(Vehicle.objects.filter(farm=farm))
+    with transaction.atomic():
+        for vehicle in vehicles:
+            stop(vehicle=vehicle, by=by, reason="Stop all")
+    return len(vehicles)
+
+
+def cancel(*, task: Task, by=None) -> Task:
+    if not task.is_open():
+        raise Refused(f"the task is already {task.state}", field="state")
+    with transaction.atomic():
+        Vehicle.objects.select_for_update().get(pk=task.vehicle_id)
+        task.refresh_from_db()
+        task.advance(State.CANCELLED, by=by, reason="cancelled by the farmer")
+        send_to_farm(task.vehicle.farm_id, "task", task.as_message())
+    return task
+
+
+def _supersede_open(vehicle: Vehicle, by) -> None:
+    for task in vehicle.tasks.filter(state__in=OPEN_STATES):
+        task.advance(State.SUPERSEDED, by=by, reason="a newer command replaced it")
+        send_to_farm(vehicle.farm_id, "task", task.as_message())
+
+
+def _build(vehicle: Vehicle, kind: str, params: dict) -> Task:
+    builder = BUILDERS[kind]
+    return builder(vehicle, params)
+
+
+def _farm_object(model, farm_id: int, value, field: str, what: str, **filters):
+    if value is None:
+        raise Refused(f"pick a {what}", field=field)
+    try:
+        return model.objects.get(pk=int(value), farm_id=farm_id, **filters)
+    except (TypeError, ValueError, model.DoesNotExist):
+        raise Refused(f"no such {what} on this farm", field=field) from None
+
+
+def _go_to_field(vehicle: Vehicle, params: dict) -> Task:
+    field = _farm_object(Field, vehicle.farm_id, params.get("field_id"), "field_id", "field")
+    waypoints = plans.route_to_field(vehicle, field)
+    return Task(vehicle=vehicle, kind=Command.GO_TO_FIELD, field=field, params={
+        "field_id": field.id, "field_name": field.name, "waypoints": waypoints})
+
+
+def _follow_leader(vehicle: Vehicle, params: dict) -> Task:
+    leader = _farm_object(Vehicle, vehicle.farm_id, params.get("leader_id"), "leader_id",
+                          "leader tractor", kind=Kind.MANNED_TRACTOR)
+    mode = params.get("mode", "right")
+    if mode not in FOLLOW_MODES:
+        raise Refused("mode must be back, left or right", field="mode")
+    lambda_m = _number(params.get("lambda_m", 7.0), "lambda_m", 2.0, 50.0)
+    controller = params.get("controller", "default")
+    if controller not in CONTROLLERS:
+        raise Refused("controller must be default or paper", field="controller")
+    return Task(vehicle=vehicle, kind=Command.FOLLOW_LEADER, leader=leader, params={
+        "leader_id": leader.id, "leader_name": leader.name, "leader_m2m": leader.m2m(),
+        "mode": mode, "lambda_m": lambda_m, "controller": controller})
+
+
+def _follow_waypoints(vehicle: Vehicle, params: dict) -> Task:
+    route = _farm_object(Route, vehicle.farm_id, params.get("route_id"), "route_id", "route")
+    directive = {"route_id": route.id, "route_name": route.name, "waypoints": route.points}
+    if route.speeds:
+        directive["speeds"] = route.speeds
+    return Task(vehicle=vehicle, kind=Command.FOLLOW_WAYPOINTS, route=route, params=directive)
+
+
+def _go_to_charging_station(vehicle: Vehicle, params: dict) -> Task:
+    station_id = params.get("station_id")
+    if station_id is None:
+        station = Vehicle.objects.filter(farm_id=vehicle.farm_id,
+                                         kind=Kind.CHARGING_STATION).first()
+        station_id = station.id if station else None
+    station = _farm_object(Vehicle, vehicle.farm_id, station_id, "station_id",
+                           "charging station", kind=Kind.CHARGING_STATION)
+    at = plans.station_position(station)
+    if at is None:
+        raise Refused("the charging station has not reported its position yet", "station_id")
+    return Task(vehicle=vehicle, kind=Command.GO_TO_CHARGING_STATION, station=station, params={
+        "station_id": station.id, "station_name": station.name, "station_m2m": station.m2m(),
+        "station_lat": at[0], "station_lon": at[1],
+        "waypoints": plans.route_to_station(vehicle, at)})
+
+
+def _plug_cable(vehicle: Vehicle, params: dict) -> Task:
+    robot = None
+    if params.get("robot_id") is not None:
+        robot = _farm_object(Vehicle, vehicle.farm_id, params["robot_id"], "robot_id",
+                             "robot tractor", kind=Kind.ROBOT_TRACTOR)
+    return Task(vehicle=vehicle, kind=Command.PLUG_CABLE, params={
+        "robot_id": robot.id if robot else None, "robot_name": robot.name if robot else None,
+        "robot_m2m": robot.m2m() if robot else None})
+
+
+def _unplug_cable(vehicle: Vehicle, params: dict) -> Task:
+    return Task(vehicle=vehicle, kind=Command.UNPLUG_CABLE, params={})
+
+
+def _number(value, field: str, low: float, high: float) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise Refused(f"{field} must be a number", field=field) from None
+    if not low <= number <= high:
+        raise Refused(f"{field} must be between {low:g} and {high:g}", field=field)
+    return number
+
+
+BUILDERS = {
+    Command.GO_TO_FIELD: _go_to_field,
+    Command.FOLLOW_LEADER: _follow_leader,
+    Command.FOLLOW_WAYPOINTS: _follow_waypoints,
+    Command.GO_TO_CHARGING_STATION: _go_to_charging_station,
+    Command.PLUG_CABLE: _plug_cable,
+    Command.UNPLUG_CABLE: _unplug_cable,
+}
+
+
+# --- what the vehicle hears -------------------------------------------------
+
+
+def current_directive(vehicle: Vehicle, now=None) -> dict | None:
+    """The directive for the vehicle's next report; stale directives expire unsent."""
+    now = now or timezone.now()
+    for task in vehicle.tasks.open().order_by("id"):
+        if task.state != State.RUNNING and task.is_expired(now):
+            task.advance(State.EXPIRED, reason="not started before it expired")
+            send_to_farm(vehicle.farm_id, "task", task.as_message())
+            continue
+        if task.state == State.QUEUED:
+            task.advance(State.SENT, reason="delivered with a report answer")
+            send_to_farm(vehicle.farm_id, "task", task.as_message())
+        return task.directive()
+    return None
+
+
+def apply_task_status(vehicle: Vehicle, statuses: list[dict]) -> None:
+    """What the vehicle says of its tasks; only the current revision counts."""
+    for status in statuses:
+        task = vehicle.tasks.filter(pk=status["task_id"], revision=status["revision"]).first()
+        if task is None or not task.is_open():
+            continue
+        new_state = State.RUNNING if status["status"] == "running" else status["status"]
+        task.progress = status["progress"]
+        task.message = status["message"] or task.message
+        if new_state != task.state:
+            task.advance(new_state, reason=status["message"] or f"vehicle reports {new_state}")
+            _record_outcome(vehicle, task)
+        else:
+            task.save(update_fields=["progress", "message", "updated_at"])
+        send_to_farm(vehicle.farm_id, "task", task.as_message())
+
+
+def _record_outcome(vehicle: Vehicle, task: Task) -> None:
+    kinds = {State.SUCCEEDED: EventKind.TASK_SUCCEEDED, State.FAILED: EventKind.TASK_FAILED}
+    if task.state in kinds:
+        text = f"{task.get_kind_display()}: {task.message or task.state}"
+        event = Event.objects.create(farm_id=vehicle.farm_id, vehicle=vehicle,
+                                     kind=kinds[task.state], message=text)
+        send_to_farm(vehicle.farm_id, "event", event.as_message())

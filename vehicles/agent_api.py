@@ -1,0 +1,90 @@
+"""The agent protocol's endpoints (docs/protocol.md): report in, directive out; camera."""
+
+import json
+
+import orjson
+from asgiref.sync import sync_to_async
+from django.conf import settings
+from django.http import HttpRequest, HttpResponse
+from django.utils import timezone
+from django.views.decorators.csrf import csrf_exempt
+from django.views.decorators.http import require_POST
+
+from fleet.live import send_to_farm
+from vehicles.ingest import ingest, vehicle_for_key
+from vehicles.models import CameraFrame, Vehicle
+from vehicles.report import Limits, read_report
+
+JPEG_MAGIC = b"\xff\xd8\xff"
+
+
+def _json(body: dict, status: int = 200) -> HttpResponse:
+    return HttpResponse(orjson.dumps(body), status=status, content_type="application/json")
+
+
+def _bearer(request: HttpRequest) -> str | None:
+    header = request.headers.get("Authorization", "")
+    scheme, _, secret = header.partition(" ")
+    return secret.strip() if scheme.lower() == "bearer" and secret.strip() else None
+
+
+async def _vehicle(request: HttpRequest) -> Vehicle | None:
+    secret = _bearer(request)
+    return await sync_to_async(vehicle_for_key)(secret) if secret else None
+
+
+def _parse(raw: bytes):
+    try:
+        return orjson.loads(raw)
+    except orjson.JSONDecodeError:
+        # Python's json writes NaN and Infinity; read them so the 400 can say
+        # which sample and field carried one instead of "not JSON".
+        return json.loads(raw)
+
+
+def _unauthorised() -> HttpResponse:
+    response = _json({"error": "a valid vehicle key is required (Authorization: Bearer ...)"}, 401)
+    response["WWW-Authenticate"] = "Bearer"
+    return response
+
+
+@csrf_exempt
+@require_POST
+async def report(request: HttpRequest) -> HttpResponse:
+    vehicle = await _vehicle(request)
+    if vehicle is None:
+        return _unauthorised()
+    try:
+        body = _parse(request.body)
+    except ValueError as problem:
+        return _json({"error": "invalid report", "problems": [
+            {"sample": None, "field": "body", "message": f"not JSON: {problem}"}]}, 400)
+    limits = Limits(settings.MAX_SAMPLES_PER_REPORT, settings.MAX_SAMPLE_AGE_DAYS,
+                    settings.MAX_SAMPLE_FUTURE_S)
+    parsed = read_report(body, limits, timezone.now())
+    if parsed.problems:
+        return _json({"error": "invalid report",
+                      "problems": [p.as_dict() for p in parsed.problems]}, 400)
+    answer = await sync_to_async(ingest)(vehicle.id, parsed)
+    return _json(answer)
+
+
+@csrf_exempt
+@require_POST
+async def camera(request: HttpRequest) -> HttpResponse:
+    vehicle = await _vehicle(request)
+    if vehicle is None:
+        return _unauthorised()
+    body = request.body
+    if len(body) > settings.CAMERA_MAX_BYTES:
+        return _json({"error": f"frame larger than {settings.CAMERA_MAX_BYTES} bytes"}, 413)
+    if not body.startswith(JPEG_MAGIC):
+        return _json({"error": "the body must be a JPEG image"}, 400)
+    await sync_to_async(_keep_frame)(vehicle, body)
+    return HttpResponse(status=204)
+
+
+def _keep_frame(vehicle: Vehicle, jpeg: bytes) -> None:
+    now = timezone.now()
+    CameraFrame.objects.update_or_create(vehicle=vehicle, defaults={"jpeg": jpeg, "taken_at": now})
+    send_to_farm(vehicle.farm_id, "camera", {"vehicle": vehicle.id, "taken_at": now.isoformat()})

@@ -1,0 +1,248 @@
+"""Vehicles, their keys, what they report (telemetry, camera) and what happened (events)."""
+
+import hashlib
+import secrets
+from datetime import UTC, timedelta
+
+from django.conf import settings
+from django.db import models
+from django.db.models import Max, Q
+from django.utils import timezone
+
+from fleet.models import Farm
+from vehicles.commands import COMMANDS_BY_KIND, Kind
+
+
+class Vehicle(models.Model):
+    farm = models.ForeignKey(Farm, on_delete=models.CASCADE, related_name="vehicles")
+    name = models.CharField(max_length=50)
+    kind = models.CharField(max_length=20, choices=Kind.choices)
+    model = models.CharField(max_length=100, blank=True)
+    max_speed_mps = models.FloatField(default=1.8, help_text="Upper speed limit, m/s")
+    # Last known state, updated by every report.
+    lat = models.FloatField(null=True, blank=True)
+    lon = models.FloatField(null=True, blank=True)
+    heading = models.FloatField(null=True, blank=True, help_text="Compass degrees")
+    speed = models.FloatField(null=True, blank=True, help_text="m/s")
+    battery = models.FloatField(null=True, blank=True, help_text="Percent")
+    state = models.CharField(max_length=32, default="unknown")
+    extras = models.JSONField(default=dict, blank=True)
+    last_seen = models.DateTimeField(null=True, blank=True, help_text="Last report received")
+    sample_time = models.DateTimeField(null=True, blank=True, help_text="Newest sample's time")
+    online = models.BooleanField(default=False)
+    boot_id = models.CharField(max_length=64, blank=True)
+    acked_seq = models.BigIntegerField(null=True, blank=True)
+    m2m_host = models.CharField(max_length=100, blank=True)
+    m2m_port = models.PositiveIntegerField(null=True, blank=True)
+    # Stop is level-triggered: it holds until the farmer gives another command.
+    stop_requested = models.BooleanField(default=False)
+    # Bumped on every command so the vehicle can ignore anything older.
+    revision = models.PositiveIntegerField(default=0)
+    created_at = models.DateTimeField(auto_now_add=True)
+
+    class Meta:
+        ordering = ["farm", "name"]
+        constraints = [
+            models.UniqueConstraint(fields=["farm", "name"], name="vehicle_name_unique_per_farm"),
+            models.CheckConstraint(condition=Q(kind__in=Kind.values), name="vehicle_kind_known"),
+            models.CheckConstraint(condition=Q(max_speed_mps__gt=0), name="vehicle_speed_positive"),
+        ]
+
+    def __str__(self) -> str:
+        return self.name
+
+    def commands(self) -> list[str]:
+        return list(COMMANDS_BY_KIND[self.kind])
+
+    def is_online(self, now=None) -> bool:
+        if self.last_seen is None:
+            return False
+        now = now or timezone.now()
+        return now - self.last_seen <= timedelta(seconds=settings.OFFLINE_AFTER)
+
+    def m2m(self) -> dict | None:
+        if not self.m2m_host or not self.m2m_port:
+            return None
+        return {"host": self.m2m_host, "port": self.m2m_port}
+
+    def live_state(self) -> dict:
+        """What the map and the API show of a vehicle right now."""
+        return {
+            "id": self.id,
+            "name": self.name,
+            "kind": self.kind,
+            "lat": self.lat,
+            "lon": self.lon,
+            "heading": self.heading,
+            "speed": self.speed,
+            "battery": self.battery,
+            "state": self.state,
+            "online": self.online,
+            "stop": self.stop_requested,
+            "last_seen": iso_ms(self.last_seen),
+            "commands": self.commands(),
+        }
+
+
+def iso_ms(moment) -> str | None:
+    """ISO 8601 UTC with milliseconds, as the wire wants it."""
+    if moment is None:
+        return None
+    return moment.astimezone(UTC).strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z"
+
+
+KEY_PREFIX = "fk"
+
+
+def hash_key(key: str) -> str:
+    # Keys are 32 random bytes, so a fast hash is enough: no dictionary to guess from.
+    return hashlib.sha256(key.encode()).hexdigest()
+
+
+class VehicleKeyQuerySet(models.QuerySet):
+    def usable(self):
+        return self.filter(revoked_at__isnull=True)
+
+
+class VehicleKey(models.Model):
+    vehicle = models.ForeignKey(Vehicle, on_delete=models.CASCADE, related_name="keys")
+    prefix = models.CharField(max_length=16, help_text="The first characters, to recognise it")
+    hashed = models.CharField(max_length=64, unique=True)
+    label = models.CharField(max_length=100, blank=True)
+    created_at = models.DateTimeField(auto_now_add=True)
+    revoked_at = models.DateTimeField(null=True, blank=True)
+    last_used_at = models.DateTimeField(null=True, blank=True)
+
+    objects = VehicleKeyQuerySet.as_manager()
+
+    class Meta:
+        ordering = ["-created_at"]
+
+    def __str__(self) -> str:
+        return f"{self.prefix}… ({self.vehicle})"
+
+    @classmethod
+    def issue(cls, vehicle: Vehicle, label: str = "") -> tuple["VehicleKey", str]:
+        """A new key: the record, and the secret shown this once only."""
+        secret = f"{KEY_PREFIX}_{secrets.token_urlsafe(32)}"
+        key = cls.objects.create(
+            vehicle=vehicle, prefix=secret[:10], hashed=hash_key(secret), label=label
+        )
+        return key, secret
+
+    def revoke(self) -> None:
+        if self.revoked_at is None:
+            self.revoked_at = timezone.now()
+            self.save(update_fields=["revoked_at"])
+
+
+class TelemetryQuerySet(models.QuerySet):
+    def for_track(self, vehicle, start=None, end=None):
+        samples = self.filter(vehicle=vehicle, lat__isnull=False)
+        if start is not None:
+            samples = samples.filter(t__gte=start)
+        if end is not None:
+            samples = samples.filter(t__lte=end)
+        return samples.order_by("t", "id")
+
+    def highest_seq(self, vehicle, boot_id: str) -> int | None:
+        return self.filter(vehicle=vehicle, boot_id=boot_id).aggregate(top=Max("seq"))["top"]
+
+
+class TelemetrySample(models.Model):
+    vehicle = models.ForeignKey(Vehicle, on_delete=models.CASCADE, related_name="samples")
+    boot_id = models.CharField(max_length=64)
+    seq = models.BigIntegerField()
+    t = models.DateTimeField()
+    lat = models.FloatField(null=True)
+    lon = models.FloatField(null=True)
+    heading = models.FloatField(null=True)
+    speed = models.FloatField(null=True)
+    battery = models.FloatField(null=True)
+    state = models.CharField(max_length=32, blank=True)
+    extras = models.JSONField(null=True, blank=True)
+
+    objects = TelemetryQuerySet.as_manager()
+
+    class Meta:
+        constraints = [
+            # A re-sent sample is the same sample: it is never stored twice.
+            models.UniqueConstraint(fields=["vehicle", "boot_id", "seq"], name="sample_once"),
+        ]
+        indexes = [models.Index(fields=["vehicle", "t"], name="sample_track")]
+
+    def __str__(self) -> str:
+        return f"{self.vehicle_id}/{self.boot_id}/{self.seq}"
+
+
+class CameraFrame(models.Model):
+    """The latest roof-camera frame of a vehicle (one row per vehicle)."""
+
+    vehicle = models.OneToOneField(Vehicle, on_delete=models.CASCADE, related_name="camera")
+    jpeg = models.BinaryField()
+    taken_at = models.DateTimeField()
+
+    def __str__(self) -> str:
+        return f"camera of {self.vehicle}"
+
+
+class EventKind(models.TextChoices):
+    OFFLINE = "offline", "Vehicle offline"
+    ONLINE = "online", "Vehicle back online"
+    BATTERY_LOW = "battery_low", "Battery low"
+    LEFT_BOUNDARY = "left_boundary", "Left the field or farm boundary"
+    LEADER_LOST = "leader_lost", "Follower halted: leader link lost"
+    TASK_FAILED = "task_failed", "Task failed"
+    TASK_SUCCEEDED = "task_succeeded", "Task succeeded"
+    CHARGING_STARTED = "charging_started", "Charging started"
+    CHARGING_FINISHED = "charging_finished", "Charging finished"
+    IMPORT_FAILED = "import_failed", "File import failed"
+    STOP = "stop", "Stop"
+    UNCOVERED_STRIP = "uncovered_strip", "Strip left uncovered"
+
+
+class EventQuerySet(models.QuerySet):
+    def for_user(self, user):
+        return self.filter(farm__memberships__user=user)
+
+    def unacknowledged(self):
+        return self.filter(acknowledged_at__isnull=True)
+
+
+class Event(models.Model):
+    farm = models.ForeignKey(Farm, on_delete=models.CASCADE, related_name="events")
+    vehicle = models.ForeignKey(
+        Vehicle, null=True, blank=True, on_delete=models.CASCADE, related_name="events"
+    )
+    kind = models.CharField(max_length=32, choices=EventKind.choices)
+    message = models.TextField(blank=True)
+    time = models.DateTimeField(default=timezone.now)
+    acknowledged_at = models.DateTimeField(null=True, blank=True)
+    acknowledged_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL, null=True, blank=True, on_delete=models.SET_NULL
+    )
+
+    objects = EventQuerySet.as_manager()
+
+    class Meta:
+        ordering = ["-time"]
+        indexes = [models.Index(fields=["farm", "-time"], name="event_recent")]
+
+    def __str__(self) -> str:
+        return f"{self.get_kind_display()}: {self.message}"
+
+    def acknowledge(self, user) -> None:
+        if self.acknowledged_at is None:
+            self.acknowledged_at = timezone.now()
+            self.acknowledged_by = user
+            self.save(update_fields=["acknowledged_at", "acknowledged_by"])
+
+    def as_message(self) -> dict:
+        return {
+            "id": self.id,
+            "kind": self.kind,
+            "vehicle": self.vehicle_id,
+            "message": self.message,
+            "time": iso_ms(self.time),
+            "acknowledged": self.acknowledged_at is not None,
+        }

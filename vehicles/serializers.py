@@ -1,0 +1,67 @@
+"""What the farmer API shows of vehicles, keys, telemetry and events."""
+
+from rest_framework import serializers
+
+from fleet.models import Farm
+from vehicles.models import Event, TelemetrySample, Vehicle, VehicleKey
+
+
+class VehicleSerializer(serializers.ModelSerializer):
+    farm = serializers.SlugRelatedField(slug_field="slug", queryset=Farm.objects.all())
+    commands = serializers.ListField(child=serializers.CharField(), read_only=True)
+    online = serializers.SerializerMethodField()
+    stop = serializers.BooleanField(source="stop_requested", read_only=True)
+
+    class Meta:
+        model = Vehicle
+        fields = ["id", "farm", "name", "kind", "model", "max_speed_mps", "lat", "lon",
+                  "heading", "speed", "battery", "state", "extras", "online", "stop",
+                  "last_seen", "commands"]
+        read_only_fields = ["lat", "lon", "heading", "speed", "battery", "state", "extras",
+                            "last_seen"]
+
+    def get_online(self, vehicle: Vehicle) -> bool:
+        return vehicle.is_online()
+
+    def validate_max_speed_mps(self, value: float) -> float:
+        if not 0 < value <= 15:
+            raise serializers.ValidationError("must be between 0 and 15 m/s")
+        return value
+
+
+class VehicleKeySerializer(serializers.ModelSerializer):
+    revoked = serializers.SerializerMethodField()
+
+    class Meta:
+        model = VehicleKey
+        fields = ["id", "prefix", "label", "created_at", "revoked_at", "last_used_at", "revoked"]
+
+    def get_revoked(self, key: VehicleKey) -> bool:
+        return key.revoked_at is not None
+
+
+class NewKeySerializer(VehicleKeySerializer):
+    key = serializers.CharField(read_only=True, help_text="Shown this once only")
+
+    class Meta(VehicleKeySerializer.Meta):
+        fields = [*VehicleKeySerializer.Meta.fields, "key"]
+
+
+class TrackPointSerializer(serializers.ModelSerializer):
+    class Meta:
+        model = TelemetrySample
+        fields = ["t", "lat", "lon", "heading", "speed", "battery", "state"]
+
+
+class EventSerializer(serializers.ModelSerializer):
+    farm = serializers.SlugRelatedField(slug_field="slug", read_only=True)
+    vehicle_name = serializers.CharField(source="vehicle.name", default=None, read_only=True)
+    acknowledged = serializers.SerializerMethodField()
+
+    class Meta:
+        model = Event
+        fields = ["id", "farm", "vehicle", "vehicle_name", "kind", "message", "time",
+                  "acknowledged", "acknowledged_at"]
+
+    def get_acknowledged(self, event: Event) -> bool:
+        return event.acknowledged_at is not None
