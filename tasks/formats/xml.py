@@ -1,0 +1,34 @@
+"""One safe XML parser for every XML format (GPX, KML, ISOXML)."""
+
+from lxml import etree
+
+from .problems import FileProblem
+
+
+def parse_xml(data: bytes) -> etree._ElementTree:
+    """Parsed XML, never fetching anything or expanding entities (XXE)."""
+    parser = etree.XMLParser(
+        resolve_entities=False, no_network=True, huge_tree=False, remove_blank_text=True
+    )
+    # A byte-order mark or a blank line before <?xml ...?> is common and harmless.
+    data = data.removeprefix(b"\xef\xbb\xbf").lstrip()
+    try:
+        return etree.ElementTree(etree.fromstring(data, parser))
+    except etree.XMLSyntaxError as problem:
+        line = problem.position[0] if problem.position else None
+        raise FileProblem(
+            f"the XML is not well formed ({problem.msg})", f"line {line}" if line else ""
+        ) from None
+
+
+def local(element: etree._Element) -> str:
+    """The tag without its namespace: KML 2.1, 2.2 and Google's gx all match."""
+    return etree.QName(element).localname
+
+
+def children(element: etree._Element, name: str) -> list[etree._Element]:
+    return [c for c in element if isinstance(c.tag, str) and local(c) == name]
+
+
+def descendants(element: etree._Element, name: str) -> list[etree._Element]:
+    return [e for e in element.iter() if isinstance(e.tag, str) and local(e) == name]
