@@ -1,0 +1,1 @@
+"""Vehicle behaviours (robot tractor, manned tractor, charging station) as state machines."""

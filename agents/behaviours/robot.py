@@ -1,0 +1,575 @@
+"""The robot tractor's behaviour (the paper's Table 1) as an explicit state machine.
+
+States, in the farmer's words: idle, going_to_field, following_leader,
+following_waypoints, going_to_charging_station, charging, stopped, holding
+(link lost, no RTK fix, at the fence), error.
+
+Safety rules that win over any task, checked every tick in this order:
+the farmer's Stop; the server lease (no answer for `lease_s` -> hold); a fix
+that is not RTK (-> hold); the farm fence (halt before it, fail the task).
+Below `battery_low_pct` the robot parks its task, drives to the charging
+station by the field exit, charges to `battery_target_pct` and resumes.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from agents.behaviours.base import StateMachine, StatusSink, fix_fields
+from agents.behaviours.common import (
+    XY,
+    FarmFence,
+    RobotConfig,
+    StationInfo,
+    remaining_path,
+    route_xy,
+)
+from agents.clock import parse_iso_utc
+from agents.control.follower import LeaderState, field_mode, make_follower
+from agents.control.kinematics import Limits, Pose
+from agents.control.pure_pursuit import PurePursuit
+from agents.geo import UtmFrame, compass_to_theta
+from agents.hardware.interface import NO_FIX, Fix, Hardware
+from agents.link import Directive, DirectiveGate
+from agents.m2m import ChargingClient, LeaderLink, M2MSocket, Message, endpoint_address
+
+log = logging.getLogger("agents.behaviours.robot")
+
+IDLE = "idle"
+GOING_TO_FIELD = "going_to_field"
+FOLLOWING_LEADER = "following_leader"
+FOLLOWING_WAYPOINTS = "following_waypoints"
+GOING_TO_CHARGING_STATION = "going_to_charging_station"
+CHARGING = "charging"
+STOPPED = "stopped"
+HOLDING = "holding"
+ERROR = "error"
+
+MOTION = frozenset(
+    {GOING_TO_FIELD, FOLLOWING_LEADER, FOLLOWING_WAYPOINTS, GOING_TO_CHARGING_STATION}
+)
+_ALWAYS = frozenset({STOPPED, ERROR})
+
+STATUS_EVERY_S = 1.0  # running progress is re-sent at most this often
+TASK_KINDS = {
+    "go_to_field": GOING_TO_FIELD,
+    "follow_waypoints": FOLLOWING_WAYPOINTS,
+    "follow_leader": FOLLOWING_LEADER,
+    "go_to_charging_station": GOING_TO_CHARGING_STATION,
+}
+
+
+@dataclass
+class RobotTask:
+    """One directive being carried out, with what it needs to drive."""
+
+    directive: Directive
+    state: str
+    path_xy: list[XY] = field(default_factory=list)
+    speeds: list[float | None] | None = None
+    pursuit: PurePursuit | None = None
+    tracked_xy: list[XY] = field(default_factory=list)  # the path the pursuit tracks
+    leader: LeaderLink | None = None
+    done_before: float = 0.0  # progress already made before a charging break
+
+    @property
+    def key(self) -> tuple[int, int]:
+        return self.directive.task_id, self.directive.revision
+
+    def progress(self) -> float:
+        if self.pursuit is None:
+            return self.done_before
+        return self.done_before + (1.0 - self.done_before) * self.pursuit.progress
+
+
+@dataclass
+class ChargingVisit:
+    """An automatic or commanded trip to the charger and the charge itself."""
+
+    station: StationInfo
+    phase: str = "driving"  # driving, asking_plug, queued, plugged, asking_unplug
+    task: RobotTask | None = None  # a go_to_charging_station directive, if any
+    parked: RobotTask | None = None  # the task to resume afterwards
+    client: ChargingClient | None = None
+    pursuit: PurePursuit | None = None
+
+
+class RobotBehaviour(StateMachine):
+    kind = "robot"
+    TRANSITIONS = {
+        IDLE: MOTION | _ALWAYS | {HOLDING, CHARGING},
+        GOING_TO_FIELD: MOTION | _ALWAYS | {IDLE, HOLDING},
+        FOLLOWING_LEADER: MOTION | _ALWAYS | {IDLE, HOLDING},
+        FOLLOWING_WAYPOINTS: MOTION | _ALWAYS | {IDLE, HOLDING},
+        GOING_TO_CHARGING_STATION: MOTION | _ALWAYS | {IDLE, HOLDING, CHARGING},
+        CHARGING: MOTION | _ALWAYS | {IDLE},
+        STOPPED: MOTION | {IDLE, ERROR, CHARGING, HOLDING},
+        HOLDING: MOTION | _ALWAYS | {IDLE, CHARGING},
+        ERROR: MOTION | {IDLE, STOPPED},
+    }
+
+    def __init__(
+        self,
+        name: str,
+        hardware: Hardware,
+        frame: UtmFrame,
+        m2m: M2MSocket,
+        status: StatusSink,
+        now: Callable[[], float],
+        limits: Limits | None = None,
+        station: StationInfo | None = None,
+        config: RobotConfig | None = None,
+    ) -> None:
+        super().__init__(name, IDLE, now)
+        self.hw = hardware
+        self.frame = frame
+        self.m2m = m2m
+        self.status = status
+        self.limits = limits or Limits()
+        self.station = station
+        self.config = config or RobotConfig()
+        self.fence = FarmFence(frame, self.config.farm_boundary)
+        self.gate = DirectiveGate()
+        self.task: RobotTask | None = None
+        self.visit: ChargingVisit | None = None
+        self.follower = make_follower("default", self.limits)
+        self.fix: Fix = NO_FIX
+        self.pose: Pose | None = None
+        self.reason = ""  # why the robot is holding, stopped or in error
+        self.before_stop = IDLE
+        self.held_state = IDLE
+        self.stop_flag = False
+        self.waiting_for_leader = False
+        self.u_cmd = 0.0
+        self.r_cmd = 0.0
+        self._last_status_at = -math.inf
+        self._last_directive: dict[str, Any] | None = None
+
+    # --- from the server ------------------------------------------------------------
+
+    def on_answer(self, answer: dict[str, Any]) -> None:
+        if self.config.update(answer.get("config")):
+            self.fence = FarmFence(self.frame, self.config.farm_boundary)
+        station = StationInfo.from_params(self.config.extra.get("charging_station") or {})
+        self.station = station or self.station
+        self._last_directive = answer.get("directive")
+        if answer.get("stop"):
+            self._obey_stop()
+            return
+        if self.state == STOPPED:
+            self._release_stop(answer.get("directive"))
+        server_time = _server_time(answer)
+        directive = self.gate.accept(answer.get("directive"), server_time)
+        if directive is not None:
+            self.start(directive)
+
+    def _obey_stop(self) -> None:
+        self.stop_flag = True
+        if self.state != STOPPED:
+            self.before_stop = self.state
+            self.go(STOPPED, "stop from the farmer")
+        self._halt()
+
+    def _release_stop(self, directive: dict[str, Any] | None) -> None:
+        """Stop lifted: resume only if the server still shows the task we were on."""
+        self.stop_flag = False
+        current = self.task or (self.visit.task if self.visit else None)
+        same = (
+            directive is not None
+            and current is not None
+            and (int(directive["task_id"]), int(directive["revision"])) == current.key
+        )
+        if same or self.before_stop == CHARGING:
+            self.go(self.before_stop if self.before_stop != STOPPED else IDLE, "stop lifted")
+            return
+        self._drop_task()
+        self.go(IDLE, "stop lifted; no task to resume")
+
+    # --- tasks ------------------------------------------------------------------------
+
+    def start(self, directive: Directive) -> None:
+        """Begin a new directive; anything else in hand is superseded."""
+        target = TASK_KINDS.get(directive.kind)
+        if target is None:
+            self._fail(directive, f"a robot tractor cannot do {directive.kind!r}")
+            return
+        try:
+            task = self._build_task(directive, target)
+        except (KeyError, ValueError, TypeError) as exc:
+            self._fail(directive, f"bad params for {directive.kind}: {exc}")
+            return
+        if self.visit is not None and self.visit.phase in ("plugged", "asking_plug", "queued"):
+            # Plugged in: unplug first, then carry on with the new task.
+            self.visit.parked = task
+            self.visit.task = None
+            self._ask_unplug("a new task arrived")
+            return
+        self._drop_task()
+        if target == GOING_TO_CHARGING_STATION:
+            self._start_visit(task, parked=None)
+            return
+        self.task = task
+        self.go(target, f"task {directive.task_id} rev {directive.revision}")
+        self._report(task, "running", force=True)
+
+    def _build_task(self, directive: Directive, target: str) -> RobotTask:
+        params = directive.params
+        task = RobotTask(directive, target)
+        if target == FOLLOWING_LEADER:
+            address = endpoint_address(params.get("leader_m2m"))
+            if address is None:
+                raise ValueError("the leader has no m2m endpoint yet")
+            task.leader = LeaderLink(self.m2m, address, self.config.leader_timeout_s)
+            self.follower = make_follower(params.get("controller") or "default", self.limits)
+            return task
+        if target == GOING_TO_CHARGING_STATION:
+            station = StationInfo.from_params(params)
+            if station is None:
+                raise ValueError("station_lat and station_lon are needed")
+            self.station = station
+        task.path_xy = route_xy(self.frame, params.get("waypoints") or [])
+        speeds = params.get("speeds")
+        task.speeds = list(speeds) if speeds else None
+        if not task.path_xy and target != GOING_TO_CHARGING_STATION:
+            raise ValueError("no waypoints")
+        return task
+
+    def _pursuit(
+        self, path_xy: list[XY], speeds: list[float | None] | None = None
+    ) -> tuple[PurePursuit, list[XY]]:
+        """Pure pursuit along the path from where the robot stands now."""
+        start = [(self.pose.x, self.pose.y)] if self.pose is not None else []
+        full_speeds = [None, *speeds] if speeds is not None and start else speeds
+        tracked = start + path_xy
+        pursuit = PurePursuit(tracked, max_speed_mps=self.config.max_speed_mps, speeds=full_speeds)
+        return pursuit, tracked
+
+    def _drop_task(self) -> None:
+        self.task = None
+        if self.visit is not None:
+            self.hw.battery.set_plugged(False)
+        self.visit = None
+        self.reason = ""
+
+    def _report(self, task: RobotTask, status: str, message: str = "", force: bool = False) -> None:
+        now = self._now()
+        if not force and status == "running" and now - self._last_status_at < STATUS_EVERY_S:
+            return
+        self._last_status_at = now
+        progress = 1.0 if status == "succeeded" else task.progress()
+        d = task.directive
+        self.status.report_task_status(d.task_id, d.revision, status, progress, message)
+
+    def _fail(self, directive: Directive, message: str) -> None:
+        log.warning("%s: task %s failed: %s", self.name, directive.task_id, message)
+        self.status.report_task_status(
+            directive.task_id, directive.revision, "failed", 0.0, message
+        )
+
+    # --- the control tick -------------------------------------------------------------
+
+    def tick(self, dt_s: float, link_age_s: float) -> None:
+        self.fix = self.hw.pose.fix()
+        self.pose = self._pose_from(self.fix)
+        if self.state == STOPPED:
+            self._halt()
+            return
+        self._check_lease_and_fix(link_age_s)
+        self._check_battery()
+        u, r = self._step_state(dt_s)
+        u, r = self._guard_fence(u, r)
+        self.u_cmd, self.r_cmd = u, r
+        self.hw.drive.command(u, r)
+
+    def _pose_from(self, fix: Fix) -> Pose | None:
+        if not fix.usable_for_control:
+            return None
+        assert fix.lat is not None and fix.lon is not None and fix.heading_deg is not None
+        x, y = self.frame.to_xy(fix.lat, fix.lon)
+        return Pose(x, y, compass_to_theta(fix.heading_deg))
+
+    def _check_lease_and_fix(self, link_age_s: float) -> None:
+        lost = link_age_s > self.config.lease_s
+        no_fix = self.pose is None
+        if self.state in MOTION and (lost or no_fix):
+            self.held_state = self.state
+            self.reason = "link_lost" if lost else "no_rtk_fix"
+            self.go(HOLDING, f"{self.reason}: link {link_age_s:.1f} s, fix {self.fix.quality}")
+        elif (
+            self.state == HOLDING
+            and self.reason in ("link_lost", "no_rtk_fix")
+            and not lost
+            and not no_fix
+        ):
+            self.reason = ""
+            self.go(self.held_state, "link and fix are back")
+
+    def _check_battery(self) -> None:
+        level = self.hw.battery.level_pct()
+        if level >= self.config.battery_low_pct or self.station is None:
+            return
+        if self.state not in (IDLE, FOLLOWING_WAYPOINTS, GOING_TO_FIELD, FOLLOWING_LEADER):
+            return
+        parked = self.task
+        if parked is not None and parked.pursuit is not None:
+            # Remember how far we got, so the resumed task starts where this one stopped.
+            parked.done_before = parked.progress()
+            parked.path_xy = self._not_yet_driven(parked)
+            parked.speeds = None
+            parked.pursuit = None
+        self.task = None
+        log.info(
+            "%s: battery %.2f %% below %.0f %%: going to charge",
+            self.name,
+            level,
+            self.config.battery_low_pct,
+        )
+        self._start_visit(None, parked)
+
+    @staticmethod
+    def _not_yet_driven(task: RobotTask) -> list[XY]:
+        assert task.pursuit is not None
+        rest = remaining_path(task.tracked_xy, task.pursuit.progress)
+        return rest[1:] or rest
+
+    def _step_state(self, dt_s: float) -> tuple[float, float]:
+        self.waiting_for_leader = False
+        if self.state in (FOLLOWING_WAYPOINTS, GOING_TO_FIELD):
+            return self._follow_route()
+        if self.state == FOLLOWING_LEADER:
+            return self._follow_leader(dt_s)
+        if self.state == GOING_TO_CHARGING_STATION:
+            return self._drive_to_station()
+        if self.state == CHARGING:
+            self._charge()
+        return 0.0, 0.0
+
+    def _follow_route(self) -> tuple[float, float]:
+        task = self.task
+        if task is None or self.pose is None:
+            return 0.0, 0.0
+        if task.pursuit is None:
+            task.pursuit, task.tracked_xy = self._pursuit(task.path_xy, task.speeds)
+        u, r = task.pursuit.command(self.pose)
+        if task.pursuit.done:
+            self._report(task, "succeeded", force=True)
+            self.task = None
+            self.go(IDLE, f"task {task.directive.task_id} done")
+            return 0.0, 0.0
+        self._report(task, "running")
+        return min(u, self.config.max_speed_mps), r
+
+    def _follow_leader(self, dt_s: float) -> tuple[float, float]:
+        task = self.task
+        if task is None or task.leader is None or self.pose is None:
+            return 0.0, 0.0
+        now = self._now()
+        task.leader.tick(now)
+        leader = task.leader.fresh(now)
+        self._report(task, "running")
+        if leader is None:
+            # The paper's rule: no fresh leader pose, no motion; resume by itself.
+            self.waiting_for_leader = True
+            self.follower.reset()
+            return 0.0, 0.0
+        lx, ly = self.frame.to_xy(leader.lat, leader.lon)
+        state = LeaderState(
+            lx, ly, compass_to_theta(leader.heading_deg), leader.speed_mps, leader.yaw_rate_rps
+        )
+        mode = field_mode(str(task.directive.params.get("mode") or "back"), leader.in_field)
+        lambda_m = float(task.directive.params.get("lambda_m") or 5.0)
+        u, r = self.follower.command(self.pose, state, mode, lambda_m, dt_s)
+        return min(u, self.config.max_speed_mps), r
+
+    # --- charging ---------------------------------------------------------------------
+
+    def _start_visit(self, task: RobotTask | None, parked: RobotTask | None) -> None:
+        if self.station is None:
+            if task is not None:
+                self._fail(task.directive, "no charging station known")
+            return
+        visit = ChargingVisit(self.station, task=task, parked=parked)
+        path = list(task.path_xy) if task is not None else []
+        if not path:
+            # By the field exit: where the parked route entered the field, then the station.
+            exit_xy = parked.path_xy[:1] if parked is not None and parked.path_xy else []
+            path = exit_xy
+        station_xy = self.frame.to_xy(self.station.lat, self.station.lon)
+        if not path or math.dist(path[-1], station_xy) > 1.0:
+            path.append(station_xy)
+        visit.client = (
+            ChargingClient(self.m2m, self.station.address) if self.station.address else None
+        )
+        visit.pursuit, _ = self._pursuit(path)
+        self.visit = visit
+        self.go(GOING_TO_CHARGING_STATION, "charging needed")
+        if task is not None:
+            self._report(task, "running", force=True)
+
+    def _drive_to_station(self) -> tuple[float, float]:
+        visit = self.visit
+        if visit is None or self.pose is None:
+            return 0.0, 0.0
+        assert visit.pursuit is not None
+        u, r = visit.pursuit.command(self.pose)
+        if visit.task is not None:
+            visit.task.pursuit = visit.pursuit
+            self._report(visit.task, "running")
+        if not visit.pursuit.done:
+            return min(u, self.config.max_speed_mps), r
+        self.go(CHARGING, f"arrived at {visit.station.name}")
+        self._ask_plug()
+        return 0.0, 0.0
+
+    def _ask_plug(self) -> None:
+        visit = self.visit
+        assert visit is not None
+        if visit.client is None:
+            self._charging_error("the charging station has no m2m endpoint")
+            return
+        visit.phase = "asking_plug"
+        fix = self.fix
+        visit.client.request("plug_request", self._now(), lat=fix.lat, lon=fix.lon)
+
+    def _ask_unplug(self, why: str) -> None:
+        visit = self.visit
+        assert visit is not None
+        log.info("%s: asking to be unplugged (%s)", self.name, why)
+        self.hw.battery.set_plugged(False)  # the charger stops as soon as we ask
+        visit.phase = "asking_unplug"
+        if visit.client is not None:
+            visit.client.request("unplug_request", self._now())
+
+    def _charge(self) -> None:
+        visit = self.visit
+        if visit is None:
+            return
+        if visit.client is not None and visit.client.tick(self._now()) == "timeout":
+            self._charging_error(f"{visit.station.name} did not answer the {visit.phase}")
+            return
+        level = self.hw.battery.level_pct()
+        if visit.phase == "plugged" and level >= self.config.battery_target_pct:
+            self._ask_unplug(f"battery at {level:.1f} %")
+
+    def on_message(self, message: Message) -> None:
+        now = self._now()
+        if self.task is not None and self.task.leader is not None:
+            if self.task.leader.handle(message, now):
+                return
+        visit = self.visit
+        if visit is None or visit.client is None:
+            if message.type == "plugged" and self.state == IDLE:
+                log.info("%s: plugged by the farmer's command", self.name)
+            return
+        answer = visit.client.handle(message, now)
+        if answer is not None:
+            self._on_station_answer(answer, message)
+
+    def _on_station_answer(self, answer: str, message: Message) -> None:
+        visit = self.visit
+        assert visit is not None
+        if answer == "busy":
+            visit.phase = "queued" if visit.phase == "asking_plug" else visit.phase
+        elif answer == "plugged" and visit.phase in ("asking_plug", "queued"):
+            visit.phase = "plugged"
+            self.hw.battery.set_plugged(True)
+            log.info("%s: plugged at %.1f %%", self.name, self.hw.battery.level_pct())
+        elif answer == "unplugged":
+            self.hw.battery.set_plugged(False)
+            self._finish_visit()
+        elif answer == "error":
+            self._charging_error(str(message.body.get("message", "charging station error")))
+
+    def _finish_visit(self) -> None:
+        visit = self.visit
+        assert visit is not None
+        self.visit = None
+        if visit.task is not None:
+            self._report(visit.task, "succeeded", force=True)
+        parked = visit.parked
+        if parked is None:
+            self.go(IDLE, "charged")
+            return
+        if parked.state in (FOLLOWING_WAYPOINTS, GOING_TO_FIELD):
+            # Back by the field exit (where the route began), then the rest of the route.
+            parked.pursuit, parked.tracked_xy = self._pursuit(parked.path_xy)
+        self.task = parked
+        self.go(parked.state, f"charged; resuming task {parked.directive.task_id}")
+
+    def _charging_error(self, message: str) -> None:
+        visit = self.visit
+        self.reason = "charging_failed"
+        if visit is not None and visit.task is not None:
+            self._fail(visit.task.directive, message)
+        self.hw.battery.set_plugged(False)
+        self.visit = None
+        self.go(ERROR, message)
+
+    # --- safety -----------------------------------------------------------------------
+
+    def _guard_fence(self, u: float, r: float) -> tuple[float, float]:
+        if self.pose is None or u <= 0.0 or self.fence.polygon is None:
+            return u, r
+        # Brake for the speed the robot has now, or will have within half a second.
+        actual = abs(self.fix.speed_mps or 0.0)
+        speed = max(actual, min(u, actual + self.limits.max_accel_mps2 * 0.5))
+        p = self.pose
+        if self.fence.stays_inside(
+            p.x, p.y, p.theta, speed, self.limits.max_accel_mps2, self.limits.lag_s
+        ):
+            return u, r
+        self._halt_at_fence()
+        return 0.0, 0.0
+
+    def _halt_at_fence(self) -> None:
+        message = "halted at the farm boundary: the robot would have left the farm"
+        task = self.task or (self.visit.task if self.visit else None)
+        if task is not None:
+            self._report(task, "failed", message, force=True)
+        self.task = None
+        self.visit = None
+        self.reason = "farm_boundary"
+        self.go(HOLDING, message)
+
+    def _halt(self) -> None:
+        self.u_cmd = self.r_cmd = 0.0
+        self.hw.drive.command(0.0, 0.0)
+
+    # --- what the link reports --------------------------------------------------------
+
+    @property
+    def moving(self) -> bool:
+        return self.state in MOTION or abs(self.fix.speed_mps or 0.0) > 0.05
+
+    def sample(self) -> dict[str, Any]:
+        extras: dict[str, Any] = {"fix": self.fix.quality}
+        if self.reason:
+            extras["reason"] = self.reason
+        task = self.task or (self.visit.task if self.visit else None)
+        if task is not None:
+            extras["task_id"] = task.directive.task_id
+            extras["progress"] = round(task.progress(), 4)
+            if task.pursuit is not None:
+                extras["cross_track_m"] = round(task.pursuit.cross_track_error_m, 3)
+        if self.state == FOLLOWING_LEADER:
+            extras["waiting_for_leader"] = self.waiting_for_leader
+            extras["slot_error_m"] = round(float(self.follower.slot_error_m), 3)
+        if self.visit is not None:
+            extras["charge_phase"] = self.visit.phase
+        extras["u_cmd"] = round(self.u_cmd, 3)
+        return {
+            **fix_fields(self.fix),
+            "battery": round(self.hw.battery.level_pct(), 2),
+            "state": self.state,
+            "extras": extras,
+        }
+
+
+def _server_time(answer: dict[str, Any]) -> float:
+    text = answer.get("server_time")
+    return parse_iso_utc(str(text)) if text else time.time()

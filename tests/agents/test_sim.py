@@ -1,0 +1,84 @@
+"""The simulated vehicle: kinematics limits, RTK-like noise, battery, camera."""
+
+import io
+import math
+import statistics
+
+import pytest
+from PIL import Image
+
+from agents.geo import UtmFrame
+from agents.hardware.sim import BatteryModel, SimVehicle
+
+FARM = (60.8707, 10.6108)
+
+
+def drive(vehicle: SimVehicle, u: float, r: float, seconds: float, dt: float = 0.05) -> None:
+    vehicle.drive.command(u, r)
+    for _ in range(round(seconds / dt)):
+        vehicle.step(dt)
+
+
+def test_the_robot_never_exceeds_its_speed_limit_and_accelerates_gradually():
+    vehicle = SimVehicle("Alsvinn", *FARM, heading_deg=90.0)
+    drive(vehicle, 5.0, 0.0, 1.0)
+    assert 0.3 < vehicle.speed_mps <= 0.8 + 1e-9  # at most 0.8 m/s² for 1 s
+    drive(vehicle, 5.0, 0.0, 10.0)
+    assert vehicle.speed_mps == pytest.approx(1.8, abs=1e-6)
+
+
+def test_heading_east_means_the_robot_moves_east():
+    vehicle = SimVehicle("Alsvinn", *FARM, heading_deg=90.0, gnss_sigma_m=0.0)
+    start = vehicle.true_pose
+    drive(vehicle, 1.0, 0.0, 10.0)
+    end = vehicle.true_pose
+    assert end.x - start.x > 5.0 and abs(end.y - start.y) < 1e-6
+    fix = vehicle.pose.fix()
+    assert fix.heading_deg == pytest.approx(90.0) and fix.lon > FARM[1]
+
+
+def test_gnss_noise_is_like_rtk_about_two_centimetres():
+    vehicle = SimVehicle("Alsvinn", *FARM, heading_deg=0.0, seed=7)
+    frame = UtmFrame.around(*FARM)
+    truth = vehicle.true_pose
+    errors = []
+    for _ in range(400):
+        fix = vehicle.pose.fix()
+        x, y = frame.to_xy(fix.lat, fix.lon)
+        errors.append(x - truth.x)
+    assert 0.01 < statistics.pstdev(errors) < 0.03
+    assert vehicle.pose.fix().usable_for_control
+
+
+def test_the_battery_drains_with_distance_and_time_and_charges_while_plugged():
+    battery = BatteryModel(
+        level=50.0, drain_pct_per_m=0.1, drain_pct_per_s=0.01, charge_pct_per_s=1.0
+    )
+    battery.step(distance_m=10.0, dt_s=10.0)
+    assert battery.level_pct() == pytest.approx(50.0 - 1.0 - 0.1)
+    battery.set_plugged(True)
+    battery.step(distance_m=0.0, dt_s=100.0)
+    assert battery.level_pct() == 100.0 and battery.plugged
+
+
+def test_driving_drains_more_than_standing():
+    moving = SimVehicle("A", *FARM, heading_deg=0.0, battery=BatteryModel(level=80.0))
+    standing = SimVehicle("B", *FARM, heading_deg=0.0, battery=BatteryModel(level=80.0))
+    drive(moving, 1.8, 0.0, 60.0)
+    drive(standing, 0.0, 0.0, 60.0)
+    assert moving.battery.level_pct() < standing.battery.level_pct() < 80.0
+    assert moving.odometer_m > 90.0
+
+
+def test_the_turn_rate_is_limited():
+    vehicle = SimVehicle("Alsvinn", *FARM, heading_deg=0.0)
+    drive(vehicle, 1.0, 3.0, 5.0)
+    assert abs(vehicle.drive.yaw_rate_rps) == pytest.approx(0.6)
+    assert math.isfinite(vehicle.true_pose.theta)
+
+
+def test_the_camera_renders_a_jpeg_frame():
+    vehicle = SimVehicle("Arvaker", *FARM, heading_deg=0.0)
+    jpeg = vehicle.camera.frame_jpeg("2026-12-13 11:30:00Z")
+    image = Image.open(io.BytesIO(jpeg))
+    assert image.format == "JPEG" and image.size == (320, 240)
