@@ -1,6 +1,6 @@
 """Farmer API: farms, fields and places, scoped to the caller's farms."""
 
-from django.db import IntegrityError
+from django.db import IntegrityError, transaction
 from rest_framework import serializers, viewsets
 from rest_framework.permissions import IsAuthenticated
 
@@ -49,7 +49,8 @@ class FarmScopedViewSet(viewsets.ModelViewSet):
 
     def _save(self, serializer):
         try:
-            serializer.save()
+            with transaction.atomic():  # a savepoint, so the duplicate leaves nothing behind
+                serializer.save()
         except IntegrityError:
             raise serializers.ValidationError(
                 {"name": "this farm already has one with that name"}) from None

@@ -31,6 +31,7 @@ class FieldSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = Field
+        validators: list = []  # a duplicate name is answered from the database's constraint
         fields = ["id", "farm", "name", "boundary", "area_ha", "headland_m",
                   "entry_lat", "entry_lon", "exit_lat", "exit_lon"]
         read_only_fields = ["area_ha"]
@@ -64,6 +65,7 @@ class PlaceSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = Place
+        validators: list = []  # a duplicate name is answered from the database's constraint
         fields = ["id", "farm", "name", "kind", "lat", "lon", "radius_m"]
 
     def validate(self, attrs):

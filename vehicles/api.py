@@ -1,6 +1,6 @@
 """Farmer API: vehicles (live state, keys, track, camera) and events."""
 
-from django.db import IntegrityError
+from django.db import IntegrityError, transaction
 from django.http import HttpResponse
 from django.utils.dateparse import parse_datetime
 from drf_spectacular.types import OpenApiTypes
@@ -65,7 +65,8 @@ class VehicleViewSet(viewsets.ModelViewSet):
 
     def _save(self, serializer):
         try:
-            serializer.save()
+            with transaction.atomic():  # a savepoint, so the duplicate leaves nothing behind
+                serializer.save()
         except IntegrityError:
             raise ValidationError({"name": "this farm already has a vehicle of that name"}) \
                 from None

@@ -14,6 +14,7 @@ class VehicleSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = Vehicle
+        validators: list = []  # a duplicate name is answered from the database's constraint
         fields = ["id", "farm", "name", "kind", "model", "max_speed_mps", "lat", "lon",
                   "heading", "speed", "battery", "state", "extras", "online", "stop",
                   "last_seen", "commands"]
