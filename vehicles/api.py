@@ -1,6 +1,5 @@
 """Farmer API: vehicles (live state, keys, track, camera) and events."""
 
-from django.db import IntegrityError, transaction
 from django.http import HttpResponse
 from django.utils.dateparse import parse_datetime
 from drf_spectacular.types import OpenApiTypes
@@ -8,12 +7,12 @@ from drf_spectacular.utils import OpenApiParameter, extend_schema
 from rest_framework import mixins, status, viewsets
 from rest_framework.decorators import action
 from rest_framework.exceptions import NotFound, ValidationError
-from rest_framework.permissions import IsAuthenticated
 from rest_framework.response import Response
 
+from fleet.api_base import FarmScopedViewSet
 from fleet.live import send_to_farm
 from fleet.models import CAN_COMMAND, CAN_MANAGE
-from fleet.permissions import FarmRole, farms_of, require_manage, require_role
+from fleet.permissions import farms_of, require_manage, require_role
 from vehicles import tracks
 from vehicles.models import CameraFrame, Event, Vehicle, VehicleKey
 from vehicles.serializers import (
@@ -35,41 +34,15 @@ def _time_param(request, name: str):
     return moment
 
 
-class VehicleViewSet(viewsets.ModelViewSet):
+class VehicleViewSet(FarmScopedViewSet):
     serializer_class = VehicleSerializer
-    permission_classes = [IsAuthenticated, FarmRole]
+    model = Vehicle
+    create_roles = CAN_MANAGE
     write_roles = CAN_MANAGE
+    duplicate_message = "this farm already has a vehicle of that name"
 
     def get_queryset(self):
-        vehicles = Vehicle.objects.filter(farm__in=farms_of(self.request.user)).select_related(
-            "farm")
-        farm = self.request.query_params.get("farm")
-        return vehicles.filter(farm__slug=farm) if farm else vehicles
-
-    @staticmethod
-    def farm_id_of(obj) -> int:
-        return obj.farm_id
-
-    def perform_create(self, serializer):
-        farm = serializer.validated_data["farm"]
-        if not farms_of(self.request.user).filter(pk=farm.pk).exists():
-            raise ValidationError({"farm": "no such farm"})
-        require_manage(self.request.user, farm.pk)
-        self._save(serializer)
-
-    def perform_update(self, serializer):
-        farm = serializer.validated_data.get("farm")
-        if farm is not None and farm != serializer.instance.farm:
-            raise ValidationError({"farm": "a vehicle cannot be moved to another farm"})
-        self._save(serializer)
-
-    def _save(self, serializer):
-        try:
-            with transaction.atomic():  # a savepoint, so the duplicate leaves nothing behind
-                serializer.save()
-        except IntegrityError:
-            raise ValidationError({"name": "this farm already has a vehicle of that name"}) \
-                from None
+        return super().get_queryset().select_related("farm")
 
     @extend_schema(request=None, responses={200: VehicleKeySerializer(many=True),
                                             201: NewKeySerializer})

@@ -1,0 +1,47 @@
+"""The farmer API's base for records that belong to one farm."""
+
+from django.db import IntegrityError, transaction
+from rest_framework import serializers, viewsets
+from rest_framework.permissions import IsAuthenticated
+
+from fleet.models import CAN_COMMAND
+from fleet.permissions import FarmRole, farms_of, require_role
+
+
+class FarmScopedViewSet(viewsets.ModelViewSet):
+    """List, read, create, change and delete things that belong to one of the caller's farms."""
+
+    permission_classes = [IsAuthenticated, FarmRole]
+    create_roles = CAN_COMMAND
+    write_roles = CAN_COMMAND
+    model = None
+    duplicate_message = "this farm already has one with that name"
+
+    def get_queryset(self):
+        objects = self.model.objects.filter(farm__in=farms_of(self.request.user))
+        farm = self.request.query_params.get("farm")
+        return objects.filter(farm__slug=farm) if farm else objects
+
+    @staticmethod
+    def farm_id_of(obj) -> int:
+        return obj.farm_id
+
+    def perform_create(self, serializer):
+        farm = serializer.validated_data["farm"]
+        if not farms_of(self.request.user).filter(pk=farm.pk).exists():
+            raise serializers.ValidationError({"farm": "no such farm"})
+        require_role(self.request.user, farm.pk, self.create_roles, "add this")
+        self._save(serializer)
+
+    def perform_update(self, serializer):
+        if "farm" in serializer.validated_data and \
+                serializer.validated_data["farm"] != serializer.instance.farm:
+            raise serializers.ValidationError({"farm": "cannot be moved to another farm"})
+        self._save(serializer)
+
+    def _save(self, serializer):
+        try:
+            with transaction.atomic():  # a savepoint, so the duplicate leaves nothing behind
+                serializer.save()
+        except IntegrityError:
+            raise serializers.ValidationError({"name": self.duplicate_message}) from None
