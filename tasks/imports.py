@@ -1,0 +1,180 @@
+"""Uploaded files become Routes and Fields; fields get coverage routes.
+
+One workflow for the command line, the REST upload and the upload page, so
+all three accept and refuse the same files with the same words. Everything
+is checked before anything is written, and the write is one transaction:
+a refused file leaves nothing behind.
+"""
+
+import json
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import PurePath
+
+from django.conf import settings
+from django.core.exceptions import ValidationError
+from django.db import IntegrityError, transaction
+from shapely.geometry import mapping
+
+from fleet.models import Farm, Field
+from fleet.shapes import polygon_from_geojson
+from tasks.coverage import CoveragePlan, plan_coverage
+from tasks.formats import FileProblem, Limits, ParsedField, ParsedRoute, read_field, read_route
+from tasks.formats.validate import check_inside
+from tasks.models import Purpose, Route
+
+
+def limits() -> Limits:
+    return Limits(
+        max_bytes=settings.UPLOAD_MAX_BYTES,
+        max_points=settings.UPLOAD_MAX_POINTS,
+        max_jump_m=getattr(settings, "UPLOAD_MAX_JUMP_M", 500.0),
+    )
+
+
+def check_upload_size(size: int) -> None:
+    """Refuse an oversized upload before reading it into memory."""
+    limit = settings.UPLOAD_MAX_BYTES
+    if size > limit:
+        raise FileProblem(f"the file is {size / 1e6:.1f} MB; the limit is {limit / 1e6:.1f} MB")
+
+
+def parse_route(*, farm: Farm, data: bytes, filename: str) -> ParsedRoute:
+    """The file's route, checked against the farm's fence when the farm has one."""
+    parsed = read_route(data, filename, limits())
+    if farm.boundary:
+        check_inside(parsed.points, parsed.places, polygon_from_geojson(farm.boundary))
+    return parsed
+
+
+def import_route(
+    *,
+    farm: Farm,
+    data: bytes,
+    filename: str,
+    name: str | None = None,
+    purpose: str = Purpose.WORK,
+    field: Field | None = None,
+    by=None,
+) -> tuple[Route, ParsedRoute]:
+    if purpose not in Purpose.values:
+        raise FileProblem(f"purpose must be one of {', '.join(Purpose.values)}", "purpose")
+    if field is not None and field.farm_id != farm.id:
+        raise FileProblem("no such field on this farm", "field")
+    parsed = parse_route(farm=farm, data=data, filename=filename)
+    name = _free_name(Route, farm, name or parsed.name or _stem(filename), name is not None)
+    with _name_guard(name), transaction.atomic():
+        route = Route.objects.create(
+            farm=farm,
+            name=name,
+            purpose=purpose,
+            field=field,
+            points=[[lat, lon] for lat, lon in parsed.points],
+            speeds=parsed.speeds,
+            length_m=parsed.length_m,
+            source_name=PurePath(filename).name[:255],
+            source_format=parsed.format,
+            created_by=by,
+        )
+    return route, parsed
+
+
+def parse_field(*, data: bytes, filename: str) -> ParsedField:
+    return read_field(data, filename, limits())
+
+
+def import_field(
+    *,
+    farm: Farm,
+    data: bytes,
+    filename: str,
+    name: str | None = None,
+    headland_m: float | None = None,
+) -> tuple[Field, ParsedField]:
+    parsed = parse_field(data=data, filename=filename)
+    name = _free_name(Field, farm, name or parsed.name or _stem(filename), name is not None)
+    field = Field(farm=farm, name=name, boundary=boundary_geojson(parsed))
+    if headland_m is not None:
+        field.headland_m = headland_m
+    try:
+        field.clean()  # the area, measured in the farm's own UTM frame
+    except ValidationError as problem:
+        raise FileProblem("; ".join(problem.messages)) from None
+    with _name_guard(name), transaction.atomic():
+        field.save()
+    return field, parsed
+
+
+def boundary_geojson(parsed: ParsedField) -> dict:
+    # Through JSON so tuples become the lists a JSONField gives back.
+    return json.loads(json.dumps(mapping(parsed.boundary)))
+
+
+@dataclass
+class CoverageRequest:
+    working_width_m: float
+    min_turn_radius_m: float = 0.0
+    headland_m: float | None = None
+    angle_deg: float | None = None
+    followers: int = 0
+    name: str | None = None
+
+
+def plan_field_coverage(
+    *, field: Field, request: CoverageRequest, save: bool = True, by=None, on_progress=None
+) -> tuple[Route | None, CoveragePlan]:
+    """A boustrophedon Route for Follow waypoints over the field's inner area."""
+    headland = field.headland_m if request.headland_m is None else request.headland_m
+    plan = plan_coverage(
+        polygon_from_geojson(field.boundary),
+        request.working_width_m,
+        headland,
+        request.min_turn_radius_m,
+        angle_deg=request.angle_deg,
+        followers=request.followers,
+        on_progress=on_progress,
+    )
+    if not save:
+        return None, plan
+    wanted = request.name or f"{field.name}: {plan.formation_width_m:g} m at {plan.angle_deg:g}°"
+    with transaction.atomic():
+        route = Route.objects.create(
+            farm_id=field.farm_id,
+            name=_free_name(Route, field.farm, wanted, request.name is not None),
+            purpose=Purpose.WORK,
+            field=field,
+            points=[[lat, lon] for lat, lon in plan.points],
+            length_m=plan.length_m,
+            source_name=f"coverage of {field.name}"[:255],
+            source_format="coverage",
+            created_by=by,
+        )
+    return route, plan
+
+
+@contextmanager
+def _name_guard(name: str):
+    # Two uploads of one name at once: the database's constraint decides, not a 500.
+    try:
+        yield
+    except IntegrityError:
+        raise FileProblem(f"the farm already has one called '{name}'", "name") from None
+
+
+def _stem(filename: str) -> str:
+    return PurePath(filename).stem[:100] or "Upload"
+
+
+def _free_name(model, farm: Farm, wanted: str, insist: bool) -> str:
+    """The wanted name, or (when the file chose it) the first free "name (2)"."""
+    wanted = wanted.strip()[:100] or "Upload"
+    taken = set(model.objects.filter(farm=farm).values_list("name", flat=True))
+    if wanted not in taken:
+        return wanted
+    if insist:
+        kind = model._meta.verbose_name
+        raise FileProblem(f"the farm already has a {kind} called '{wanted}'", "name")
+    number = 2
+    while f"{wanted[:94]} ({number})" in taken:
+        number += 1
+    return f"{wanted[:94]} ({number})"
