@@ -1,0 +1,209 @@
+"""Command line: run one agent, or the whole simulated fleet of a farm.
+
+python -m agents run --server URL --key KEY --kind robot|tractor|charger
+    [--name NAME] [--lat LAT --lon LON --heading DEG] [--speedup N]
+    [--buffer PATH] [--m2m-port P] [--battery PCT] [--gnss URL]
+    [--station-lat LAT --station-lon LON --station-m2m HOST:PORT]
+python -m agents fleet --server URL --keys-file PATH [--speedup N]
+    [--kinds NAME=KIND,...] [--buffer-dir DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+import threading
+from collections.abc import Sequence
+from dataclasses import dataclass
+from types import FrameType
+from typing import Any
+
+from agents import demo_farm
+from agents.behaviours.base import Behaviour
+from agents.behaviours.charger import ChargerBehaviour
+from agents.behaviours.common import StationInfo
+from agents.behaviours.robot import RobotBehaviour
+from agents.behaviours.runner import AgentRunner
+from agents.behaviours.tractor import TractorBehaviour
+from agents.clock import VirtualClock
+from agents.control.kinematics import Limits
+from agents.geo import UtmFrame
+from agents.hardware.nmea import NmeaGnss
+from agents.hardware.sim import BatteryModel, SimCamera, SimVehicle
+from agents.link import Link, SampleBuffer
+from agents.m2m import M2MSocket, parse_address
+
+log = logging.getLogger("agents")
+
+KINDS = ("robot", "tractor", "charger")
+CAMERA_EVERY_S = 5.0
+# A tractor is not a robot: faster on the road, steered by a person.
+TRACTOR_LIMITS = Limits(max_speed_mps=4.0, max_accel_mps2=0.8, max_yaw_rate_rps=0.8, lag_s=0.3)
+
+
+def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--server", required=True, help="the fleet server's base URL")
+    parser.add_argument("--key", required=True, help="this vehicle's agent key")
+    parser.add_argument("--kind", required=True, choices=KINDS)
+    parser.add_argument("--name", help="the vehicle's name (m2m 'from'); default: the kind")
+    parser.add_argument("--lat", type=float, default=demo_farm.YARD_LAT)
+    parser.add_argument("--lon", type=float, default=demo_farm.YARD_LON)
+    parser.add_argument("--heading", type=float, default=90.0, help="compass degrees")
+    parser.add_argument("--speedup", type=float, default=1.0, help="virtual time factor")
+    parser.add_argument(
+        "--buffer", default=":memory:", help="SQLite file for samples waiting for the server"
+    )
+    parser.add_argument("--buffer-capacity", type=int, default=200_000)
+    parser.add_argument("--m2m-host", default="127.0.0.1")
+    parser.add_argument("--m2m-port", type=int, default=0, help="UDP port (0: any free one)")
+    parser.add_argument("--battery", type=float, default=100.0, help="start level, percent")
+    parser.add_argument("--charge-rate", type=float, default=0.5, help="percent per second")
+    parser.add_argument("--gnss", help="real NMEA input: tcp://H:P, udp://H:P, serial:///dev/X")
+    parser.add_argument("--station-name", default="ACS")
+    parser.add_argument("--station-lat", type=float)
+    parser.add_argument("--station-lon", type=float)
+    parser.add_argument("--station-m2m", help="HOST:PORT of the charging station")
+    parser.add_argument("--stats-file", help="write counters here as JSON (for tests)")
+    parser.add_argument("--log-level", default="INFO")
+
+
+@dataclass
+class Agent:
+    runner: AgentRunner
+    link: Link
+    m2m: M2MSocket
+    gnss: NmeaGnss | None = None
+
+    def run(self, stop: threading.Event) -> None:
+        self.link.start()
+        try:
+            self.runner.run(stop)
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        self.link.close(flush_timeout_s=2.0)  # a last try to deliver what is buffered
+        self.runner.write_stats()
+        self.m2m.close()
+        if self.gnss is not None:
+            self.gnss.close()
+
+
+def build_agent(args: argparse.Namespace) -> Agent:
+    name = args.name or args.kind
+    clock = VirtualClock(args.speedup)
+    m2m = M2MSocket(name, args.m2m_host, args.m2m_port)
+    buffer = SampleBuffer(args.buffer, capacity=args.buffer_capacity)
+    link = Link(
+        args.server, args.key, clock, buffer=buffer, m2m_endpoint=m2m.endpoint, idle_interval_s=1.0
+    )
+    hardware, gnss = _hardware(args, name)
+    behaviour = _behaviour(args, name, hardware, m2m, link, clock)
+    tick_s = 0.05 if args.speedup <= 5 else 0.1  # fewer, larger steps when racing
+    camera_every_s = CAMERA_EVERY_S * max(1.0, args.speedup / 2) if args.kind == "tractor" else None
+    runner = AgentRunner(
+        behaviour,
+        link,
+        m2m,
+        clock,
+        hardware=hardware,
+        tick_s=tick_s,
+        camera_every_s=camera_every_s,
+        stats_path=args.stats_file,
+    )
+    log.info(
+        "%s (%s) boot %s, m2m %s:%d, server %s, speedup %g",
+        name,
+        args.kind,
+        link.boot_id,
+        *m2m.address,
+        args.server,
+        args.speedup,
+    )
+    return Agent(runner, link, m2m, gnss)
+
+
+class GnssOnly:
+    """A vehicle whose only sensor here is a real GNSS receiver (and a placeholder camera)."""
+
+    def __init__(self, gnss: NmeaGnss, name: str) -> None:
+        self.pose = gnss
+        self.drive = None
+        self.battery = None
+        self.camera = SimCamera(name)
+
+
+def _hardware(args: argparse.Namespace, name: str) -> tuple[Any, NmeaGnss | None]:
+    if args.gnss:
+        gnss = NmeaGnss(args.gnss).start()
+        return GnssOnly(gnss, name), gnss
+    limits = TRACTOR_LIMITS if args.kind == "tractor" else Limits()
+    battery = BatteryModel(level=args.battery, charge_pct_per_s=args.charge_rate)
+    return SimVehicle(name, args.lat, args.lon, args.heading, limits=limits, battery=battery), None
+
+
+def _behaviour(
+    args: argparse.Namespace,
+    name: str,
+    hardware: Any,
+    m2m: M2MSocket,
+    link: Link,
+    clock: VirtualClock,
+) -> Behaviour:
+    frame = UtmFrame.around(args.lat, args.lon)
+    if args.kind == "charger":
+        return ChargerBehaviour(name, m2m, link, clock.now, lat=args.lat, lon=args.lon)
+    if args.kind == "tractor":
+        return TractorBehaviour(name, hardware, frame, m2m, clock.now, scripted=not args.gnss)
+    if args.gnss:
+        raise SystemExit("a robot needs a drive: --gnss is for the manned tractor here")
+    station = None
+    if args.station_lat is not None and args.station_lon is not None:
+        address = parse_address(args.station_m2m) if args.station_m2m else None
+        station = StationInfo(args.station_name, args.station_lat, args.station_lon, address)
+    return RobotBehaviour(
+        name, hardware, frame, m2m, link, clock.now, limits=hardware.limits, station=station
+    )
+
+
+def run_agent(args: argparse.Namespace) -> int:
+    agent = build_agent(args)
+    stop = threading.Event()
+    install_stop_handlers(stop)
+    agent.run(stop)
+    log.info("%s stopped: %s", args.name or args.kind, agent.runner.stats())
+    return 0
+
+
+def install_stop_handlers(stop: threading.Event) -> None:
+    """Ctrl-C and SIGTERM end the loop cleanly (the buffer is flushed, then closed)."""
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m agents",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    commands = parser.add_subparsers(dest="command", required=True)
+    add_run_arguments(commands.add_parser("run", help="run one vehicle's agent"))
+    from agents import fleet
+
+    fleet.add_fleet_arguments(commands.add_parser("fleet", help="run the simulated fleet"))
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=getattr(logging, str(args.log_level).upper(), logging.INFO),
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+        stream=sys.stderr,
+    )
+    if args.command == "run":
+        return run_agent(args)
+    return fleet.run_fleet(args)
