@@ -151,6 +151,11 @@ class ScriptedDriver:
         return self.segments[min(self._index, len(self.segments) - 1)]
 
     @property
+    def s_in_segment_m(self) -> float:
+        """Arc length driven since the current segment began."""
+        return self.s_m - self._start_of_segment_m
+
+    @property
     def state(self) -> LeaderState:
         return LeaderState(self.pose.x, self.pose.y, self.pose.theta, self.v, self.omega)
 

@@ -37,7 +37,10 @@ class TurnSettings:
     onset_heading_rad: float = math.radians(8.0)
     end_yaw_rps: float = 0.06
     u_turn_tolerance_rad: float = math.radians(20.0)
-    settle_s: float = 3.0  # steady this long without a U-turn: the turn is over
+    aborted_s: float = 1.5  # steady and back on the row's heading this long: no turn after all
+    # Steady this far on a new heading: a corner, not a U-turn. Longer than the
+    # straight in the middle of a wide headland turn (rows 2R + 16 m apart).
+    corner_m: float = 30.0
     row_heading_tau_s: float = 2.0
 
 
@@ -51,23 +54,26 @@ class TurnDetector:
     def reset(self) -> None:
         self.row_heading_rad: float | None = None
         self.in_turn = False
+        self.deviation_rad = 0.0  # leader heading minus the row's
         self._onset_count = 0
         self._steady_s = 0.0
+        self._steady_m = 0.0
 
     def update(self, leader: LeaderState, dt: float) -> str | None:
         """'turn_started', 'u_turn_done', 'turn_done' or None."""
         st = self.settings
         if self.row_heading_rad is None:
             self.row_heading_rad = leader.theta
-        deviation = wrap_angle(leader.theta - self.row_heading_rad)
+        self.deviation_rad = deviation = wrap_angle(leader.theta - self.row_heading_rad)
         if not self.in_turn:
             return self._watch_row(leader, deviation, dt)
         steady = abs(leader.omega) < st.end_yaw_rps
         self._steady_s = self._steady_s + dt if steady else 0.0
-        reversed_ = abs(wrap_angle(deviation - math.pi)) < st.u_turn_tolerance_rad
-        if steady and reversed_:
+        self._steady_m = self._steady_m + abs(leader.v) * dt if steady else 0.0
+        if steady and abs(wrap_angle(deviation - math.pi)) < st.u_turn_tolerance_rad:
             return self._finish(leader, "u_turn_done")
-        if self._steady_s >= st.settle_s:
+        back_on_row = abs(deviation) < st.onset_heading_rad and self._steady_s >= st.aborted_s
+        if back_on_row or self._steady_m >= st.corner_m:
             return self._finish(leader, "turn_done")
         return None
 
@@ -78,7 +84,7 @@ class TurnDetector:
         # Two samples in a row, so one noisy yaw-rate reading does not start a turn.
         if self._onset_count >= 2 or abs(deviation) > st.onset_heading_rad:
             self.in_turn = True
-            self._steady_s = 0.0
+            self._steady_s = self._steady_m = 0.0
             return "turn_started"
         if abs(leader.omega) < st.end_yaw_rps:
             # Follow the row's heading slowly, so it ignores noise but not a bend.
@@ -91,6 +97,7 @@ class TurnDetector:
         self.in_turn = False
         self._onset_count = 0
         self.row_heading_rad = leader.theta
+        self.deviation_rad = 0.0
         return event
 
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from agents.control.advice import FollowerReport, driver_advice
 from agents.control.drive_script import FieldLayout, ScriptedDriver, field_drive
 from agents.control.follower import Follower, make_follower
 from agents.control.kinematics import DiffDrive, Limits, Pose
@@ -68,6 +69,7 @@ class Trace:
     robot_speed_mps: list[float] = field(default_factory=list)
     saturated: list[bool] = field(default_factory=list)
     phase: list[str] = field(default_factory=list)  # 'row' or 'turn'
+    advice_kmh: list[float | None] = field(default_factory=list)  # what the cab page would say
 
 
 def start_robot(layout: FieldLayout, limits: Limits) -> DiffDrive:
@@ -89,14 +91,11 @@ def run_controller(name: str, settings: Settings) -> tuple[Trace, float]:
     t = 0.0
     while not driver.done and t < 3600.0:
         leader_true = driver.state
-        u, r = follower.command(
-            settings.noise.robot(rng, robot.pose),
-            settings.noise.leader(rng, leader_true),
-            MODE,
-            LAMBDA_M,
-            CONTROL_DT_S,
-        )
+        leader_seen = settings.noise.leader(rng, leader_true)
+        robot_seen = settings.noise.robot(rng, robot.pose)
+        u, r = follower.command(robot_seen, leader_seen, MODE, LAMBDA_M, CONTROL_DT_S)
         record(trace, t, driver, leader_true, robot, follower)
+        trace.advice_kmh.append(advise(follower, leader_seen, settings.limits))
         driver.step(CONTROL_DT_S)
         robot.step(u, r, CONTROL_DT_S)
         t += CONTROL_DT_S
@@ -123,6 +122,38 @@ def record(
     trace.robot_speed_mps.append(robot.u)
     trace.saturated.append(follower.saturated)
     trace.phase.append(driver.segment.kind)
+
+
+def advise(follower: Follower, leader: LeaderState, limits: Limits) -> float | None:
+    """The speed the cab page would advise for this follower's report (km/h), if any."""
+    report = FollowerReport(
+        "robot",
+        follower.slot_error_m,
+        follower.saturated,
+        limits.max_speed_mps,
+        follower.slot_speed_mps,
+    )
+    advice = driver_advice(leader.v, [report])
+    return advice.target_speed_kmh if advice else None
+
+
+def advice_episodes(trace: Trace, merge_gap_s: float = 2.0) -> list[dict[str, object]]:
+    """Spells of advice (gaps under merge_gap_s bridged), each with the lowest speed advised."""
+    episodes: list[dict[str, object]] = []
+    lowest: dict[int, float] = {}
+    last_i: int | None = None
+    for i, kmh in enumerate(trace.advice_kmh):
+        if kmh is None:
+            continue
+        if last_i is None or (i - last_i) * CONTROL_DT_S > merge_gap_s:
+            episodes.append({"from_s": round(trace.t[i], 1)})
+        key = len(episodes) - 1
+        lowest[key] = min(lowest.get(key, kmh), kmh)
+        episodes[-1]["to_s"] = round(trace.t[i] + CONTROL_DT_S, 1)
+        last_i = i
+    for key, episode in enumerate(episodes):
+        episode["message"] = f"slow down to {lowest[key]:g} km/h"
+    return episodes
 
 
 def turn_ends(trace: Trace) -> list[int]:
@@ -177,6 +208,7 @@ def metrics(trace: Trace, wall_s: float) -> dict[str, float | None]:
 
 
 def run(settings: Settings | None = None) -> dict[str, tuple[Trace, dict[str, float | None]]]:
+    """Every controller on the same drive with the same noise: {name: (trace, metrics)}."""
     settings = settings or Settings()
     results = {}
     for name in CONTROLLERS:
