@@ -30,6 +30,7 @@ urlpatterns = [
     path("api/agent/v1/report", agent_api.report, name="agent-report"),
     path("api/agent/v1/camera", agent_api.camera, name="agent-camera"),
     path("api/v1/farms/<slug:slug>/stop-all", tasks_api.stop_all, name="stop-all"),
+    path("", include("tasks.upload_urls")),
     path("api/v1/", include(router.urls)),
     path("api/schema/", SpectacularAPIView.as_view(), name="schema"),
     path("api/docs/", SpectacularSwaggerView.as_view(url_name="schema"), name="docs"),

@@ -161,7 +161,7 @@ def write_route(
     if fmt == "kml":
         return kml_format.write(points, name)
     if fmt == "geojson":
-        return geojson_format.write(points, speeds, name)
+        return geojson_format.write(points, speeds, name, times)
     if fmt == "csv":
-        return csv_format.write(points, speeds)
+        return csv_format.write(points, speeds, times)
     raise ValueError(f"unknown export format {fmt!r}; expected one of {', '.join(EXPORT_FORMATS)}")

@@ -7,6 +7,7 @@ spreadsheet shows them (the header is row 1).
 
 import csv
 import io
+from datetime import datetime
 
 from .problems import FileProblem
 from .text import decode
@@ -74,13 +75,19 @@ def _decimal(cell: str, delimiter: str) -> str:
     return cell.replace(",", ".") if delimiter != "," else cell
 
 
-def write(points: list[tuple[float, float]], speeds: list[float | None] | None) -> bytes:
+def write(
+    points: list[tuple[float, float]],
+    speeds: list[float | None] | None,
+    times: list[datetime] | None = None,
+) -> bytes:
     out = io.StringIO(newline="")
     writer = csv.writer(out, lineterminator="\r\n")
-    writer.writerow(["lat", "lon", "speed"] if speeds else ["lat", "lon"])
+    writer.writerow(["lat", "lon"] + (["speed"] if speeds else []) + (["time"] if times else []))
     for i, (lat, lon) in enumerate(points):
         row = [repr(lat), repr(lon)]
         if speeds:
             row.append("" if speeds[i] is None else repr(speeds[i]))
+        if times:
+            row.append(times[i].isoformat())
         writer.writerow(row)
     return out.getvalue().encode("utf-8")

@@ -6,6 +6,7 @@ file's order. Features are counted from 1, as a farmer would count them.
 """
 
 import json
+from datetime import datetime
 
 from .problems import FileProblem
 from .validate import RawField, RawPolygon, RawRoute, Waypoint, parse_number
@@ -130,10 +131,20 @@ def _polygon(rings: object, where: str) -> RawPolygon:
     return RawPolygon(parsed, where)
 
 
-def write(points: list[tuple[float, float]], speeds: list[float | None] | None, name: str) -> bytes:
+def write(
+    points: list[tuple[float, float]],
+    speeds: list[float | None] | None,
+    name: str,
+    times: list[datetime] | None = None,
+) -> bytes:
+    properties: dict = {"name": name}
+    if speeds:
+        properties["speeds"] = speeds
+    if times:
+        properties["times"] = [t.isoformat() for t in times]
     feature = {
         "type": "Feature",
-        "properties": {"name": name, **({"speeds": speeds} if speeds else {})},
+        "properties": properties,
         "geometry": {"type": "LineString", "coordinates": [[lon, lat] for lat, lon in points]},
     }
     return json.dumps({"type": "FeatureCollection", "features": [feature]}).encode("utf-8")

@@ -1,0 +1,152 @@
+// The upload page: pick a file, watch it go up (XMLHttpRequest reports upload
+// progress, fetch does not), see it on the map as the server read it, then Save.
+// The server does all the reading and checking; a refused file shows the place.
+
+import { config, csrfToken } from "./api.js";
+import { createMap } from "./map.js";
+
+const settings = config();
+const form = document.getElementById("upload-form");
+const kind = document.getElementById("upload-kind");
+const fileInput = document.getElementById("upload-file");
+const progress = document.getElementById("upload-progress");
+const statusLine = document.getElementById("upload-status");
+const errorLine = document.getElementById("upload-error");
+const warningList = document.getElementById("upload-warnings");
+const saveButton = document.getElementById("upload-save");
+
+const map = createMap(document.getElementById("upload-map"), settings);
+const preview = L.featureGroup().addTo(map);
+if (settings.farm.boundary) {
+  L.geoJSON(settings.farm.boundary, { style: { color: "#555", weight: 1, fill: false } }).addTo(map);
+}
+
+function endpoint() {
+  const what = kind.value === "field" ? "fields" : "routes";
+  return `/api/v1/farms/${encodeURIComponent(settings.farm.slug)}/${what}/upload`;
+}
+
+function formData(previewOnly) {
+  const data = new FormData();
+  data.append("file", fileInput.files[0]);
+  const fields = kind.value === "field" ? ["name", "headland_m"] : ["name", "purpose", "field"];
+  for (const name of fields) {
+    const value = form.elements[name].value.trim();
+    if (value) data.append(name, value);
+  }
+  if (previewOnly) data.append("preview", "1");
+  return data;
+}
+
+// Resolves with the answer's JSON, or rejects with {message, where}.
+function send(body) {
+  return new Promise((resolve, reject) => {
+    const request = new XMLHttpRequest();
+    request.open("POST", endpoint());
+    request.setRequestHeader("X-CSRFToken", csrfToken());
+    request.setRequestHeader("Accept", "application/json");
+    request.upload.addEventListener("progress", (event) => {
+      if (event.lengthComputable) showProgress(event.loaded / event.total);
+    });
+    request.addEventListener("load", () => {
+      let data = null;
+      try { data = JSON.parse(request.responseText); } catch { /* not JSON */ }
+      if (request.status >= 200 && request.status < 300) resolve(data);
+      else reject({ message: (data && (data.error || data.detail)) || `The server answered ${request.status}.`,
+                    where: (data && data.where) || "" });
+    });
+    request.addEventListener("error", () => reject({
+      message: "The server cannot be reached. Check the network and try again.", where: "" }));
+    request.send(body);
+  });
+}
+
+function showProgress(fraction) {
+  progress.hidden = false;
+  progress.value = fraction;
+  statusLine.textContent = fraction < 1 ? `Uploading… ${Math.round(fraction * 100)} %` : "Reading the file…";
+}
+
+function showError(problem) {
+  errorLine.hidden = false;
+  errorLine.replaceChildren();
+  if (problem.where) {
+    const where = document.createElement("span");
+    where.className = "upload-where";
+    where.textContent = `${problem.where}: `;
+    errorLine.append(where);
+  }
+  errorLine.append(document.createTextNode(problem.message));
+}
+
+function showWarnings(warnings) {
+  warningList.replaceChildren(...warnings.map((text) => {
+    const item = document.createElement("li");
+    item.textContent = text;
+    return item;
+  }));
+}
+
+function clear() {
+  errorLine.hidden = true;
+  warningList.replaceChildren();
+  preview.clearLayers();
+  saveButton.disabled = true;
+  statusLine.textContent = "";
+}
+
+function draw(answer) {
+  preview.clearLayers();
+  if (answer.boundary) {
+    L.geoJSON(answer.boundary, { style: { color: "#2e7d32", weight: 2 } }).addTo(preview);
+    statusLine.textContent = `A field of ${answer.area_ha.toFixed(2)} ha, read as ${answer.format}.`;
+  } else {
+    L.polyline(answer.points, { color: "#1565c0", weight: 3 }).addTo(preview);
+    L.circleMarker(answer.points[0], { radius: 6, color: "#2e7d32" }).bindTooltip("Start").addTo(preview);
+    L.circleMarker(answer.points[answer.points.length - 1], { radius: 6, color: "#b00020" })
+      .bindTooltip("End").addTo(preview);
+    statusLine.textContent =
+      `${answer.waypoints} waypoints, ${Math.round(answer.length_m)} m, read as ${answer.format}.`;
+  }
+  if (preview.getLayers().length) map.fitBounds(preview.getBounds(), { padding: [20, 20] });
+  showWarnings(answer.warnings);
+}
+
+async function previewFile() {
+  clear();
+  if (!fileInput.files.length) return;
+  if (fileInput.files[0].size > settings.max_bytes) {
+    showError({ message: `The file is larger than ${(settings.max_bytes / 1e6).toFixed(1)} MB.`, where: "" });
+    return;
+  }
+  try {
+    draw(await send(formData(true)));
+    saveButton.disabled = !settings.can_upload;
+  } catch (problem) {
+    progress.hidden = true;
+    statusLine.textContent = "";
+    showError(problem);
+  }
+}
+
+async function save() {
+  saveButton.disabled = true;
+  try {
+    const answer = await send(formData(false));
+    const saved = answer.route || answer.field;
+    statusLine.textContent = `Saved as “${saved.name}”.`;
+  } catch (problem) {
+    showError(problem);
+    saveButton.disabled = false;
+  }
+}
+
+function showKindInputs() {
+  for (const element of form.querySelectorAll(".for-route")) element.hidden = kind.value !== "route";
+  for (const element of form.querySelectorAll(".for-field")) element.hidden = kind.value !== "field";
+}
+
+kind.addEventListener("change", () => { showKindInputs(); previewFile(); });
+fileInput.addEventListener("change", previewFile);
+saveButton.addEventListener("click", save);
+showKindInputs();

@@ -1,0 +1,163 @@
+from pathlib import Path
+
+import pytest
+from django.core.files.uploadedfile import SimpleUploadedFile
+
+from fleet.models import Field
+from tasks.models import Route
+
+FILES = Path(__file__).resolve().parent / "files"
+ROUTES = "/api/v1/farms/farm-a/routes/upload"
+FIELDS = "/api/v1/farms/farm-a/fields/upload"
+
+
+def upload(name: str, data: bytes | None = None) -> SimpleUploadedFile:
+    return SimpleUploadedFile(name, data if data is not None else (FILES / name).read_bytes())
+
+
+def test_an_operator_uploads_a_kmz_route(world):
+    answer = world.client(world.operator).post(
+        ROUTES, {"file": upload("route.kmz"), "name": "Road"}, format="multipart"
+    )
+
+    assert answer.status_code == 201
+    body = answer.json()
+    assert (body["format"], body["waypoints"]) == ("kmz", 4)
+    route = Route.objects.get(pk=body["route"]["id"])
+    assert (route.name, route.created_by) == ("Road", world.operator)
+
+
+def test_a_preview_shows_the_points_and_saves_nothing(world):
+    before = Route.objects.count()
+
+    answer = world.client(world.owner).post(
+        ROUTES, {"file": upload("mission.waypoints"), "preview": "1"}, format="multipart"
+    )
+
+    assert answer.status_code == 200
+    body = answer.json()
+    assert body["route"] is None
+    assert body["points"][0] == [60.8701, 10.6101]
+    assert any("DO_CHANGE_SPEED" in w for w in body["warnings"])
+    assert Route.objects.count() == before
+
+
+def test_a_route_to_the_charging_station_keeps_its_purpose(world):
+    answer = world.client(world.owner).post(
+        ROUTES, {"file": upload("route.gpx"), "purpose": "to_charging_station"}, format="multipart"
+    )
+
+    assert answer.json()["route"]["purpose"] == "to_charging_station"
+
+
+def test_a_bad_file_is_a_400_naming_the_place_and_stores_nothing(world):
+    bad = upload("rows.csv", b"lat,lon\r\n60.8701,10.6101\r\n60.8702,200\r\n")
+    before = Route.objects.count()
+
+    answer = world.client(world.operator).post(ROUTES, {"file": bad}, format="multipart")
+
+    assert answer.status_code == 400
+    assert answer.json() == {"error": "longitude 200 is out of range (-180..180)", "where": "row 3"}
+    assert Route.objects.count() == before
+
+
+def test_an_empty_file_is_a_400(world):
+    answer = world.client(world.operator).post(
+        ROUTES, {"file": upload("e.csv", b"")}, format="multipart"
+    )
+
+    assert answer.status_code == 400
+    assert answer.json()["where"] == "file"
+
+
+def test_a_missing_file_names_the_input(world):
+    answer = world.client(world.operator).post(ROUTES, {"name": "x"}, format="multipart")
+
+    assert answer.status_code == 400
+    assert answer.json()["where"] == "file"
+
+
+def test_a_file_over_the_size_limit_is_refused(world, settings):
+    settings.UPLOAD_MAX_BYTES = 200
+
+    answer = world.client(world.operator).post(
+        ROUTES, {"file": upload("route.gpx")}, format="multipart"
+    )
+
+    assert answer.status_code == 400
+    assert "the limit is" in answer.json()["error"]
+
+
+def test_a_field_of_another_farm_cannot_be_named(world):
+    other = Field.objects.create(farm=world.farm_b, name="B field", boundary=world.field.boundary)
+
+    answer = world.client(world.operator).post(
+        ROUTES, {"file": upload("route.gpx"), "field": other.id}, format="multipart"
+    )
+
+    assert answer.status_code == 400
+    assert answer.json() == {"error": "no such field on this farm", "where": "field"}
+
+
+def test_a_viewer_may_not_upload(world):
+    answer = world.client(world.viewer).post(
+        ROUTES, {"file": upload("route.gpx")}, format="multipart"
+    )
+
+    assert answer.status_code == 403
+
+
+def test_farm_b_does_not_see_farm_a(world):
+    answer = world.client(world.outsider).post(
+        ROUTES, {"file": upload("route.gpx")}, format="multipart"
+    )
+
+    assert answer.status_code == 404
+
+
+def test_an_anonymous_upload_is_refused(world):
+    answer = world.client().post(ROUTES, {"file": upload("route.gpx")}, format="multipart")
+
+    assert answer.status_code in (401, 403)
+
+
+def test_a_shapefile_field_upload_keeps_the_hole_and_shows_the_area(world):
+    answer = world.client(world.owner).post(
+        FIELDS, {"file": upload("field_shp.zip"), "headland_m": "15"}, format="multipart"
+    )
+
+    assert answer.status_code == 201
+    body = answer.json()
+    assert body["area_ha"] == pytest.approx(5.96, abs=0.02)
+    field = Field.objects.get(pk=body["field"]["id"])
+    assert (field.name, field.headland_m) == ("Barley north", 15.0)
+    assert len(field.boundary["coordinates"]) == 2
+
+
+def test_a_field_preview_returns_the_boundary_and_saves_nothing(world):
+    answer = world.client(world.owner).post(
+        FIELDS, {"file": upload("TASKDATA.XML"), "preview": "true"}, format="multipart"
+    )
+
+    assert answer.status_code == 200
+    assert answer.json()["boundary"]["type"] == "Polygon"
+    assert not Field.objects.filter(name="Barley north").exists()
+
+
+def test_a_bow_tie_field_is_a_400_with_the_reason(world):
+    ring = b"[[10.61,60.87],[10.62,60.88],[10.62,60.87],[10.61,60.88],[10.61,60.87]]"
+    bow = upload("bow.geojson", b'{"type":"Polygon","coordinates":[' + ring + b"]}")
+
+    answer = world.client(world.owner).post(FIELDS, {"file": bow}, format="multipart")
+
+    assert answer.status_code == 400
+    assert answer.json()["where"] == "geometry"
+    assert "Self-intersection" in answer.json()["error"]
+
+
+def test_garbage_in_a_known_wrapper_is_a_400_not_a_500(world):
+    broken_zip = upload("field.kmz", b"PK\x03\x04 this is not really a zip")
+
+    answer = world.client(world.owner).post(FIELDS, {"file": broken_zip}, format="multipart")
+
+    assert answer.status_code == 400
