@@ -1,15 +1,43 @@
 """Celery for jobs that must leave the request; Redis is the broker in production.
 
 Without REDIS_URL the settings make Celery run every job in-process
-(task_always_eager), so the embedded default needs no broker.
+(task_always_eager), so the embedded default needs no broker; the periodic
+jobs then run from `manage.py run_jobs`, which reads the same schedule below.
+
+Jobs live in each app's `jobs.py` (fleet.jobs, vehicles.jobs, tasks.jobs): they
+take ids, speak JSON, call the domain code and are sent with on_commit.
 """
 
 import os
 
 from celery import Celery
+from celery.schedules import crontab
 
 os.environ.setdefault("DJANGO_SETTINGS_MODULE", "fleet.settings")
 
 app = Celery("fleet")
 app.config_from_object("django.conf:settings", namespace="CELERY")
-app.autodiscover_tasks()
+app.autodiscover_tasks(related_name="jobs")
+
+
+def beat_schedule(sweep_interval_s: float) -> dict:
+    """The periodic jobs, in code so every deployment runs the same ones."""
+    return {
+        "liveness-sweep": {
+            "task": "vehicles.jobs.sweep_liveness",
+            "schedule": sweep_interval_s,
+            # A sweep that waited longer than its interval is stale: the next one covers it.
+            "options": {"expires": max(sweep_interval_s, 1.0)},
+        },
+        "thin-telemetry": {
+            "task": "vehicles.jobs.thin_telemetry",
+            "schedule": crontab(hour=3, minute=17),
+        },
+    }
+
+
+@app.on_after_configure.connect
+def _schedule(sender, **kwargs) -> None:
+    from django.conf import settings
+
+    sender.conf.beat_schedule = beat_schedule(settings.LIVENESS_SWEEP_INTERVAL)

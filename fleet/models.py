@@ -166,3 +166,27 @@ class Place(models.Model):
 
     def __str__(self) -> str:
         return f"{self.name} ({self.get_kind_display()})"
+
+
+class NotificationPreference(models.Model):
+    """One kind of event that reaches one member of a farm by e-mail.
+
+    `event_kind` names a vehicles.models.EventKind; it is a plain string here so the
+    ground floor does not import vehicles (fleet.notifications checks the names).
+    """
+
+    membership = models.ForeignKey(
+        Membership, on_delete=models.CASCADE, related_name="notification_preferences"
+    )
+    event_kind = models.CharField(max_length=32)
+    by_email = models.BooleanField(default=True)
+
+    class Meta:
+        ordering = ["membership", "event_kind"]
+        constraints = [
+            models.UniqueConstraint(fields=["membership", "event_kind"],
+                                    name="one_preference_per_kind"),
+        ]
+
+    def __str__(self) -> str:
+        return f"{self.membership}: {self.event_kind}"

@@ -123,6 +123,13 @@ CELERY_ACCEPT_CONTENT = ["json"]
 CELERY_TASK_TIME_LIMIT = 300
 CELERY_TASK_SOFT_TIME_LIMIT = 240
 CELERY_TIMEZONE = "UTC"
+# Quick jobs (liveness, e-mail) never wait behind a long coverage plan: two queues.
+CELERY_TASK_DEFAULT_QUEUE = env_str("CELERY_QUEUE", "fleet")
+CELERY_HEAVY_QUEUE = f"{CELERY_TASK_DEFAULT_QUEUE}.heavy"
+CELERY_TASK_ROUTES = {"tasks.jobs.*": {"queue": CELERY_HEAVY_QUEUE}}
+CELERY_TASK_ACKS_LATE = True
+CELERY_WORKER_PREFETCH_MULTIPLIER = 1
+CELERY_BROKER_CONNECTION_RETRY_ON_STARTUP = True
 
 AUTH_PASSWORD_VALIDATORS = [
     {"NAME": "django.contrib.auth.password_validation.MinimumLengthValidator"},
@@ -201,6 +208,11 @@ MAX_SAMPLE_AGE_DAYS = env_float("MAX_SAMPLE_AGE_DAYS", 30.0, 0.0)
 MAX_SAMPLE_FUTURE_S = env_float("MAX_SAMPLE_FUTURE_S", 300.0, 0.0)
 LIVE_MIN_INTERVAL = env_float("LIVE_MIN_INTERVAL", 0.25, 0.0)
 TELEMETRY_RAW_DAYS = env_float("TELEMETRY_RAW_DAYS", 14.0, 0.0)
+# Events: a condition that clears must stay clear this long before it is announced
+# (back online, charging finished) or may fire again, so a flapping link is one pair.
+EVENT_SETTLE = env_float("EVENT_SETTLE", 30.0, 0.0)
+BATTERY_LOW_BAND = env_float("BATTERY_LOW_BAND", 5.0, 0.0)
+LIVENESS_SWEEP_INTERVAL = env_float("LIVENESS_SWEEP_INTERVAL", 1.0, 0.1)
 UPLOAD_MAX_BYTES = env_int("UPLOAD_MAX_BYTES", 10 * 1024 * 1024, 1)
 UPLOAD_MAX_POINTS = env_int("UPLOAD_MAX_POINTS", 100_000, 2)
 CAMERA_MAX_BYTES = env_int("CAMERA_MAX_BYTES", 2 * 1024 * 1024, 1)

@@ -9,10 +9,11 @@ from django.utils import timezone
 
 from fleet.live import send_to_farm
 from fleet.models import Field
-from tasks import plans
+from tasks import jobs, plans
 from tasks.models import OPEN_STATES, Route, State, Task
+from vehicles import rules
 from vehicles.commands import Command, Kind, accepts
-from vehicles.models import Event, EventKind, Vehicle
+from vehicles.models import EventKind, Vehicle
 
 FOLLOW_MODES = {"back", "left", "right"}
 CONTROLLERS = {"default", "paper"}
@@ -64,9 +65,7 @@ def stop(*, vehicle: Vehicle, by=None, reason: str = "Stop") -> None:
         vehicle.stop_requested = True
         vehicle.save(update_fields=["revision", "stop_requested"])
         who = f" by {by}" if by else ""
-        event = Event.objects.create(farm_id=vehicle.farm_id, vehicle=vehicle,
-                                     kind=EventKind.STOP, message=f"{reason}{who}")
-        send_to_farm(vehicle.farm_id, "event", event.as_message())
+        rules.record(EventKind.STOP, f"{reason}{who}", farm_id=vehicle.farm_id, vehicle=vehicle)
         send_to_farm(vehicle.farm_id, "vehicle", vehicle.live_state())
 
 
@@ -230,6 +229,5 @@ def _record_outcome(vehicle: Vehicle, task: Task) -> None:
     kinds = {State.SUCCEEDED: EventKind.TASK_SUCCEEDED, State.FAILED: EventKind.TASK_FAILED}
     if task.state in kinds:
         text = f"{task.get_kind_display()}: {task.message or task.state}"
-        event = Event.objects.create(farm_id=vehicle.farm_id, vehicle=vehicle,
-                                     kind=kinds[task.state], message=text)
-        send_to_farm(vehicle.farm_id, "event", event.as_message())
+        rules.record(kinds[task.state], text, farm_id=vehicle.farm_id, vehicle=vehicle)
+        jobs.after_task_finished(task)

@@ -37,7 +37,8 @@ def ingest(vehicle_id: int, report: Report, now=None) -> dict:
     now = now or timezone.now()
     with transaction.atomic():
         vehicle = Vehicle.objects.select_for_update().select_related("farm").get(pk=vehicle_id)
-        was_online, battery_before = vehicle.online, vehicle.battery
+        before = rules.Snapshot.of(vehicle)
+        was_online = before.online
         _store_samples(vehicle, report)
         acked = _acked_seq(vehicle, report)
         moved = _apply_newest(vehicle, report.samples)
@@ -45,7 +46,7 @@ def ingest(vehicle_id: int, report: Report, now=None) -> dict:
         if report.m2m:
             vehicle.m2m_host, vehicle.m2m_port = report.m2m["host"], report.m2m["port"]
         vehicle.save()
-        rules.after_report(vehicle, was_online, battery_before, settings.BATTERY_LOW)
+        rules.after_report(vehicle, before, now)
         apply_task_status(vehicle, report.task_status)
         directive = None if vehicle.stop_requested else current_directive(vehicle, now)
         if moved or not was_online:

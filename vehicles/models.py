@@ -246,3 +246,7 @@ class Event(models.Model):
             "time": iso_ms(self.time),
             "acknowledged": self.acknowledged_at is not None,
         }
+
+
+# Registered with the app here; the rules that use it live in vehicles.rules.
+from vehicles.conditions import Condition  # noqa: E402, F401

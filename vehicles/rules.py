@@ -1,23 +1,243 @@
-"""Rules that turn what a vehicle reports into Events the farmer hears about."""
+"""Rules that turn what vehicles report into Events the farmer hears about.
 
+Each rule watches one condition of a vehicle (see vehicles.conditions for the
+hysteresis): offline, battery low, a robot outside the farm's fence or its
+task's field, a follower halted because its leader link was lost, charging.
+A report only touches the conditions whose observation changed, so the hot
+path pays nothing while all is well. Task outcomes, Stop and failed file
+imports are one-off events and are recorded directly.
+
+Every event goes to the map's events panel (a live 'event' message) and to the
+members who chose its kind by e-mail (a job sent on commit).
+"""
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import timedelta
+
+import orjson
+import shapely
+from django.conf import settings
+from django.db import transaction
+from django.utils import timezone
+
+from fleet import jobs
 from fleet.live import send_to_farm
+from fleet.shapes import polygon_from_geojson
+from tasks.models import OPEN_STATES, Task
+from vehicles.commands import Kind
+from vehicles.conditions import Condition
 from vehicles.models import Event, EventKind, Vehicle
 
+LEADER_STATE = "holding"
+CHARGING_STATE = "charging"
+WORKING_STATE = "following_waypoints"
 
-def record(vehicle: Vehicle, kind: str, message: str) -> Event:
-    event = Event.objects.create(farm_id=vehicle.farm_id, vehicle=vehicle, kind=kind,
-                                 message=message)
-    send_to_farm(vehicle.farm_id, "event", event.as_message())
+
+def record(kind: str, message: str, *, farm_id: int, vehicle: Vehicle | None = None,
+           by=None) -> Event:
+    """Record one event: listed in the admin, shown live, e-mailed to who chose it."""
+    event = Event.objects.create(farm_id=farm_id, vehicle=vehicle, kind=kind, message=message)
+    send_to_farm(farm_id, "event", event.as_message())
+    jobs.send_on_commit(jobs.notify_event, event.id)
     return event
 
 
-def after_report(vehicle: Vehicle, was_online: bool, battery_before: float | None,
-                 battery_low: float) -> None:
-    """Events from one report: back online, battery low."""
-    if not was_online and vehicle.last_seen is not None:
-        record(vehicle, EventKind.ONLINE, f"{vehicle.name} is reporting again")
-    battery = vehicle.battery
-    if battery is not None and battery < battery_low and (
-        battery_before is None or battery_before >= battery_low
-    ):
-        record(vehicle, EventKind.BATTERY_LOW, f"{vehicle.name} battery at {battery:.0f} %")
+# --- what a vehicle looks like to the rules ----------------------------------
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """The parts of a vehicle the rules compare before and after a report."""
+
+    online: bool
+    battery: float | None
+    state: str
+    reason: str
+    lat: float | None
+    lon: float | None
+
+    @classmethod
+    def of(cls, vehicle: Vehicle) -> "Snapshot":
+        reason = str((vehicle.extras or {}).get("reason") or "")
+        return cls(vehicle.online, vehicle.battery, vehicle.state, reason, vehicle.lat,
+                   vehicle.lon)
+
+
+# An observation: (active, subject), or None when the rule has no opinion.
+Observation = tuple[bool, str] | None
+
+
+def _battery_low(vehicle: Vehicle, seen: Snapshot) -> Observation:
+    # A band, not a line: 24.9 % then 25.1 % then 24.9 % is one "battery low".
+    if seen.battery is None or vehicle.kind == Kind.CHARGING_STATION:
+        return None
+    if seen.battery < settings.BATTERY_LOW:
+        return True, ""
+    if seen.battery >= settings.BATTERY_LOW + settings.BATTERY_LOW_BAND:
+        return False, ""
+    return None
+
+
+def _outside_farm(vehicle: Vehicle, seen: Snapshot) -> Observation:
+    if vehicle.kind != Kind.ROBOT_TRACTOR or seen.lat is None or not vehicle.farm.boundary:
+        return None
+    fence = _prepared(("farm", vehicle.farm_id), vehicle.farm.boundary)
+    return not shapely.contains_xy(fence, seen.lon, seen.lat), ""
+
+
+def _outside_field(vehicle: Vehicle, seen: Snapshot) -> Observation:
+    if vehicle.kind != Kind.ROBOT_TRACTOR or seen.lat is None or seen.state != WORKING_STATE:
+        return None
+    work = _task_field(vehicle)
+    if work is None:
+        return None
+    task_id, boundary = work
+    field = _prepared(("field", task_id), boundary)
+    return not shapely.contains_xy(field, seen.lon, seen.lat), str(task_id)
+
+
+def _leader_lost(vehicle: Vehicle, seen: Snapshot) -> Observation:
+    return seen.state == LEADER_STATE and "leader" in seen.reason, ""
+
+
+def _charging(vehicle: Vehicle, seen: Snapshot) -> Observation:
+    return seen.state == CHARGING_STATE, ""
+
+
+@dataclass(frozen=True)
+class Rule:
+    observe: Callable[[Vehicle, Snapshot], Observation]
+    on_kind: str
+    on_text: Callable[[Vehicle], str]
+    # The "all clear" event once the condition has settled, or None to re-arm silently.
+    off_kind: str | None = None
+    off_text: Callable[[Vehicle], str] = lambda vehicle: ""
+
+
+def _pct(value: float | None) -> str:
+    return "unknown" if value is None else f"{value:.0f} %"
+
+
+RULES: dict[str, Rule] = {
+    "battery_low": Rule(_battery_low, EventKind.BATTERY_LOW,
+                        lambda v: f"{v.name} battery at {_pct(v.battery)}"),
+    "outside_farm": Rule(_outside_farm, EventKind.LEFT_BOUNDARY,
+                         lambda v: f"{v.name} left the farm boundary"),
+    "outside_field": Rule(_outside_field, EventKind.LEFT_BOUNDARY,
+                          lambda v: f"{v.name} left the field it is working"),
+    "leader_lost": Rule(_leader_lost, EventKind.LEADER_LOST,
+                        lambda v: f"{v.name} halted: the link to its leader was lost"),
+    "charging": Rule(_charging, EventKind.CHARGING_STARTED,
+                     lambda v: f"{v.name} started charging at {_pct(v.battery)}",
+                     EventKind.CHARGING_FINISHED,
+                     lambda v: f"{v.name} finished charging at {_pct(v.battery)}"),
+    # Observed by the liveness sweep (on) and by the next report (off), not by a rule.
+    "offline": Rule(lambda vehicle, seen: None, EventKind.OFFLINE,
+                    lambda v: f"{v.name} has not reported for {settings.OFFLINE_AFTER:g} s",
+                    EventKind.ONLINE, lambda v: f"{v.name} is reporting again"),
+}
+
+
+# --- entry points ---------------------------------------------------------------
+
+
+def after_report(vehicle: Vehicle, before: Snapshot, now=None) -> None:
+    """Events from one report; called inside the report's transaction, vehicle locked."""
+    now = now or timezone.now()
+    after = Snapshot.of(vehicle)
+    changed: dict[str, tuple[bool, str]] = {}
+    for name, rule in RULES.items():
+        seen = rule.observe(vehicle, after)
+        if seen is not None and seen != rule.observe(vehicle, before):
+            changed[name] = seen
+    if not before.online:
+        changed["offline"] = (False, "")
+    if changed:
+        _observe(vehicle, changed, now)
+
+
+def went_offline(vehicle: Vehicle, now=None) -> None:
+    """The liveness sweep found the vehicle silent; it holds the vehicle's row lock."""
+    _observe(vehicle, {"offline": (True, "")}, now or timezone.now())
+
+
+def settle(now=None) -> int:
+    """Announce the conditions that cleared and stayed clear ("back online", ...)."""
+    now = now or timezone.now()
+    done = 0
+    for vehicle_id in set(Condition.objects.unsettled(now).values_list("vehicle_id", flat=True)):
+        done += _settle_vehicle(vehicle_id, now)
+    return done
+
+
+def import_failed(*, farm_id: int, file_name: str, problem: str, by=None) -> Event | None:
+    """For the file importers: a failed import, recorded once however often it is retried."""
+    who = f" (uploaded by {by})" if by else ""
+    message = f"{file_name}: {problem}{who}"
+    recent = timezone.now() - timedelta(seconds=settings.EVENT_SETTLE)
+    if Event.objects.filter(farm_id=farm_id, kind=EventKind.IMPORT_FAILED, message=message,
+                            time__gte=recent).exists():
+        return None
+    return record(EventKind.IMPORT_FAILED, message, farm_id=farm_id)
+
+
+# --- the machinery ----------------------------------------------------------------
+
+
+def _observe(vehicle: Vehicle, seen: dict[str, tuple[bool, str]], now) -> None:
+    rows = {c.name: c for c in Condition.objects.filter(vehicle=vehicle, name__in=list(seen))}
+    for name, (active, subject) in seen.items():
+        row = rows.get(name) or Condition(vehicle=vehicle, name=name, changed_at=now)
+        if row.observe(active, now, subject):
+            rule = RULES[name]
+            record(rule.on_kind, rule.on_text(vehicle), farm_id=vehicle.farm_id, vehicle=vehicle)
+
+
+def _settle_vehicle(vehicle_id: int, now) -> int:
+    with transaction.atomic():
+        # skip_locked: a report holding the vehicle is newer news; the next sweep settles.
+        vehicle = (Vehicle.objects.select_for_update(skip_locked=True)
+                   .filter(pk=vehicle_id).first())
+        if vehicle is None:
+            return 0
+        done = 0
+        for row in Condition.objects.unsettled(now).filter(vehicle=vehicle):
+            rule = RULES.get(row.name)
+            if row.settle(now) and rule is not None and rule.off_kind:
+                record(rule.off_kind, rule.off_text(vehicle), farm_id=vehicle.farm_id,
+                       vehicle=vehicle)
+                done += 1
+        return done
+
+
+_SHAPES: dict[tuple[str, int], tuple[bytes, object]] = {}
+
+
+def _prepared(key: tuple[str, int], geojson: dict):
+    """A prepared polygon, parsed once per process and boundary (reports come at 5 Hz)."""
+    raw = orjson.dumps(geojson)
+    cached = _SHAPES.get(key)
+    if cached is None or cached[0] != raw:
+        shape = polygon_from_geojson(geojson)
+        shapely.prepare(shape)
+        if len(_SHAPES) > 10_000:
+            _SHAPES.clear()
+        _SHAPES[key] = cached = (raw, shape)
+    return cached[1]
+
+
+_FIELDS: dict[tuple[int, int], tuple[int, dict] | None] = {}
+
+
+def _task_field(vehicle: Vehicle) -> tuple[int, dict] | None:
+    """(task id, field boundary) of the route the robot is working, cached per revision."""
+    key = (vehicle.id, vehicle.revision)
+    if key not in _FIELDS:
+        task = (Task.objects.filter(vehicle=vehicle, state__in=OPEN_STATES)
+                .select_related("field", "route__field").order_by("-id").first())
+        field = task and (task.field or (task.route and task.route.field))
+        if len(_FIELDS) > 10_000:
+            _FIELDS.clear()
+        _FIELDS[key] = (task.id, field.boundary) if field else None
+    return _FIELDS[key]

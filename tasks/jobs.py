@@ -1,0 +1,142 @@
+"""Task jobs: coverage planning for large fields and the leader-follower session analysis.
+
+Both run on the heavy queue (settings.CELERY_TASK_ROUTES), so a long plan never
+delays the liveness sweep or an e-mail.
+"""
+
+import logging
+import uuid
+
+import orjson
+from celery import shared_task
+from celery.exceptions import SoftTimeLimitExceeded
+from django.core.cache import cache
+from django.core.files.base import ContentFile
+from django.core.files.storage import default_storage
+from django.db import OperationalError
+
+from fleet.jobs import send_on_commit
+from fleet.models import Field
+from fleet.shapes import polygon_from_geojson
+from tasks.coverage import plan_coverage
+from tasks.models import Purpose, Route, State, Task
+from vehicles.commands import Command
+
+log = logging.getLogger(__name__)
+
+PROGRESS_TTL_S = 24 * 3600
+PROGRESS_STEP = 0.02  # fewer cache writes: a plan reports progress often
+
+
+# --- coverage planning -------------------------------------------------------------
+
+
+def start_coverage_plan(*, field: Field, working_width_m: float, min_turn_radius_m: float,
+                        angle_deg: float | None = None, followers: int = 0,
+                        name: str = "", by=None) -> str:
+    """Queue a plan for `field`; the id to poll with coverage_progress()."""
+    job_id = uuid.uuid4().hex
+    params = {"working_width_m": working_width_m, "min_turn_radius_m": min_turn_radius_m,
+              "angle_deg": angle_deg, "followers": followers, "name": name}
+    _set_progress(job_id, state="queued", progress=0.0, field_id=field.id)
+    send_on_commit(plan_field_coverage, job_id, field.id, params, by.id if by else None)
+    return job_id
+
+
+def coverage_progress(job_id: str) -> dict | None:
+    """{"state", "progress", "field_id", "route_id"?, "error"?} or None if unknown."""
+    return cache.get(_progress_key(job_id))
+
+
+@shared_task(
+    autoretry_for=(OperationalError,), retry_backoff=True, max_retries=2,
+    soft_time_limit=600, time_limit=660, ignore_result=True,
+)
+def plan_field_coverage(job_id: str, field_id: int, params: dict, user_id: int | None) -> None:
+    field = Field.objects.filter(pk=field_id).first()
+    if field is None:
+        _set_progress(job_id, state="failed", progress=0.0, field_id=field_id,
+                      error="the field is gone")
+        return
+    try:
+        plan = plan_coverage(
+            polygon_from_geojson(field.boundary), params["working_width_m"], field.headland_m,
+            params["min_turn_radius_m"], angle_deg=params.get("angle_deg"),
+            followers=params.get("followers", 0), on_progress=_reporter(job_id, field_id))
+    except (ValueError, SoftTimeLimitExceeded) as problem:
+        error = str(problem) or "the plan took too long"
+        _set_progress(job_id, state="failed", progress=0.0, field_id=field_id, error=error)
+        return
+    route = Route.objects.create(
+        farm_id=field.farm_id, name=_free_name(field, params.get("name")),
+        purpose=Purpose.WORK, field=field, points=[list(p) for p in plan.points],
+        length_m=plan.length_m, source_name=f"coverage of {field.name}",
+        source_format="coverage", created_by_id=user_id)
+    _set_progress(job_id, state="done", progress=1.0, field_id=field_id, route_id=route.id,
+                  coverage_pct=plan.coverage_pct, warnings=plan.warnings)
+
+
+def _reporter(job_id: str, field_id: int):
+    last = [-1.0]
+
+    def report(fraction: float) -> None:
+        if fraction - last[0] >= PROGRESS_STEP or fraction >= 1.0:
+            last[0] = fraction
+            _set_progress(job_id, state="running", progress=round(fraction, 3),
+                          field_id=field_id)
+
+    return report
+
+
+def _free_name(field: Field, wanted: str | None) -> str:
+    base = wanted or f"{field.name} coverage"
+    taken = set(Route.objects.filter(farm_id=field.farm_id, name__startswith=base)
+                .values_list("name", flat=True))
+    name, n = base, 1
+    while name in taken:
+        n += 1
+        name = f"{base} ({n})"
+    return name
+
+
+def _progress_key(job_id: str) -> str:
+    return f"coverage-plan:{job_id}"
+
+
+def _set_progress(job_id: str, **state) -> None:
+    cache.set(_progress_key(job_id), state, timeout=PROGRESS_TTL_S)
+
+
+# --- session analysis of a leader-follower task -----------------------------------
+
+
+def after_task_finished(task: Task) -> None:
+    """Called by tasks.services when a task succeeded or failed."""
+    if task.kind == Command.FOLLOW_LEADER and task.state in (State.SUCCEEDED, State.FAILED):
+        send_on_commit(render_session_analysis, task.id)
+
+
+def analysis_path(task_id: int) -> str:
+    return f"analysis/task-{task_id}.json"
+
+
+@shared_task(soft_time_limit=300, time_limit=360, ignore_result=True)
+def render_session_analysis(task_id: int) -> str | None:
+    """Run the session analysis of a finished leader-follower task and store its result.
+
+    The analysis itself (tasks.analysis.analyse_session(task) -> JSON-able dict) comes
+    from the leader-follower work; until it lands this job logs and does nothing.
+    """
+    try:
+        from tasks.analysis import analyse_session
+    except ImportError:
+        log.info("session analysis is not available yet; task %s not analysed", task_id)
+        return None
+    task = Task.objects.select_related("vehicle", "leader").filter(pk=task_id).first()
+    if task is None:
+        return None
+    result = analyse_session(task)
+    path = analysis_path(task_id)
+    if default_storage.exists(path):
+        default_storage.delete(path)
+    return default_storage.save(path, ContentFile(orjson.dumps(result)))
