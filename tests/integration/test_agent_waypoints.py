@@ -1,0 +1,64 @@
+"""A robot agent process drives a waypoint task against a live server process."""
+
+import pytest
+
+from agents import demo_farm
+from agents.geo import distance_m
+from tests.integration.conftest import AgentProcess, import_route, route_file, wait_until
+
+pytestmark = pytest.mark.integration
+
+START_M = (20.0, 15.0)
+ROUTE_M = [(30.0, 15.0), (60.0, 15.0), (60.0, 40.0)]
+
+
+def robot_args(start_m=START_M, speedup: float = 10.0) -> list[str]:
+    lat, lon = demo_farm.latlon(*start_m)
+    return ["--lat", str(lat), "--lon", str(lon), "--heading", "90", "--speedup", str(speedup)]
+
+
+def test_a_robot_completes_a_waypoint_task_and_the_whole_track_is_stored(
+    fleet_server, agents, tmp_path
+):
+    robot = AgentProcess(
+        tmp_path, fleet_server.url, fleet_server.keys["Alsvinn"], "robot", "Alsvinn", *robot_args()
+    )
+    agents.append(robot)
+    alsvinn = fleet_server.vehicle_id("Alsvinn")
+    wait_until(
+        lambda: fleet_server.query(
+            "SELECT COUNT(*) FROM vehicles_telemetrysample WHERE vehicle_id = ?", alsvinn
+        )[0][0],
+        15,
+        "the robot's first report",
+    )
+    route = [demo_farm.latlon(*p) for p in ROUTE_M]
+    route_id = import_route(fleet_server, route_file(tmp_path, "lap", route), "lap")
+    farmer = fleet_server.farmer()
+    task = farmer.command(alsvinn, "follow_waypoints", route_id=route_id)
+
+    final = wait_until(
+        lambda: (t := farmer.task(task["id"]))["state"] in ("succeeded", "failed") and t,
+        25,
+        f"task end; agent log:\n{robot.log_tail()}",
+    )
+    assert final["state"] == "succeeded", final
+    assert final["progress"] == pytest.approx(1.0)
+
+    assert robot.stop() == 0  # Ctrl-C: flushes what is buffered, then exits
+    produced, boot_id = robot.stats()["produced"], robot.stats()["boot_id"]
+    rows = fleet_server.query(
+        "SELECT seq, lat, lon, state FROM vehicles_telemetrysample "
+        "WHERE vehicle_id = ? AND boot_id = ? ORDER BY seq",
+        alsvinn,
+        boot_id,
+    )
+    seqs = [row[0] for row in rows]
+    assert seqs == list(range(produced))  # every sample, once, none missing
+    driving = [row for row in rows if row[3] == "following_waypoints"]
+    assert len(driving) >= 100  # ~5 Hz over the ~40 s (virtual) lap
+    last_lat, last_lon = driving[-1][1], driving[-1][2]
+    assert distance_m(last_lat, last_lon, *route[-1]) < 1.5
+    # The track passes every waypoint: each one has a stored sample within 1.5 m.
+    for lat, lon in route:
+        assert min(distance_m(r[1], r[2], lat, lon) for r in driving) < 1.5
