@@ -6,10 +6,12 @@ delays the liveness sweep or an e-mail.
 
 import logging
 import uuid
+from dataclasses import asdict
 
 import orjson
 from celery import shared_task
 from celery.exceptions import SoftTimeLimitExceeded
+from django.contrib.auth import get_user_model
 from django.core.cache import cache
 from django.core.files.base import ContentFile
 from django.core.files.storage import default_storage
@@ -17,9 +19,10 @@ from django.db import OperationalError
 
 from fleet.jobs import send_on_commit
 from fleet.models import Field
-from fleet.shapes import polygon_from_geojson
-from tasks.coverage import plan_coverage
-from tasks.models import Purpose, Route, State, Task
+from tasks import imports
+from tasks.formats import FileProblem
+from tasks.imports import CoverageRequest
+from tasks.models import State, Task
 from vehicles.commands import Command
 
 log = logging.getLogger(__name__)
@@ -31,15 +34,11 @@ PROGRESS_STEP = 0.02  # fewer cache writes: a plan reports progress often
 # --- coverage planning -------------------------------------------------------------
 
 
-def start_coverage_plan(*, field: Field, working_width_m: float, min_turn_radius_m: float,
-                        angle_deg: float | None = None, followers: int = 0,
-                        name: str = "", by=None) -> str:
+def start_coverage_plan(*, field: Field, request: CoverageRequest, by=None) -> str:
     """Queue a plan for `field`; the id to poll with coverage_progress()."""
     job_id = uuid.uuid4().hex
-    params = {"working_width_m": working_width_m, "min_turn_radius_m": min_turn_radius_m,
-              "angle_deg": angle_deg, "followers": followers, "name": name}
     _set_progress(job_id, state="queued", progress=0.0, field_id=field.id)
-    send_on_commit(plan_field_coverage, job_id, field.id, params, by.id if by else None)
+    send_on_commit(plan_coverage_job, job_id, field.id, asdict(request), by.id if by else None)
     return job_id
 
 
@@ -52,26 +51,22 @@ def coverage_progress(job_id: str) -> dict | None:
     autoretry_for=(OperationalError,), retry_backoff=True, max_retries=2,
     soft_time_limit=600, time_limit=660, ignore_result=True,
 )
-def plan_field_coverage(job_id: str, field_id: int, params: dict, user_id: int | None) -> None:
+def plan_coverage_job(job_id: str, field_id: int, request: dict, user_id: int | None) -> None:
+    """Plan a field's coverage (tasks.coverage via tasks.imports), progress in the cache."""
     field = Field.objects.filter(pk=field_id).first()
     if field is None:
         _set_progress(job_id, state="failed", progress=0.0, field_id=field_id,
                       error="the field is gone")
         return
+    by = get_user_model().objects.filter(pk=user_id).first() if user_id else None
     try:
-        plan = plan_coverage(
-            polygon_from_geojson(field.boundary), params["working_width_m"], field.headland_m,
-            params["min_turn_radius_m"], angle_deg=params.get("angle_deg"),
-            followers=params.get("followers", 0), on_progress=_reporter(job_id, field_id))
-    except (ValueError, SoftTimeLimitExceeded) as problem:
+        route, plan = imports.plan_field_coverage(
+            field=field, request=CoverageRequest(**request), by=by,
+            on_progress=_reporter(job_id, field_id))
+    except (ValueError, SoftTimeLimitExceeded, FileProblem) as problem:
         error = str(problem) or "the plan took too long"
         _set_progress(job_id, state="failed", progress=0.0, field_id=field_id, error=error)
         return
-    route = Route.objects.create(
-        farm_id=field.farm_id, name=_free_name(field, params.get("name")),
-        purpose=Purpose.WORK, field=field, points=[list(p) for p in plan.points],
-        length_m=plan.length_m, source_name=f"coverage of {field.name}",
-        source_format="coverage", created_by_id=user_id)
     _set_progress(job_id, state="done", progress=1.0, field_id=field_id, route_id=route.id,
                   coverage_pct=plan.coverage_pct, warnings=plan.warnings)
 
@@ -86,17 +81,6 @@ def _reporter(job_id: str, field_id: int):
                           field_id=field_id)
 
     return report
-
-
-def _free_name(field: Field, wanted: str | None) -> str:
-    base = wanted or f"{field.name} coverage"
-    taken = set(Route.objects.filter(farm_id=field.farm_id, name__startswith=base)
-                .values_list("name", flat=True))
-    name, n = base, 1
-    while name in taken:
-        n += 1
-        name = f"{base} ({n})"
-    return name
 
 
 def _progress_key(job_id: str) -> str:
