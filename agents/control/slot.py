@@ -25,7 +25,14 @@ import math
 from collections import deque
 from dataclasses import dataclass, field
 
-from agents.control.reference import LeaderState, RefPose, body_offset, check_mode, reference_pose
+from agents.control.reference import (
+    LeaderState,
+    RefPose,
+    body_offset,
+    check_mode,
+    reference_pose,
+    to_body,
+)
 from agents.geo import wrap_angle
 
 MIRROR = {"left": "right", "right": "left", "back": "back"}
@@ -33,9 +40,12 @@ MIRROR = {"left": "right", "right": "left", "back": "back"}
 
 @dataclass
 class TurnSettings:
-    onset_yaw_rps: float = 0.025  # the driver has started steering (a false start is harmless)
-    onset_heading_rad: float = math.radians(8.0)
-    end_yaw_rps: float = 0.06
+    # Curvature, not yaw rate: a headland turn is tight (R of 5-12 m), a curved
+    # row is not (R = 50 m: keep the slot in the tractor's frame, with v(1 ± λ/R)).
+    onset_curvature_1pm: float = 1.0 / 20.0  # the driver is steering into a headland turn
+    onset_heading_rad: float = math.radians(15.0)
+    end_curvature_1pm: float = 1.0 / 40.0
+    curvature_min_speed_mps: float = 0.3  # below this, read curvature as yaw rate over this
     u_turn_tolerance_rad: float = math.radians(20.0)
     aborted_s: float = 1.5  # steady and back on the row's heading this long: no turn after all
     # Steady this far on a new heading: a corner, not a U-turn. Longer than the
@@ -67,7 +77,7 @@ class TurnDetector:
         self.deviation_rad = deviation = wrap_angle(leader.theta - self.row_heading_rad)
         if not self.in_turn:
             return self._watch_row(leader, deviation, dt)
-        steady = abs(leader.omega) < st.end_yaw_rps
+        steady = abs(self._curvature(leader)) < st.end_curvature_1pm
         self._steady_s = self._steady_s + dt if steady else 0.0
         self._steady_m = self._steady_m + abs(leader.v) * dt if steady else 0.0
         if steady and abs(wrap_angle(deviation - math.pi)) < st.u_turn_tolerance_rad:
@@ -79,19 +89,24 @@ class TurnDetector:
 
     def _watch_row(self, leader: LeaderState, deviation: float, dt: float) -> str | None:
         st = self.settings
-        steering = abs(leader.omega) > st.onset_yaw_rps
+        curvature = abs(self._curvature(leader))
+        steering = curvature > st.onset_curvature_1pm
         self._onset_count = self._onset_count + 1 if steering else 0
-        # Two samples in a row, so one noisy yaw-rate reading does not start a turn.
-        if self._onset_count >= 2 or abs(deviation) > st.onset_heading_rad:
+        # One sample is enough: a false start costs nothing (the slot in the
+        # row's frame and in the tractor's differ by λ times a tiny angle).
+        if self._onset_count >= 1 or abs(deviation) > st.onset_heading_rad:
             self.in_turn = True
             self._steady_s = self._steady_m = 0.0
             return "turn_started"
-        if abs(leader.omega) < st.end_yaw_rps:
+        if not steering:
             # Follow the row's heading slowly, so it ignores noise but not a bend.
             gain = min(1.0, dt / st.row_heading_tau_s)
             assert self.row_heading_rad is not None
             self.row_heading_rad = wrap_angle(self.row_heading_rad + gain * deviation)
         return None
+
+    def _curvature(self, leader: LeaderState) -> float:
+        return leader.omega / max(abs(leader.v), self.settings.curvature_min_speed_mps)
 
     def _finish(self, leader: LeaderState, event: str) -> str:
         self.in_turn = False
@@ -167,42 +182,111 @@ class SlotSpec:
     world_offset: tuple[float, float] = (0.0, 0.0)
 
 
+def _smoothstep(tau: float) -> tuple[float, float]:
+    """s(τ) = 3τ² − 2τ³ and ds/dτ: starts and ends at rest."""
+    tau = min(max(tau, 0.0), 1.0)
+    return 3 * tau**2 - 2 * tau**3, 6 * tau - 6 * tau**2
+
+
 @dataclass
 class _Transition:
-    """The jump between the old and new slot, decaying to zero (cubic Hermite)."""
+    """The jump between the old and new slot, decaying to zero (cubic Hermite).
+
+    In world coordinates: used where the slot changes frame (entering and
+    leaving a headland turn), and where the old slot's velocity must carry on.
+    """
 
     jump: tuple[float, float, float] = (0.0, 0.0, 0.0)  # x, y, theta
     jump_rate: tuple[float, float, float] = (0.0, 0.0, 0.0)
     duration_s: float = 0.0
     elapsed_s: float = 0.0
 
-    def value(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        if self.duration_s <= 0.0 or self.elapsed_s >= self.duration_s:
-            return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    @property
+    def active(self) -> bool:
+        return self.elapsed_s < self.duration_s
+
+    def apply(self, leader: LeaderState, base: RefPose) -> RefPose:
+        if not self.active:
+            return base
         t, big_t = self.elapsed_s / self.duration_s, self.duration_s
         h00, h10 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t
         d00, d10 = 6 * t**2 - 6 * t, 3 * t**2 - 4 * t + 1
-        offset = tuple(
-            j * h00 + big_t * jr * h10 for j, jr in zip(self.jump, self.jump_rate, strict=True)
+        pairs = list(zip(self.jump, self.jump_rate, strict=True))
+        ox, oy, oth = (j * h00 + big_t * jr * h10 for j, jr in pairs)
+        rx, ry, rth = ((j * d00 + big_t * jr * d10) / big_t for j, jr in pairs)
+        return RefPose(
+            base.x + ox,
+            base.y + oy,
+            wrap_angle(base.theta + oth),
+            base.vx + rx,
+            base.vy + ry,
+            base.omega + rth,
         )
-        rate = tuple(
-            (j * d00 + big_t * jr * d10) / big_t
-            for j, jr in zip(self.jump, self.jump_rate, strict=True)
-        )
-        return offset, rate
+
+
+@dataclass
+class _PolarBlend:
+    """From one slot in the tractor's frame to another, at (nearly) constant distance.
+
+    Follow-me to right: the slot swings round the tractor through back-right
+    at λ instead of cutting the corner, where it would pass 5 m from it.
+    """
+
+    rho_m: float = 0.0  # where the old slot was, in the leader's frame
+    phi_rad: float = 0.0
+    heading_rad: float = 0.0  # old slot heading minus leader heading
+    duration_s: float = 0.0
+    elapsed_s: float = 0.0
 
     @property
     def active(self) -> bool:
         return self.elapsed_s < self.duration_s
 
+    def apply(self, leader: LeaderState, base: RefPose) -> RefPose:
+        if not self.active:
+            return base
+        s, ds_dtau = _smoothstep(self.elapsed_s / self.duration_s)
+        s_rate = ds_dtau / self.duration_s
+        here = self._point(leader, base, s)
+        ahead = self._point(leader, base, min(s + 1e-4, 1.0))
+        per_s = max(min(s + 1e-4, 1.0) - s, 1e-9)
+        # The blended point rides on the leader like a body point, plus its own swing.
+        forward_m, left_m = to_body(leader.x, leader.y, leader.theta, here[0], here[1])
+        along = leader.v - leader.omega * left_m
+        across = leader.omega * forward_m
+        c, si = math.cos(leader.theta), math.sin(leader.theta)
+        vx = c * along - si * across + s_rate * (ahead[0] - here[0]) / per_s
+        vy = si * along + c * across + s_rate * (ahead[1] - here[1]) / per_s
+        heading_gap = wrap_angle(base.theta - leader.theta)
+        d_heading = wrap_angle(heading_gap - self.heading_rad)
+        theta = wrap_angle(leader.theta + self.heading_rad + s * d_heading)
+        return RefPose(here[0], here[1], theta, vx, vy, base.omega + s_rate * d_heading)
+
+    def _point(self, leader: LeaderState, base: RefPose, s: float) -> tuple[float, float]:
+        new_f, new_l = to_body(leader.x, leader.y, leader.theta, base.x, base.y)
+        rho = self.rho_m + s * (math.hypot(new_f, new_l) - self.rho_m)
+        phi = self.phi_rad + s * wrap_angle(math.atan2(new_l, new_f) - self.phi_rad)
+        forward_m, left_m = rho * math.cos(phi), rho * math.sin(phi)
+        c, si = math.cos(leader.theta), math.sin(leader.theta)
+        return leader.x + c * forward_m - si * left_m, leader.y + si * forward_m + c * left_m
+
 
 @dataclass
 class BlendSettings:
     min_s: float = 3.0
-    max_s: float = 30.0
-    # The slot may move relative to the leader at about this much speed,
-    # whatever margin the robot has left (the controller copes with the rest).
-    min_relative_speed_mps: float = 0.7
+    max_s: float = 40.0
+    speed_share: float = 0.8  # of the robot's margin over the leader, for moving between slots
+    # ... but at least this: when the leader is at (or over) the robot's limit,
+    # the slot still moves and the controller copes with saturation.
+    min_relative_speed_mps: float = 0.5
+
+    def duration_s(self, distance_m: float, margin_mps: float) -> float:
+        relative_mps = max(self.speed_share * margin_mps, self.min_relative_speed_mps)
+        # A smoothstep peaks at 1.5 times its mean rate.
+        return min(max(1.5 * distance_m / relative_mps, self.min_s), self.max_s)
+
+
+LEADER_FRAME_KINDS = ("body", "trail")
 
 
 @dataclass
@@ -223,7 +307,7 @@ class SlotPlanner:
         self.spec: SlotSpec | None = None
         self.flipped = False  # after an odd number of U-turns the side reads mirrored
         self._commanded: tuple[str, float] | None = None
-        self._transition = _Transition()
+        self._transition: _Transition | _PolarBlend = _Transition()
         self.last_event: str | None = None
 
     @property
@@ -248,22 +332,13 @@ class SlotPlanner:
         if self.spec is None:
             self.spec = new_spec
         elif new_spec != self.spec:
-            self._switch(leader, new_spec, margin_mps)
+            self._switch(leader, new_spec, margin_mps, keep_rate=event != "turn_started")
         return self.slot_pose(leader)
 
     def slot_pose(self, leader: LeaderState) -> RefPose:
         """The current slot applied to a leader state, without advancing time."""
         assert self.spec is not None, "call reference() first"
-        base = self._evaluate(self.spec, leader)
-        (ox, oy, oth), (rx, ry, rth) = self._transition.value()
-        return RefPose(
-            base.x + ox,
-            base.y + oy,
-            wrap_angle(base.theta + oth),
-            base.vx + rx,
-            base.vy + ry,
-            base.omega + rth,
-        )
+        return self._transition.apply(leader, self._evaluate(self.spec, leader))
 
     def _next_spec(
         self, leader: LeaderState, mode: str, lambda_m: float, event: str | None
@@ -298,14 +373,43 @@ class SlotPlanner:
             leader.x + wx, leader.y + wy, leader.theta, leader.v * c, leader.v * s, leader.omega
         )
 
-    def _switch(self, leader: LeaderState, new_spec: SlotSpec, margin_mps: float) -> None:
-        old = self.slot_pose(leader)  # includes what is left of the last transition
+    def _switch(
+        self, leader: LeaderState, new_spec: SlotSpec, margin_mps: float, keep_rate: bool
+    ) -> None:
+        """Blend from where the slot is now (mid-blend included) to the new spec."""
+        old = self.slot_pose(leader)
         assert self.spec is not None
+        both_in_leader_frame = self.spec.kind in LEADER_FRAME_KINDS and (
+            new_spec.kind in LEADER_FRAME_KINDS
+        )
         self.spec = new_spec
         new = self._evaluate(new_spec, leader)
+        if both_in_leader_frame:
+            self._transition = self._polar(leader, old, new, margin_mps)
+            return
         jump = (old.x - new.x, old.y - new.y, wrap_angle(old.theta - new.theta))
-        rate = (old.vx - new.vx, old.vy - new.vy, old.omega - new.omega)
-        distance_m = math.hypot(jump[0], jump[1])
-        relative_mps = max(margin_mps, self.blend.min_relative_speed_mps)
-        duration_s = min(max(1.5 * distance_m / relative_mps, self.blend.min_s), self.blend.max_s)
-        self._transition = _Transition(jump, rate, duration_s, 0.0)
+        # Entering a turn the old slot's velocity (v ± λω, already off as the
+        # driver steers in) is the wrong thing to carry on; elsewhere keep it.
+        rate = (
+            (old.vx - new.vx, old.vy - new.vy, old.omega - new.omega)
+            if keep_rate
+            else (
+                0.0,
+                0.0,
+                0.0,
+            )
+        )
+        duration_s = self.blend.duration_s(math.hypot(jump[0], jump[1]), margin_mps)
+        self._transition = _Transition(jump, rate, duration_s)
+
+    def _polar(
+        self, leader: LeaderState, old: RefPose, new: RefPose, margin_mps: float
+    ) -> _PolarBlend:
+        old_f, old_l = to_body(leader.x, leader.y, leader.theta, old.x, old.y)
+        new_f, new_l = to_body(leader.x, leader.y, leader.theta, new.x, new.y)
+        rho0, phi0 = math.hypot(old_f, old_l), math.atan2(old_l, old_f)
+        rho1, phi1 = math.hypot(new_f, new_l), math.atan2(new_l, new_f)
+        arc_m = math.hypot(rho1 - rho0, 0.5 * (rho0 + rho1) * wrap_angle(phi1 - phi0))
+        duration_s = self.blend.duration_s(arc_m, margin_mps)
+        heading = wrap_angle(old.theta - leader.theta)
+        return _PolarBlend(rho0, phi0, heading, duration_s)
