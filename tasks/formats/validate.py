@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
-from shapely.geometry import MultiPolygon, Point, Polygon
+from shapely.geometry import MultiPolygon, Polygon
 from shapely.geometry.base import BaseGeometry
 from shapely.validation import explain_validity, make_valid
 
@@ -108,34 +108,52 @@ def check_route(raw: RawRoute, limits: Limits) -> RawRoute:
 
 
 def _drop_repeats(points: list[Waypoint]) -> tuple[list[Waypoint], list[str]]:
-    kept: list[Waypoint] = []
-    dropped: list[str] = []
-    for p in points:
-        if kept and distance_m(kept[-1].lat, kept[-1].lon, p.lat, p.lon) < SAME_PLACE_M:
-            dropped.append(p.where)
-        else:
-            kept.append(p)
+    # Each point against the one before it: a GNSS logger repeats a fix, it does
+    # not creep by a centimetre a time, so consecutive gaps are enough.
+    repeat = np.concatenate([[False], _gaps_m(points) < SAME_PLACE_M])
+    kept = [p for p, r in zip(points, repeat, strict=True) if not r]
+    dropped = [p.where for p, r in zip(points, repeat, strict=True) if r]
     return kept, dropped
 
 
 def _check_jumps(points: list[Waypoint], max_jump_m: float) -> None:
-    for before, here in zip(points, points[1:], strict=False):
-        gap = distance_m(before.lat, before.lon, here.lat, here.lon)
-        if gap > max_jump_m:
-            raise FileProblem(
-                f"this waypoint is {gap:,.0f} m from the one before it ({before.where}); "
-                f"the most allowed between two waypoints is {max_jump_m:,.0f} m",
-                here.where,
-            )
+    gaps = _gaps_m(points)
+    if not len(gaps) or gaps.max() <= max_jump_m:
+        return
+    i = int(np.argmax(gaps > max_jump_m))
+    before, here = points[i], points[i + 1]
+    raise FileProblem(
+        f"this waypoint is {gaps[i]:,.0f} m from the one before it ({before.where}); "
+        f"the most allowed between two waypoints is {max_jump_m:,.0f} m",
+        here.where,
+    )
+
+
+def _gaps_m(points: list[Waypoint]) -> np.ndarray:
+    """Metres between consecutive points (haversine, as agents.geo.distance_m, vectorised)."""
+    if len(points) < 2:
+        return np.zeros(0)
+    lat = np.radians([p.lat for p in points])
+    lon = np.radians([p.lon for p in points])
+    a = (
+        np.sin(np.diff(lat) / 2) ** 2
+        + np.cos(lat[:-1]) * np.cos(lat[1:]) * np.sin(np.diff(lon) / 2) ** 2
+    )
+    return 2 * 6371008.8 * np.arcsin(np.minimum(1.0, np.sqrt(a)))
 
 
 def check_inside(
     points: list[tuple[float, float]], places: list[str], boundary_lonlat: BaseGeometry
 ) -> None:
     """Every (lat, lon) inside the farm's boundary, or the first one outside named."""
-    for (lat, lon), where in zip(points, places, strict=False):
-        if not boundary_lonlat.covers(Point(lon, lat)):
-            raise FileProblem(f"waypoint ({lat:.6f}, {lon:.6f}) is outside the farm", where)
+    if not points:
+        return
+    lats, lons = np.array(points).T
+    inside = shapely.covers(boundary_lonlat, shapely.points(lons, lats))
+    if not inside.all():
+        first = int(np.argmin(inside))
+        lat, lon = points[first]
+        raise FileProblem(f"waypoint ({lat:.6f}, {lon:.6f}) is outside the farm", places[first])
 
 
 def route_length_m(points: list[tuple[float, float]]) -> float:
