@@ -15,15 +15,18 @@ def test_the_default_controller_is_the_slot_tracker() -> None:
 @pytest.mark.parametrize("v_mps", [0.8, 1.67, 3.0])
 def test_it_holds_its_slot_on_a_straight_at_any_speed_without_retuning(v_mps: float) -> None:
     limits = Limits(max_speed_mps=3.5)
-    run = run_follower(SlotFollower(limits), lambda t: (v_mps, 0.0), lambda t: "right", 60.0,
-                       limits=limits)
+    run = run_follower(
+        SlotFollower(limits), lambda t: (v_mps, 0.0), lambda t: "right", 60.0, limits=limits
+    )
     # Starting from rest while the tractor drives off: caught up and then exact.
     assert max(after(run, 20.0, run.slot_error_m)) < 0.01
 
 
 def test_it_holds_a_left_slot_round_a_gentle_curve() -> None:
     # R = 50 m at 1.67 m/s: the slot moves at v(1 - λ/R), the feed-forward knows.
-    run = run_follower(SlotFollower(Limits()), lambda t: (1.67, 1.67 / 50.0), lambda t: "left", 60.0)
+    run = run_follower(
+        SlotFollower(Limits()), lambda t: (1.67, 1.67 / 50.0), lambda t: "left", 60.0
+    )
     assert max(after(run, 20.0, run.slot_error_m)) < 0.05
 
 
@@ -62,7 +65,10 @@ def test_follow_me_on_the_road_becomes_parallel_in_the_field_without_a_jump() ->
     limits = Limits(max_speed_mps=2.0)
     follower = SlotFollower(limits)
     run = run_follower(
-        follower, lambda t: (1.5, 0.0), lambda t: field_mode("right", in_field(t)), 160.0,
+        follower,
+        lambda t: (1.5, 0.0),
+        lambda t: field_mode("right", in_field(t)),
+        160.0,
         limits=limits,
     )
     steps = [abs(b - a) for a, b in zip(run.u_cmd, run.u_cmd[1:], strict=False)]

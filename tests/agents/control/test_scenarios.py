@@ -1,0 +1,67 @@
+"""The scenarios measure what the issue asks for; these check the figures they produce."""
+
+import json
+
+import pytest
+
+from agents.scenarios import paper_field, reconfigure
+from agents.scenarios.__main__ import main
+
+
+@pytest.fixture(scope="module")
+def paper_run() -> dict:
+    return paper_field.run()
+
+
+def test_the_default_controller_meets_the_targets_on_the_papers_drive(paper_run: dict) -> None:
+    _, figures = paper_run["default"]
+    assert figures["rms_slot_error_straight_m"] <= 0.05
+    assert figures["reconverge_s"] is not None and figures["reconverge_s"] <= 10.0
+    assert figures["min_separation_m"] >= 2.5
+
+
+def test_the_paper_controller_lags_v_over_k_pu_on_the_straights(paper_run: dict) -> None:
+    _, figures = paper_run["paper"]
+    assert figures["rms_slot_error_straight_m"] == pytest.approx((6 / 3.6) / 0.3, rel=0.05)
+    assert figures["reconverge_s"] is None  # it never gets within 0.2 m
+
+
+def test_both_controllers_drove_the_same_tractor(paper_run: dict) -> None:
+    paper, default = paper_run["paper"][0], paper_run["default"][0]
+    assert paper.tractor == default.tractor
+
+
+def test_reconfigure_refills_the_slot_and_keeps_everyone_apart() -> None:
+    result = reconfigure.run()
+    assert result["new_slots"] == {"B": ("right", 7.0)}
+    assert result["headland_reassign_t_s"] > result["leave_t_s"]
+    assert result["slot_refilled_t_s"] is not None
+    assert result["min_separation_m"] >= 2.5
+    strip = result["uncovered_strip"]
+    assert strip["kind"] == "uncovered_strip" and strip["length_m"] > 40.0
+    assert result["charger_reached_t_s"] is not None
+
+
+def test_the_command_prints_json_and_writes_the_figures(tmp_path, capsys) -> None:
+    main(["paper-field", "--json", "--plots", str(tmp_path)])
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) == {"paper", "default"}
+    assert set(paper_field_keys()) <= set(out["default"])
+    pngs = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert pngs == ["figure13_paths.png", "figure15_distance_speed.png"]
+    assert all((tmp_path / name).read_bytes()[:4] == b"\x89PNG" for name in pngs)
+
+
+def paper_field_keys() -> list[str]:
+    return [
+        "rms_slot_error_straight_m",
+        "max_slot_error_straight_m",
+        "max_slot_error_turn_m",
+        "reconverge_s",
+        "mean_leader_distance_m",
+        "rms_heading_error_deg",
+        "saturated_fraction",
+        "min_separation_m",
+        "sim_s",
+        "wall_s",
+    ]
