@@ -1,9 +1,18 @@
-"""Server-rendered pages: the farm dashboard (the live map)."""
+"""Server-rendered pages: the farm dashboard (the live map) and the fleet page.
 
+The pages only frame the work: the map and the fleet page fill themselves from
+the farmer API and the live socket, so the browser and any other client see
+the same rules. Every page needs a login and is scoped to the caller's farms
+(another farm's page is a 404, not a 403 that would tell it exists).
+"""
+
+from django.conf import settings
 from django.contrib.auth.decorators import login_required
 from django.shortcuts import get_object_or_404, redirect, render
 
+from fleet.models import CAN_COMMAND, CAN_MANAGE
 from fleet.permissions import farms_of
+from vehicles.commands import MOTION_COMMANDS, Kind
 
 
 @login_required
@@ -17,5 +26,47 @@ def home(request):
 @login_required
 def dashboard(request, slug: str):
     farm = get_object_or_404(farms_of(request.user), slug=slug)
-    return render(request, "fleet/dashboard.html", {"farm": farm,
-                                                    "role": farm.role_of(request.user)})
+    return render(request, "fleet/dashboard.html", _context(request, farm))
+
+
+@login_required
+def fleet(request, slug: str):
+    farm = get_object_or_404(farms_of(request.user), slug=slug)
+    return render(request, "fleet/fleet.html", _context(request, farm))
+
+
+def _context(request, farm) -> dict:
+    role = farm.role_of(request.user)
+    return {
+        "farm": farm,
+        "role": role,
+        "farms": farms_of(request.user).order_by("name"),
+        "config": page_config(farm, role),
+    }
+
+
+def page_config(farm, role: str | None) -> dict:
+    """What the page's scripts need to start, handed over as JSON in the page."""
+    leaflet = settings.LEAFLET_CONFIG
+    return {
+        "farm": {
+            "slug": farm.slug,
+            "name": farm.name,
+            "lat": farm.lat,
+            "lon": farm.lon,
+            "boundary": farm.boundary,
+        },
+        "role": role,
+        "can_command": role in CAN_COMMAND,
+        "can_manage": role in CAN_MANAGE,
+        "tiles": [
+            {"name": name, "url": url, "options": options}
+            for name, url, options in leaflet.get("TILES", [])
+        ],
+        "zoom": leaflet.get("DEFAULT_ZOOM", 15),
+        "offline_after": settings.OFFLINE_AFTER,
+        "live_path": f"/ws/farms/{farm.slug}/live/",
+        "kinds": {kind.value: kind.label for kind in Kind},
+        # Motion commands ask the farmer to confirm; Stop never does.
+        "motion_commands": sorted(str(command) for command in MOTION_COMMANDS),
+    }

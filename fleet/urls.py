@@ -1,8 +1,10 @@
 """URLs: pages, the farmer API (/api/v1/), the agent protocol (/api/agent/v1/), docs."""
 
+from django.conf import settings
 from django.contrib import admin
 from django.contrib.auth import views as auth_views
-from django.urls import include, path
+from django.contrib.staticfiles.views import serve as serve_static
+from django.urls import include, path, re_path
 from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerView
 from rest_framework.routers import DefaultRouter
 
@@ -24,6 +26,7 @@ router.register("tasks", tasks_api.TaskViewSet, basename="task")
 urlpatterns = [
     path("", pages.home, name="home"),
     path("farms/<slug:slug>/", pages.dashboard, name="dashboard"),
+    path("farms/<slug:slug>/fleet/", pages.fleet, name="fleet"),
     path("login/", auth_views.LoginView.as_view(), name="login"),
     path("logout/", auth_views.LogoutView.as_view(), name="logout"),
     path("admin/", admin.site.urls),
@@ -35,3 +38,8 @@ urlpatterns = [
     path("api/schema/", SpectacularAPIView.as_view(), name="schema"),
     path("api/docs/", SpectacularSwaggerView.as_view(url_name="schema"), name="docs"),
 ]
+
+if settings.PROFILE != "production":
+    # Daphne serves no static files by itself; demo, dev and test runs have no proxy
+    # in front, so Django serves them (production: collectstatic behind the proxy).
+    urlpatterns += [re_path(r"^static/(?P<path>.*)$", serve_static, {"insecure": True})]

@@ -1,0 +1,258 @@
+// The farm dashboard: the live map, the vehicle menus, the task and events
+// panels, drawing fields and Stop all. Everything arrives on the live link;
+// the farm's fixed things (fields, places, routes) come from the farmer API.
+
+import { api, config as readConfig, listAll } from "./api.js";
+import { FieldDrawing } from "./draw.js";
+import { LiveLink } from "./live.js";
+import { createMap, drawFence, FarmLayer } from "./map.js";
+import { isOpen, VehicleMenu } from "./menu.js";
+import { EventPanel, TaskPanel } from "./panels.js";
+import { clock, words } from "./status.js";
+import { VehicleLayer } from "./vehicles.js";
+
+const TRAIL_PREFILL_MS = 5 * 60_000;
+const LOUD_EVENTS = new Set(["offline", "battery_low", "task_failed", "left_boundary",
+  "leader_lost", "uncovered_strip"]);
+
+const config = readConfig();
+const $ = (id) => document.getElementById(id);
+
+class Store {
+  constructor() {
+    this.vehicles = new Map();
+    this.tasks = new Map();
+    this.events = new Map();
+    this.fields = [];
+    this.places = [];
+    this.routes = [];
+    this.listeners = [];
+  }
+
+  changed(what) {
+    for (const listener of this.listeners) listener(what);
+  }
+
+  upsertTask(task) {
+    this.tasks.set(task.id, { ...this.tasks.get(task.id), ...task });
+    this.changed("tasks");
+  }
+
+  upsertEvent(event) {
+    this.events.set(event.id, event);
+    this.changed("events");
+  }
+}
+
+const store = new Store();
+const map = createMap($("map"), config);
+drawFence(map, config.farm.boundary);
+const farmLayer = new FarmLayer(map);
+const vehicles = new VehicleLayer(map, config.offline_after, (id) => selectVehicle(id));
+const menu = new VehicleMenu({ sheet: $("vehicle-sheet"), store, farmLayer, config,
+  onClose: () => vehicles.select(null) });
+const tasksPanel = new TaskPanel($("tasks-panel"), store, config, toast);
+const eventsPanel = new EventPanel($("events-panel"), store, config, toast);
+let firstSnapshot = true;
+let linkState = { state: "connecting" };
+
+function selectVehicle(id) {
+  closeSheets();
+  vehicles.select(id);
+  menu.open(id);
+  keepInSight(store.vehicles.get(id));
+}
+
+// On a phone the menu covers the lower part of the map: move the vehicle into
+// the part that stays visible, so the farmer sees what he is commanding.
+function keepInSight(vehicle) {
+  if (!vehicle || vehicle.lat == null || window.innerWidth > 700) return;
+  const sheetHeight = $("vehicle-sheet").offsetHeight;
+  const size = map.getSize();
+  const at = map.latLngToContainerPoint([vehicle.lat, vehicle.lon]);
+  map.panBy([at.x - size.x / 2, at.y - (size.y - sheetHeight) / 2], { animate: false });
+}
+
+function closeSheets() {
+  $("side-panel").hidden = true;
+  $("draw-sheet").hidden = true;
+  if (!$("vehicle-sheet").hidden) menu.close();
+}
+
+store.listeners.push((what) => {
+  if (what === "tasks" || what === "vehicles") tasksPanel.render();
+  if (what === "events") eventsPanel.render();
+  $("task-count").textContent = [...store.tasks.values()].filter(isOpen).length || "";
+  $("event-count").textContent = [...store.events.values()].filter((e) => !e.acknowledged).length || "";
+  menu.refresh();
+});
+
+// --- live messages ---
+
+const handlers = {
+  snapshot(message) {
+    clock.sync(message.server_time);
+    if (message.offline_after) vehicles.offlineAfter = config.offline_after = message.offline_after;
+    store.vehicles = new Map(message.vehicles.map((v) => [v.id, v]));
+    for (const vehicle of message.vehicles) vehicles.upsert(vehicle);
+    // After a reconnect the snapshot is the truth: what we missed is in it.
+    store.tasks = new Map(message.tasks.map((t) => [t.id, t]));
+    store.events = new Map(message.events.map((e) => [e.id, e]));
+    store.changed("vehicles");
+    store.changed("tasks");
+    store.changed("events");
+    if (firstSnapshot) {
+      firstSnapshot = false;
+      fitFarm(message.vehicles);
+      prefillTrails(message.vehicles);
+    }
+  },
+  vehicle(message) {
+    clock.sync(message.server_time);
+    store.vehicles.set(message.id, message);
+    vehicles.upsert(message);
+    store.changed("vehicles");
+  },
+  task(message) {
+    store.upsertTask(message);
+  },
+  event(message) {
+    const known = store.events.has(message.id);
+    store.upsertEvent(message);
+    if (!known && !message.acknowledged && LOUD_EVENTS.has(message.kind)) {
+      const vehicle = store.vehicles.get(message.vehicle);
+      toast(`${words(message.kind)}${vehicle ? `: ${vehicle.name}` : ""}. ${message.message}`, true);
+    }
+  },
+  camera(message) {
+    menu.cameraUpdated(message.vehicle, message.taken_at);
+  },
+  pong(message) {
+    clock.sync(message.server_time);
+  },
+};
+
+const link = new LiveLink(config.live_path, {
+  onMessage: (message) => handlers[message.type]?.(message),
+  onState: (state) => {
+    linkState = state;
+    showLink();
+  },
+});
+
+function showLink() {
+  $("link-dot").dataset.state = linkState.state;
+  $("link-dot").title = { live: "Live", lost: "Connection lost", connecting: "Connecting" }[linkState.state];
+  const lost = linkState.state === "lost" || (linkState.state === "connecting" && linkState.wasLost);
+  $("link-banner").hidden = !(linkState.state === "lost");
+  if (linkState.state === "lost") {
+    const seconds = Math.max(0, Math.ceil((linkState.retryAt - Date.now()) / 1000));
+    $("link-text").textContent = `Connection lost: the map is not live. Reconnecting in ${seconds} s…`;
+  }
+  return lost;
+}
+
+$("link-retry").addEventListener("click", () => link.retryNow());
+
+// --- the farm's fixed things ---
+
+async function loadFarm() {
+  const farm = encodeURIComponent(config.farm.slug);
+  try {
+    const [fields, places, routes] = await Promise.all([
+      listAll(`/api/v1/fields/?farm=${farm}`),
+      listAll(`/api/v1/places/?farm=${farm}`),
+      listAll(`/api/v1/routes/?farm=${farm}`),
+    ]);
+    Object.assign(store, { fields, places, routes });
+    farmLayer.showFields(fields);
+    farmLayer.showPlaces(places);
+    store.changed("tasks");
+  } catch (problem) {
+    toast(`Could not load the fields and routes: ${problem.message}`, true);
+  }
+}
+
+function fitFarm(vehicleStates) {
+  const points = vehicleStates.filter((v) => v.lat != null).map((v) => [v.lat, v.lon]);
+  const bounds = L.latLngBounds(points);
+  if (config.farm.boundary) bounds.extend(L.geoJSON(config.farm.boundary).getBounds());
+  if (bounds.isValid()) map.fitBounds(bounds, { padding: [30, 30], maxZoom: 18 });
+}
+
+async function prefillTrails(vehicleStates) {
+  const start = new Date(clock.serverNow() - TRAIL_PREFILL_MS).toISOString();
+  for (const vehicle of vehicleStates) {
+    if (vehicle.kind === "charging_station" || vehicle.lat == null) continue;
+    api(`/api/v1/vehicles/${vehicle.id}/track/?start=${encodeURIComponent(start)}&max_points=300`)
+      .then((points) => vehicles.prefillTrail(vehicle.id, points))
+      .catch(() => {});
+  }
+}
+
+// --- controls ---
+
+function toast(text, bad = false) {
+  const element = $("toast");
+  element.textContent = text;
+  element.classList.toggle("bad", bad);
+  element.hidden = false;
+  clearTimeout(toast.timer);
+  toast.timer = setTimeout(() => { element.hidden = true; }, bad ? 8000 : 4000);
+}
+
+function openPanel(which) {
+  closeSheets();
+  $("side-panel").hidden = false;
+  $("tab-tasks").setAttribute("aria-selected", String(which === "tasks"));
+  $("tab-events").setAttribute("aria-selected", String(which === "events"));
+  $("tasks-panel").hidden = which !== "tasks";
+  $("events-panel").hidden = which !== "events";
+  tasksPanel.render();
+  eventsPanel.render();
+}
+
+$("open-tasks").addEventListener("click", () => openPanel("tasks"));
+$("open-events").addEventListener("click", () => openPanel("events"));
+$("tab-tasks").addEventListener("click", () => openPanel("tasks"));
+$("tab-events").addEventListener("click", () => openPanel("events"));
+$("side-panel").querySelector("[data-close]").addEventListener("click", () => { $("side-panel").hidden = true; });
+
+$("stop-all").addEventListener("click", async () => {
+  // Stop never asks for confirmation: one tap, at once.
+  try {
+    const answer = await api(`/api/v1/farms/${encodeURIComponent(config.farm.slug)}/stop-all`, { method: "POST" });
+    toast(`Stop all: ${answer.stopped} vehicle${answer.stopped === 1 ? "" : "s"} told to stop.`);
+  } catch (problem) {
+    toast(problem.message, true);
+  }
+});
+
+if ($("draw-field")) {
+  const drawing = new FieldDrawing({ map, sheet: $("draw-sheet"), farm: config.farm.slug,
+    onSaved: (field) => {
+      toast(`Field ${field.name} saved (${field.area_ha.toFixed(1)} ha).`);
+      loadFarm();
+    } });
+  $("draw-field").addEventListener("click", () => {
+    closeSheets();
+    drawing.start();
+  });
+}
+
+document.addEventListener("keydown", (event) => {
+  if (event.key === "Escape") closeSheets();
+});
+
+// Offline is judged here as well: a vehicle that stops reporting turns grey
+// OFFLINE_AFTER seconds after its last report even when no message says so.
+setInterval(() => {
+  vehicles.repaintAll();
+  tasksPanel.render();
+  menu.refresh();
+  if (linkState.state === "lost") showLink();
+}, 500);
+
+window.fleet = { store, map, vehicles, link };
+loadFarm();
+link.start();

@@ -1,0 +1,125 @@
+// The map itself: base layers from settings, and the farm's fixed things
+// (fence, fields with entry and exit, places). With no tiles at all (no network
+// in the field) the map still works: everything on it is drawn by the page.
+
+import { pointIcon, placeIcon } from "./icons.js";
+import { escapeHtml } from "./status.js";
+
+const NO_TILES = "No map pictures";
+const LAYER_KEY = "fleet.baseLayer";
+
+export function createMap(element, config) {
+  const map = L.map(element, { zoomControl: true, zoomSnap: 0.25, zoomDelta: 0.5, maxZoom: 21 })
+    .setView([config.farm.lat, config.farm.lon], config.zoom);
+  addBaseLayers(map, config.tiles);
+  L.control.scale({ imperial: false, position: "topleft" }).addTo(map);
+  return map;
+}
+
+function addBaseLayers(map, tiles) {
+  const layers = {};
+  for (const tile of tiles) layers[tile.name] = L.tileLayer(tile.url, tile.options);
+  layers[NO_TILES] = L.layerGroup();
+  const remembered = localStorage.getItem(LAYER_KEY);
+  const first = layers[remembered] ? remembered : (tiles[0] ? tiles[0].name : NO_TILES);
+  layers[first].addTo(map);
+  L.control.layers(layers, {}, { position: "topright" }).addTo(map);
+  map.on("baselayerchange", (event) => localStorage.setItem(LAYER_KEY, event.name));
+  for (const tile of tiles) warnWhenUnreachable(map, layers[tile.name]);
+}
+
+// A quiet note instead of a broken-looking map when tiles cannot be fetched.
+function warnWhenUnreachable(map, layer) {
+  let loaded = 0;
+  let failed = 0;
+  layer.on("tileload", () => { loaded += 1; note(map, false); });
+  layer.on("tileerror", () => {
+    failed += 1;
+    if (loaded === 0 && failed >= 2) note(map, true);
+  });
+}
+
+function note(map, show) {
+  let element = map.getContainer().parentElement.querySelector(".notice");
+  if (!element) {
+    element = document.createElement("div");
+    element.className = "notice";
+    element.textContent = "No map pictures (offline): fields and vehicles are still live.";
+    map.getContainer().parentElement.append(element);
+  }
+  element.hidden = !show;
+}
+
+export function drawFence(map, boundary) {
+  if (!boundary) return null;
+  return L.geoJSON(boundary, {
+    style: { color: "#5f6b5f", weight: 2, dashArray: "6 6", fill: false },
+    interactive: false,
+  }).addTo(map);
+}
+
+export class FarmLayer {
+  constructor(map) {
+    this.map = map;
+    this.fields = L.layerGroup().addTo(map);
+    this.places = L.layerGroup().addTo(map);
+    this.preview = L.layerGroup().addTo(map);
+  }
+
+  showFields(fields) {
+    this.fields.clearLayers();
+    for (const field of fields) {
+      const shape = L.geoJSON(field.boundary, {
+        style: { color: "#2e7d32", weight: 2, fillColor: "#81c784", fillOpacity: 0.18 },
+      });
+      shape.bindTooltip(escapeHtml(field.name), { permanent: true, direction: "center",
+        className: "field-label" });
+      shape.addTo(this.fields);
+      if (field.entry_lat != null) {
+        L.marker([field.entry_lat, field.entry_lon], { icon: pointIcon("entry"),
+          title: `${field.name}: entry`, zIndexOffset: -100 }).addTo(this.fields);
+      }
+      if (field.exit_lat != null) {
+        L.marker([field.exit_lat, field.exit_lon], { icon: pointIcon("exit"),
+          title: `${field.name}: exit`, zIndexOffset: -100 }).addTo(this.fields);
+      }
+    }
+  }
+
+  showPlaces(places) {
+    this.places.clearLayers();
+    for (const place of places) {
+      L.circle([place.lat, place.lon], { radius: place.radius_m, color: "#5f6b5f", weight: 1.5,
+        dashArray: "4 4", fillOpacity: 0.08, interactive: false }).addTo(this.places);
+      L.marker([place.lat, place.lon], { icon: placeIcon(place), title: place.name,
+        zIndexOffset: -200 }).bindTooltip(escapeHtml(place.name), { direction: "top" })
+        .addTo(this.places);
+    }
+  }
+
+  // A route drawn before the farmer confirms sending a robot along it.
+  previewRoute(route) {
+    this.preview.clearLayers();
+    if (!route || !route.points.length) return;
+    const line = L.polyline(route.points, { color: "#6a1b9a", weight: 4, dashArray: "8 6",
+      className: "route-preview" }).addTo(this.preview);
+    L.circleMarker(route.points[0], { radius: 7, color: "#fff", fillColor: "#1e8e3e",
+      fillOpacity: 1, weight: 2 }).bindTooltip("Start").addTo(this.preview);
+    L.circleMarker(route.points.at(-1), { radius: 7, color: "#fff", fillColor: "#d93025",
+      fillOpacity: 1, weight: 2 }).bindTooltip("End").addTo(this.preview);
+    this.map.fitBounds(line.getBounds(), { padding: [40, 40], maxZoom: 18 });
+  }
+
+  highlightField(field) {
+    this.preview.clearLayers();
+    if (!field) return;
+    const shape = L.geoJSON(field.boundary, {
+      style: { color: "#6a1b9a", weight: 4, fillOpacity: 0.1 },
+    }).addTo(this.preview);
+    this.map.fitBounds(shape.getBounds(), { padding: [40, 40], maxZoom: 18 });
+  }
+
+  clearPreview() {
+    this.preview.clearLayers();
+  }
+}

@@ -1,0 +1,155 @@
+// The task panel (each vehicle's current and queued tasks, live, and history)
+// and the events panel (with acknowledge). Both update in place while their
+// shape stays the same, so a button under the farmer's thumb is not replaced.
+
+import { api } from "./api.js";
+import { COMMAND_LABELS, isOpen } from "./menu.js";
+import { ago, escapeHtml, STATUS_WORDS, statusOf, words } from "./status.js";
+
+const HISTORY_PER_VEHICLE = 8;
+
+export class TaskPanel {
+  constructor(element, store, config, toast) {
+    this.element = element;
+    this.store = store;
+    this.config = config;
+    this.toast = toast;
+    this.shape = "";
+    element.addEventListener("click", (event) => {
+      const button = event.target.closest("[data-cancel-task]");
+      if (button) this.cancel(Number(button.dataset.cancelTask));
+    });
+  }
+
+  render() {
+    const groups = this.groups();
+    const shape = JSON.stringify(groups.map((g) => [g.vehicle.id, g.open.map((t) => t.id),
+      g.history.map((t) => t.id)]));
+    if (shape === this.shape) {
+      for (const task of this.store.tasks.values()) this.update(task);
+      for (const group of groups) this.updateVehicle(group.vehicle);
+      return;
+    }
+    this.shape = shape;
+    const open = this.element.querySelector("details.history[open]");
+    const openVehicle = open?.dataset.vehicle;
+    this.element.innerHTML = groups.length ? groups.map((g) => this.group(g)).join("")
+      : `<p class="empty">No vehicles yet.</p>`;
+    if (openVehicle) this.element.querySelector(`details[data-vehicle="${openVehicle}"]`)?.setAttribute("open", "");
+  }
+
+  groups() {
+    const vehicles = [...this.store.vehicles.values()].sort((a, b) => a.name.localeCompare(b.name));
+    const tasks = [...this.store.tasks.values()];
+    return vehicles.map((vehicle) => {
+      const mine = tasks.filter((t) => t.vehicle === vehicle.id);
+      return {
+        vehicle,
+        open: mine.filter(isOpen).sort((a, b) => a.id - b.id),
+        history: mine.filter((t) => !isOpen(t)).sort((a, b) => b.id - a.id).slice(0, HISTORY_PER_VEHICLE),
+      };
+    });
+  }
+
+  group({ vehicle, open, history }) {
+    const status = statusOf(vehicle, this.config.offline_after);
+    return `<section class="vehicle-tasks" data-vehicle="${vehicle.id}">
+      <h3>${escapeHtml(vehicle.name)} <span class="chip status-${status}" data-status="${status}">${STATUS_WORDS[status]}</span></h3>
+      ${open.length ? open.map((t, i) => this.task(t, i === 0 ? "Now" : "Queued")).join("")
+        : `<p class="empty">Nothing to do.</p>`}
+      ${history.length ? `<details class="history" data-vehicle="${vehicle.id}"><summary>History (${history.length})</summary>
+        ${history.map((t) => this.task(t, "")).join("")}</details>` : ""}</section>`;
+  }
+
+  task(task, place) {
+    const cancel = isOpen(task) && this.config.can_command
+      ? `<button type="button" class="small" data-cancel-task="${task.id}">Cancel</button>` : "";
+    return `<article class="task state-${task.state}" data-task="${task.id}" data-state="${task.state}"
+      data-progress="${task.progress}">
+      <div class="line"><span class="what">${place ? `${place}: ` : ""}${escapeHtml(this.label(task))}</span>${cancel}</div>
+      <div class="line"><span class="state">${escapeHtml(words(task.state))}</span>
+        <span class="percent">${Math.round(task.progress * 100)} %</span></div>
+      <div class="progress" role="progressbar" aria-valuemin="0" aria-valuemax="100"
+        aria-valuenow="${Math.round(task.progress * 100)}"><div style="width:${task.progress * 100}%"></div></div>
+      <div class="message">${escapeHtml(task.message || "")}</div></article>`;
+  }
+
+  label(task) {
+    const what = COMMAND_LABELS[task.kind] || words(task.kind);
+    const route = task.route && this.store.routes.find((r) => r.id === task.route);
+    return route ? `${what} · ${route.name}` : what;
+  }
+
+  update(task) {
+    const element = this.element.querySelector(`[data-task="${task.id}"]`);
+    if (!element) return;
+    const percent = Math.round(task.progress * 100);
+    element.className = `task state-${task.state}`;
+    element.dataset.state = task.state;
+    element.dataset.progress = task.progress;
+    element.querySelector(".state").textContent = words(task.state);
+    element.querySelector(".percent").textContent = `${percent} %`;
+    element.querySelector(".progress").setAttribute("aria-valuenow", percent);
+    element.querySelector(".progress > div").style.width = `${task.progress * 100}%`;
+    element.querySelector(".message").textContent = task.message || "";
+  }
+
+  updateVehicle(vehicle) {
+    const chip = this.element.querySelector(`.vehicle-tasks[data-vehicle="${vehicle.id}"] .chip`);
+    if (!chip) return;
+    const status = statusOf(vehicle, this.config.offline_after);
+    chip.className = `chip status-${status}`;
+    chip.dataset.status = status;
+    chip.textContent = STATUS_WORDS[status];
+  }
+
+  async cancel(id) {
+    try {
+      this.store.upsertTask(await api(`/api/v1/tasks/${id}/cancel`, { method: "POST" }));
+    } catch (problem) {
+      this.toast(problem.message, true);
+    }
+  }
+}
+
+export class EventPanel {
+  constructor(element, store, config, toast) {
+    this.element = element;
+    this.store = store;
+    this.config = config;
+    this.toast = toast;
+    element.addEventListener("click", (event) => {
+      const button = event.target.closest("[data-acknowledge]");
+      if (button) this.acknowledge(Number(button.dataset.acknowledge), button);
+    });
+  }
+
+  render() {
+    const events = [...this.store.events.values()].sort((a, b) => b.time.localeCompare(a.time));
+    if (!events.length) {
+      this.element.innerHTML = `<p class="empty">Nothing has happened yet.</p>`;
+      return;
+    }
+    this.element.innerHTML = events.map((event) => this.event(event)).join("");
+  }
+
+  event(event) {
+    const vehicle = this.store.vehicles.get(event.vehicle);
+    const button = !event.acknowledged && this.config.can_command
+      ? `<button type="button" class="small" data-acknowledge="${event.id}">Acknowledge</button>` : "";
+    return `<div class="event${event.acknowledged ? "" : " open"}" data-event="${event.id}">
+      <div class="text"><strong>${escapeHtml(words(event.kind))}</strong>${vehicle ? ` · ${escapeHtml(vehicle.name)}` : ""}
+      <div>${escapeHtml(event.message)}</div><time datetime="${event.time}">${ago(event.time)}</time></div>${button}</div>`;
+  }
+
+  async acknowledge(id, button) {
+    button.disabled = true;
+    try {
+      const event = await api(`/api/v1/events/${id}/acknowledge`, { method: "POST" });
+      this.store.upsertEvent({ ...this.store.events.get(id), acknowledged: event.acknowledged });
+    } catch (problem) {
+      button.disabled = false;
+      this.toast(problem.message, true);
+    }
+  }
+}

@@ -1,0 +1,254 @@
+"""A real Daphne server and one Chromium for the whole browser session.
+
+The server is the integration suite's FleetServer (tests/integration/conftest.py)
+on its own SQLite copy of the seeded demo farm, plus what these tests need: a
+viewer of Apelsvoll, a route to follow, and a second farm (Nordgard) whose
+robot reports right beside Apelsvoll's vehicles but must never appear on its map.
+Map tiles point at a closed local port: the page must work with no tiles at all,
+as it must in a field with no network.
+
+Chromium is Debian's (/usr/bin/chromium); without it the tests skip and say so.
+A failed test leaves a screenshot under test-artifacts/.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import uuid
+from collections.abc import Iterator
+from datetime import UTC, datetime
+from pathlib import Path
+
+import httpx
+import pytest
+
+from tests.integration.conftest import FleetServer, manage, seeded_template  # noqa: F401
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
+PASSWORDS = {"farmer": "apelsvoll", "viewer": "viewer-pass-123", "outsider": "outsider-pass-123"}
+DESKTOP = {"width": 1280, "height": 800}
+PHONE = {"width": 360, "height": 740}
+
+# Beside the demo yard (60.8707 N, 10.6108 E), inside the field Storåker.
+YARD = (60.8707, 10.6108)
+ROUTE = [(60.87065, 10.61175), (60.87065, 10.61400), (60.87040, 10.61400), (60.87040, 10.61175)]
+
+EXTRAS = """
+import json, sys
+from django.contrib.auth import get_user_model
+from fleet.models import Farm, Membership, Role
+from tasks.models import Route
+from vehicles.models import Vehicle, VehicleKey
+users = get_user_model().objects
+apelsvoll = Farm.objects.get(slug="apelsvoll")
+viewer = users.create_user("viewer", password="viewer-pass-123")
+Membership.objects.create(user=viewer, farm=apelsvoll, role=Role.VIEWER)
+outsider = users.create_user("outsider", password="outsider-pass-123")
+nordgard = Farm.objects.create(name="Nordgard", slug="nordgard", lat=60.8707, lon=10.6108)
+Membership.objects.create(user=outsider, farm=nordgard, role=Role.OWNER)
+robbie = Vehicle.objects.create(farm=nordgard, name="Robbie", kind="robot_tractor")
+Route.objects.create(farm=apelsvoll, name="Row 1", points=json.loads(sys.argv[-1]),
+                     length_m=300.0)
+print(json.dumps({"Robbie": VehicleKey.issue(robbie)[1]}))
+"""
+
+
+def now_iso() -> str:
+    return datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z"
+
+
+class Agent:
+    """A vehicle speaking the agent protocol by hand: one report per call."""
+
+    def __init__(self, url: str, key: str) -> None:
+        self.client = httpx.Client(
+            base_url=url, timeout=10.0, headers={"Authorization": f"Bearer {key}"}
+        )
+        self.boot_id = uuid.uuid4().hex[:16]
+        self.seq = 0
+        self.last: dict = {}
+
+    def report(
+        self,
+        lat: float,
+        lon: float,
+        heading: float = 90.0,
+        speed: float = 0.0,
+        battery: float = 80.0,
+        state: str = "idle",
+        task_status: list | None = None,
+    ) -> dict:
+        self.seq += 1
+        sample = {
+            "seq": self.seq,
+            "t": now_iso(),
+            "lat": lat,
+            "lon": lon,
+            "heading": heading,
+            "speed": speed,
+            "battery": battery,
+            "state": state,
+        }
+        answer = self.client.post(
+            "/api/agent/v1/report",
+            json={"boot_id": self.boot_id, "samples": [sample], "task_status": task_status or []},
+        )
+        answer.raise_for_status()
+        self.last = answer.json()
+        return self.last
+
+
+class BrowserServer:
+    def __init__(self, server: FleetServer, keys: dict[str, str]) -> None:
+        self.server = server
+        self.url = server.url
+        self.keys = keys
+        self.agents = {name: Agent(server.url, key) for name, key in keys.items()}
+
+    def report_all(self) -> None:
+        """Every vehicle reports where the demo puts it, so all are online and placed."""
+        east, north = 0.00018, 0.00009  # about 10 m
+        self.agents["Alsvinn"].report(YARD[0] + north, YARD[1] + 2 * east, battery=81)
+        self.agents["Arvaker"].report(
+            YARD[0] + 3 * north, YARD[1] + 2 * east, battery=64, state="driving"
+        )
+        self.agents["ACS"].report(YARD[0], YARD[1] + east, heading=0, battery=100, state="at_wall")
+        self.agents["Robbie"].report(YARD[0] + 2 * north, YARD[1] + 3 * east)
+
+    def api(self, user: str = "farmer") -> httpx.Client:
+        client = httpx.Client(base_url=self.url, timeout=10.0)
+        client.get("/login/")
+        client.post(
+            "/login/",
+            data={
+                "username": user,
+                "password": PASSWORDS[user],
+                "csrfmiddlewaretoken": client.cookies["csrftoken"],
+            },
+        )
+        client.headers["X-CSRFToken"] = client.cookies["csrftoken"]
+        return client
+
+
+@pytest.fixture(scope="session")
+def chromium_path() -> Path:
+    if not CHROMIUM.exists():
+        pytest.skip(f"browser tests need Debian's Chromium at {CHROMIUM} (apt install chromium)")
+    return CHROMIUM
+
+
+@pytest.fixture(scope="session")
+def live(chromium_path, seeded_template, tmp_path_factory) -> Iterator[BrowserServer]:  # noqa: F811
+    template, keys = seeded_template
+    workdir = tmp_path_factory.mktemp("browser-server")
+    db_path = workdir / "db.sqlite3"
+    shutil.copy(template, db_path)
+    saved = {
+        name: os.environ.get(name)
+        for name in ("MAP_STREET_TILES", "MAP_AERIAL_TILES", "FLEET_VAR_DIR")
+    }
+    # No tiles: a closed local port fails at once, as a field with no network would.
+    os.environ.update(
+        {
+            "MAP_STREET_TILES": "http://127.0.0.1:9/{z}/{x}/{y}.png",
+            "MAP_AERIAL_TILES": "http://127.0.0.1:9/a/{z}/{x}/{y}.png",
+            "FLEET_VAR_DIR": str(workdir),
+        }
+    )
+    try:
+        out = manage(
+            db_path, "shell", "-c", EXTRAS.replace("sys.argv[-1]", repr(json.dumps(ROUTE)))
+        )
+        keys = {**keys, **json.loads(out.strip().splitlines()[-1])}
+        server = FleetServer(db_path=db_path, keys=keys, workdir=workdir)
+        server.start()
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+    live = BrowserServer(server, keys)
+    live.report_all()
+    yield live
+    server.stop()
+
+
+@pytest.fixture(scope="session")
+def browser(chromium_path):
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=str(chromium_path), args=CHROMIUM_ARGS)
+        yield browser
+        browser.close()
+
+
+@pytest.fixture(scope="session")
+def sessions(live, browser, tmp_path_factory) -> dict[str, Path]:
+    """A logged-in browser state per user, made once by logging in through the page."""
+    states = {}
+    folder = tmp_path_factory.mktemp("browser-states")
+    for user in PASSWORDS:
+        context = browser.new_context(viewport=DESKTOP)
+        page = context.new_page()
+        log_in(page, live.url, user)
+        states[user] = folder / f"{user}.json"
+        context.storage_state(path=str(states[user]))
+        context.close()
+    return states
+
+
+def log_in(page, url: str, user: str) -> None:
+    page.goto(url + "/login/")
+    page.get_by_label("User name").fill(user)
+    page.get_by_label("Password").fill(PASSWORDS[user])
+    page.get_by_role("button", name="Log in").click()
+    page.wait_for_url(lambda address: "/login/" not in address)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    report = outcome.get_result()
+    if report.when == "call":
+        item.failed_call = report.failed
+
+
+@pytest.fixture
+def open_page(request, browser, sessions, live):
+    """open_page(user, viewport, path): a fresh context logged in as `user`."""
+    contexts = []
+
+    def opener(user: str = "farmer", viewport: dict | None = None, path: str | None = None):
+        context = browser.new_context(
+            viewport=viewport or DESKTOP,
+            storage_state=str(sessions[user]),
+            has_touch=viewport == PHONE,
+            is_mobile=viewport == PHONE,
+        )
+        contexts.append(context)
+        page = context.new_page()
+        page.set_default_timeout(5000)
+        page.goto(live.url + (path or "/farms/apelsvoll/"))
+        return page
+
+    yield opener
+    if getattr(request.node, "failed_call", False):
+        ARTIFACTS.mkdir(exist_ok=True)
+        for index, context in enumerate(contexts):
+            for number, page in enumerate(context.pages):
+                page.screenshot(path=str(ARTIFACTS / f"{request.node.name}-{index}-{number}.png"))
+    for context in contexts:
+        context.close()
