@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 from agents.control.kinematics import Pose, clamp, integrate_arc
 from agents.control.reference import LeaderState
+from agents.geo import wrap_angle
 
 ROW_SPEED_MPS = 6.0 / 3.6  # the paper's "around 6 km/h"
 TURN_SPEED_MPS = 2.2  # the driver speeds up in the headland (Figure 15c)
@@ -141,6 +142,7 @@ class ScriptedDriver:
         self._total_m = sum(seg.length_m for seg in segments)
         self._index = 0
         self._start_of_segment_m = 0.0
+        self._ideal = Pose(start.x, start.y, start.theta)  # where the script says we are
 
     @property
     def done(self) -> bool:
@@ -159,8 +161,14 @@ class ScriptedDriver:
     def state(self) -> LeaderState:
         return LeaderState(self.pose.x, self.pose.y, self.pose.theta, self.v, self.omega)
 
-    def command(self, dt: float) -> tuple[float, float]:
-        """The driver's (u, r) for the next dt seconds; the script advances by dt."""
+    def command(self, dt: float, pose: Pose | None = None) -> tuple[float, float]:
+        """The driver's (u, r) for the next dt seconds; the script advances by dt.
+
+        `pose` is where the tractor really is, when it is a simulated vehicle
+        of its own; without it the driver trusts its own dead reckoning.
+        """
+        if pose is not None:
+            self.pose = Pose(pose.x, pose.y, pose.theta)
         self._advance_segment()
         remaining_m = max(0.0, self._total_m - self.s_m)
         target = min(self.segment.speed_mps, math.sqrt(2.0 * self.accel_mps2 * remaining_m))
@@ -170,9 +178,37 @@ class ScriptedDriver:
         # Steering lag per metre driven: the turn's shape does not depend on speed.
         blend = 1.0 - math.exp(-ds / self.steer_length_m) if ds > 0.0 else 0.0
         self._curvature += (self.segment.curvature_1pm - self._curvature) * blend
-        self.omega = self.v * self._curvature
+        self.omega = self.v * (self._curvature + self._line_correction())
+        self._advance_ideal(ds)
         self.s_m += ds
         return self.v, self.omega
+
+    def _advance_ideal(self, ds: float) -> None:
+        """Move the script's own pose ds along, splitting at segment ends."""
+        index, start_m, s_m = self._index, self._start_of_segment_m, self.s_m
+        while ds > 1e-12:
+            seg = self.segments[index]
+            left_in_seg = start_m + seg.length_m - s_m
+            last = index == len(self.segments) - 1
+            piece = ds if last else min(ds, max(left_in_seg, 0.0))
+            self._ideal = integrate_arc(self._ideal, piece, piece * seg.curvature_1pm, 1.0)
+            ds -= piece
+            s_m += piece
+            if ds > 1e-12:
+                start_m += seg.length_m
+                index += 1
+
+    def _line_correction(self) -> float:
+        """Curvature a driver adds to get back on the script's line.
+
+        Weak (a few metres to settle), so a turn keeps its lagged, human
+        shape, but the tractor ends each turn on its next row.
+        """
+        ideal, pose = self._ideal, self.pose
+        c, s = math.cos(pose.theta), math.sin(pose.theta)
+        left_m = -s * (ideal.x - pose.x) + c * (ideal.y - pose.y)
+        heading_rad = wrap_angle(ideal.theta - pose.theta)
+        return 0.08 * left_m + 0.6 * heading_rad
 
     def step(self, dt: float) -> LeaderState:
         """Drive the scripted tractor itself (an ideal unicycle) for dt."""
