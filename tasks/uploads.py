@@ -18,8 +18,8 @@ from rest_framework.parsers import FormParser, MultiPartParser
 from rest_framework.response import Response
 from rest_framework.views import APIView
 
-from fleet.models import Field
-from fleet.permissions import farms_of, require_command
+from fleet.models import CAN_COMMAND, Field
+from fleet.permissions import farms_of, require_role
 from fleet.serializers import FieldSerializer
 from tasks import imports
 from tasks.formats import EXPORT_FORMATS, FileProblem, write_route
@@ -113,7 +113,7 @@ class UploadView(APIView):
     def _upload(self, request, serializer_class, slug: str):
         """(farm, checked input, file bytes) or a Response saying what is wrong."""
         farm = get_object_or_404(farms_of(request.user), slug=slug)
-        require_command(request.user, farm.pk)
+        require_role(request.user, farm.pk, CAN_COMMAND, "upload files")
         form = serializer_class(data=request.data)
         refused = valid_or_problem(form)
         if refused is not None:
@@ -324,7 +324,7 @@ class FieldCoverage(APIView):
     def post(self, request, pk: int) -> Response:
         """Plan a boustrophedon route over the field (a Route for Follow waypoints)."""
         field = get_object_or_404(Field.objects.filter(farm__in=farms_of(request.user)), pk=pk)
-        require_command(request.user, field.farm_id)
+        require_role(request.user, field.farm_id, CAN_COMMAND, "plan coverage")
         form = CoverageSerializer(data=request.data)
         refused = valid_or_problem(form)
         if refused is not None:

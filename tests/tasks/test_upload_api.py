@@ -105,6 +105,7 @@ def test_a_viewer_may_not_upload(world):
     )
 
     assert answer.status_code == 403
+    assert answer.json()["error"] == "you are a viewer of this farm and cannot upload files"
 
 
 def test_farm_b_does_not_see_farm_a(world):
