@@ -79,8 +79,12 @@ def import_route(
     return route, parsed
 
 
-def parse_field(*, data: bytes, filename: str) -> ParsedField:
-    return read_field(data, filename, limits())
+def parse_field(*, farm: Farm, data: bytes, filename: str) -> ParsedField:
+    parsed = read_field(data, filename, limits())
+    # A warning, not a refusal: the fence is often drawn later and more roughly.
+    if farm.boundary and not polygon_from_geojson(farm.boundary).covers(parsed.boundary):
+        parsed.warnings.append("part of the field lies outside the farm's fence")
+    return parsed
 
 
 def import_field(
@@ -91,7 +95,7 @@ def import_field(
     name: str | None = None,
     headland_m: float | None = None,
 ) -> tuple[Field, ParsedField]:
-    parsed = parse_field(data=data, filename=filename)
+    parsed = parse_field(farm=farm, data=data, filename=filename)
     name = _free_name(Field, farm, name or parsed.name or _stem(filename), name is not None)
     field = Field(farm=farm, name=name, boundary=boundary_geojson(parsed))
     if headland_m is not None:

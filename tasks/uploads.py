@@ -99,31 +99,32 @@ def problem(message: str, where: str = "") -> Response:
     return Response({"error": message, "where": where}, status=status.HTTP_400_BAD_REQUEST)
 
 
-def valid_or_problem(serializer: serializers.Serializer) -> Response | None:
-    if serializer.is_valid():
-        return None
-    name, messages = next(iter(serializer.errors.items()))
-    message = messages[0] if isinstance(messages, list) and messages else messages
-    return problem(f"{name}: {message}", name)
+def checked(serializer: serializers.Serializer) -> dict:
+    """The serializer's data, or a FileProblem naming the first input at fault."""
+    if not serializer.is_valid():
+        name, messages = next(iter(serializer.errors.items()))
+        message = messages[0] if isinstance(messages, list) and messages else messages
+        raise FileProblem(f"{name}: {message}", name)
+    return serializer.validated_data
 
 
 class UploadView(APIView):
     parser_classes = [MultiPartParser, FormParser]
+    form_class: type[serializers.Serializer]
 
-    def _upload(self, request, serializer_class, slug: str):
-        """(farm, checked input, file bytes) or a Response saying what is wrong."""
+    def _upload(self, request, slug: str):
+        """The farm, the checked form and the file's bytes; refusals are raised."""
         farm = get_object_or_404(farms_of(request.user), slug=slug)
         require_role(request.user, farm.pk, CAN_COMMAND, "upload files")
-        form = serializer_class(data=request.data)
-        refused = valid_or_problem(form)
-        if refused is not None:
-            return refused
-        upload = form.validated_data["file"]
+        form = checked(self.form_class(data=request.data))
+        upload = form["file"]
         imports.check_upload_size(upload.size)
-        return farm, form.validated_data, upload.read()
+        return farm, form, upload.read()
 
 
 class RouteUpload(UploadView):
+    form_class = RouteUploadSerializer
+
     @extend_schema(
         request={"multipart/form-data": RouteUploadSerializer},
         responses={201: RouteParsedSerializer, 200: RouteParsedSerializer, 400: ProblemSerializer},
@@ -131,10 +132,7 @@ class RouteUpload(UploadView):
     def post(self, request, slug: str) -> Response:
         """Upload a waypoint file as a route; with preview=1 only parse and show it."""
         try:
-            got = self._upload(request, RouteUploadSerializer, slug)
-            if isinstance(got, Response):
-                return got
-            farm, form, data = got
+            farm, form, data = self._upload(request, slug)
             filename = form["file"].name
             if form["preview"]:
                 parsed = imports.parse_route(farm=farm, data=data, filename=filename)
@@ -175,6 +173,8 @@ def _route_answer(route: Route | None, parsed) -> dict:
 
 
 class FieldUpload(UploadView):
+    form_class = FieldUploadSerializer
+
     @extend_schema(
         request={"multipart/form-data": FieldUploadSerializer},
         responses={201: FieldParsedSerializer, 200: FieldParsedSerializer, 400: ProblemSerializer},
@@ -182,13 +182,10 @@ class FieldUpload(UploadView):
     def post(self, request, slug: str) -> Response:
         """Upload a field boundary; with preview=1 only parse and show it."""
         try:
-            got = self._upload(request, FieldUploadSerializer, slug)
-            if isinstance(got, Response):
-                return got
-            farm, form, data = got
+            farm, form, data = self._upload(request, slug)
             filename = form["file"].name
             if form["preview"]:
-                parsed = imports.parse_field(data=data, filename=filename)
+                parsed = imports.parse_field(farm=farm, data=data, filename=filename)
                 return Response(_field_answer(None, parsed))
             field, parsed = imports.import_field(
                 farm=farm,
@@ -325,13 +322,9 @@ class FieldCoverage(APIView):
         """Plan a boustrophedon route over the field (a Route for Follow waypoints)."""
         field = get_object_or_404(Field.objects.filter(farm__in=farms_of(request.user)), pk=pk)
         require_role(request.user, field.farm_id, CAN_COMMAND, "plan coverage")
-        form = CoverageSerializer(data=request.data)
-        refused = valid_or_problem(form)
-        if refused is not None:
-            return refused
-        options = dict(form.validated_data)
-        preview = options.pop("preview")
         try:
+            options = dict(checked(CoverageSerializer(data=request.data)))
+            preview = options.pop("preview")
             route, plan = imports.plan_field_coverage(
                 field=field,
                 request=imports.CoverageRequest(**options),

@@ -25,7 +25,16 @@ from . import (
 )
 from .problems import FileProblem
 from .sniff import sniff
-from .validate import Limits, RawField, RawRoute, area_ha, build_field, check_route, check_size
+from .validate import (
+    Limits,
+    RawField,
+    RawRoute,
+    area_ha,
+    build_field,
+    check_route,
+    check_size,
+    route_length_m,
+)
 
 __all__ = [
     "EXPORT_FORMATS",
@@ -51,8 +60,6 @@ class ParsedRoute:
 
     @property
     def length_m(self) -> float:
-        from .validate import route_length_m
-
         return route_length_m(self.points)
 
 

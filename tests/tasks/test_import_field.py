@@ -66,3 +66,13 @@ def test_a_bow_tie_is_refused_with_the_reason_and_nothing_is_stored(world, tmp_p
 def test_a_route_file_is_no_field(world):
     with pytest.raises(CommandError, match="holds a route, not a field boundary"):
         run(FILES / "mission.waypoints", "--farm", "farm-a")
+
+
+def test_a_field_beyond_the_farms_fence_is_kept_with_a_warning(world, tmp_path):
+    far = tmp_path / "far.geojson"
+    ring = [[10.70, 60.90], [10.71, 60.90], [10.71, 60.91], [10.70, 60.91], [10.70, 60.90]]
+    far.write_text(json.dumps({"type": "Polygon", "coordinates": [ring]}))
+
+    result = run(far, "--farm", "farm-a", "--json")
+
+    assert result["warnings"] == ["part of the field lies outside the farm's fence"]
