@@ -7,23 +7,21 @@ of type 5 in version 3. Points (PNT) hold latitude in C and longitude in D.
 A zipped TASKDATA folder is read as well.
 """
 
-import io
-import zipfile
-
 from lxml import etree
 
 from .problems import FileProblem
 from .validate import RawField, RawPolygon, RawRoute, Waypoint, parse_number
 from .xml import local, parse_xml
+from .zipped import open_zip, read_member
 
 BOUNDARY, EXTERIOR, INTERIOR, GUIDANCE = "1", "1", "2", "5"
 
 
 def taskdata(data: bytes) -> etree._Element:
     if data.startswith(b"PK\x03\x04"):
-        archive = zipfile.ZipFile(io.BytesIO(data))
+        archive = open_zip(data)
         name = next(n for n in archive.namelist() if n.lower().endswith("taskdata.xml"))
-        data = archive.read(name)
+        data = read_member(archive, name)
     root = parse_xml(data).getroot()
     if local(root) != "ISO11783_TaskData":
         raise FileProblem(f"the root element is <{local(root)}>, not <ISO11783_TaskData>")

@@ -6,8 +6,6 @@ first LineString, else the Point placemarks in document order; a field is
 the Polygon placemarks. A KMZ is a zip with one .kml (doc.kml by custom).
 """
 
-import io
-import zipfile
 from xml.sax.saxutils import escape
 
 from lxml import etree
@@ -15,16 +13,17 @@ from lxml import etree
 from .problems import FileProblem
 from .validate import RawField, RawPolygon, RawRoute, Waypoint, parse_number
 from .xml import children, descendants, parse_xml
+from .zipped import open_zip, read_member
 
 
 def unzip(data: bytes) -> bytes:
-    archive = zipfile.ZipFile(io.BytesIO(data))
+    archive = open_zip(data)
     names = [n for n in archive.namelist() if n.lower().endswith(".kml")]
     if not names:
         raise FileProblem("the KMZ file holds no .kml document")
     # doc.kml is the main document by Google's convention; else the first one.
     main = next((n for n in names if n.lower().rsplit("/", 1)[-1] == "doc.kml"), names[0])
-    return archive.read(main)
+    return read_member(archive, main)
 
 
 def placemarks(data: bytes) -> list[tuple[etree._Element, str]]:

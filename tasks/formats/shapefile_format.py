@@ -14,12 +14,13 @@ from pyproj.exceptions import CRSError
 
 from .problems import FileProblem
 from .validate import RawField, RawPolygon
+from .zipped import open_zip, read_member
 
 POLYGON_TYPES = {shapefile.POLYGON, shapefile.POLYGONZ, shapefile.POLYGONM}
 
 
 def read_field(data: bytes) -> RawField:
-    archive = zipfile.ZipFile(io.BytesIO(data))
+    archive = open_zip(data)
     members = _members(archive)
     try:
         reader = shapefile.Reader(
@@ -57,7 +58,7 @@ def _members(archive: zipfile.ZipFile) -> dict[str, bytes]:
     for name in archive.namelist():
         suffix = name.rsplit(".", 1)[-1].lower()
         if suffix in {"shp", "shx", "dbf", "prj"} and suffix not in found:
-            found[suffix] = archive.read(name)
+            found[suffix] = read_member(archive, name)
     if "shp" not in found:
         raise FileProblem("the zip file holds no .shp file")
     return found

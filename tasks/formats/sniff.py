@@ -4,14 +4,13 @@ Farmers rename files, tools save KML as .xml and GeoJSON as .json, and a
 Mission Planner file is a .txt or a .waypoints; so the bytes decide.
 """
 
-import io
 import json
-import zipfile
 
 from lxml import etree
 
 from .problems import FileProblem
 from .xml import parse_xml
+from .zipped import open_zip
 
 ZIP_MAGIC = b"PK\x03\x04"
 
@@ -43,10 +42,7 @@ def _named(filename: str) -> str:
 
 
 def _sniff_zip(data: bytes) -> str:
-    try:
-        names = [n.lower() for n in zipfile.ZipFile(io.BytesIO(data)).namelist()]
-    except zipfile.BadZipFile:
-        raise FileProblem("the zip file is damaged and cannot be opened") from None
+    names = [n.lower() for n in open_zip(data).namelist()]
     if any(n.endswith(".kml") for n in names):
         return "kmz"
     if any(n.endswith(".shp") for n in names):

@@ -58,3 +58,16 @@ def test_json_that_is_no_geojson_or_plan_is_refused():
 def test_a_field_file_given_as_a_route_says_so(file_bytes):
     with pytest.raises(FileProblem, match="holds field boundaries, not a route"):
         read_route(file_bytes("field_shp.zip"))
+
+
+def test_a_zip_bomb_is_refused_before_it_unpacks(monkeypatch):
+    from tasks.formats import zipped
+
+    monkeypatch.setattr(zipped, "MAX_UNZIPPED_BYTES", 100_000)
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("doc.kml", b"<kml>" + b" " * 200_000 + b"</kml>")
+    assert len(buffer.getvalue()) < 2_000
+
+    with pytest.raises(FileProblem, match="'doc.kml' in the zip file unpacks to more than 100,000"):
+        read_route(buffer.getvalue(), "bomb.kmz")
