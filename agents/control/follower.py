@@ -17,6 +17,7 @@ from typing import Protocol
 from agents.control.kinematics import Limits, Pose, clamp
 from agents.control.reference import LeaderState, RefPose, reference_point, reference_pose, to_body
 from agents.control.slot import SlotPlanner
+from agents.control.smoothing import LeaderSmoother, RobotSmoother
 from agents.geo import wrap_angle
 
 
@@ -165,13 +166,19 @@ class SlotFollower:
     limits: Limits
     gains: SlotGains = field(default_factory=SlotGains)
     keep_field_side: bool = True
+    plan_turns: bool = True  # off: equation (3) through turns too (for comparison only)
+    smooth: bool = True  # observers on both vehicles' fixes
 
     def __post_init__(self) -> None:
-        self.planner = SlotPlanner(keep_field_side=self.keep_field_side)
+        self.planner = SlotPlanner(keep_field_side=self.keep_field_side, plan_turns=self.plan_turns)
+        self._leader_filter = LeaderSmoother()
+        self._robot_filter = RobotSmoother(self.limits)
         self.reset()
 
     def reset(self) -> None:
         self.planner.reset()
+        self._leader_filter.reset()
+        self._robot_filter.reset()
         self.saturated = False
         self.slot_error_m = 0.0
         self.reference: RefPose | None = None
@@ -191,12 +198,17 @@ class SlotFollower:
     def command(
         self, robot: Pose, leader: LeaderState, mode: str, lambda_m: float, dt: float
     ) -> tuple[float, float]:
+        if self.smooth:
+            leader = self._leader_filter.update(leader, dt)
+            robot = self._robot_filter.update(robot)
         margin_mps = self.limits.max_speed_mps - abs(leader.v)
         ref = self.planner.reference(leader, mode, lambda_m, dt, margin_mps)
         self.reference = ref
         self.slot_error_m = math.hypot(ref.x - robot.x, ref.y - robot.y)
         u_mps, r_rps = self._track(robot, ref)
         u_mps, r_rps, self.saturated = saturate(u_mps, r_rps, self.limits)
+        if self.smooth:
+            self._robot_filter.predict(u_mps, r_rps, dt)
         return u_mps, r_rps
 
     def _track(self, robot: Pose, ref: RefPose) -> tuple[float, float]:

@@ -294,6 +294,8 @@ class SlotPlanner:
     """The default follower's reference: slot pose and its velocity, blended across changes."""
 
     keep_field_side: bool = True
+    # Through headland turns, translate with the tractor instead of riding in its frame.
+    plan_turns: bool = True
     blend: BlendSettings = field(default_factory=BlendSettings)
     turns: TurnDetector = field(default_factory=TurnDetector)
     trail: Trail = field(default_factory=Trail)
@@ -348,10 +350,10 @@ class SlotPlanner:
         self._commanded = (mode, lambda_m)
         if mode == "back":
             return SlotSpec("trail", mode, lambda_m)
-        if event == "u_turn_done" and self.keep_field_side:
+        if event == "u_turn_done" and self.keep_field_side and self.plan_turns:
             self.flipped = not self.flipped
         eff = self.effective_mode
-        if self.turns.in_turn:
+        if self.turns.in_turn and self.plan_turns:
             return SlotSpec("world", eff, lambda_m, self._row_offset(eff, lambda_m))
         return SlotSpec("body", eff, lambda_m)
 

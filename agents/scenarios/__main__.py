@@ -30,6 +30,11 @@ def parse(argv: list[str]) -> argparse.Namespace:
     field.add_argument("--plots", type=Path, metavar="DIR", help="write Figures 13 and 15 here")
     field.add_argument("--robot-max-speed", type=float, default=2.0, metavar="MPS")
     field.add_argument("--seed", type=int, default=7)
+    field.add_argument(
+        "--ablation",
+        action="store_true",
+        help="also run the default law with equation (3)'s slot through the turns",
+    )
     again = sub.add_parser("reconfigure", help="two followers, one leaves to charge")
     again.add_argument("--json", action="store_true")
     again.add_argument("--robot-max-speed", type=float, default=2.0, metavar="MPS")
@@ -38,9 +43,10 @@ def parse(argv: list[str]) -> argparse.Namespace:
 
 def table(results: dict[str, dict[str, object]]) -> str:
     names = list(results)
-    lines = [f"{'metric':<28}" + "".join(f"{n:>12}" for n in names)]
+    width = max(12, *(len(n) + 2 for n in names))
+    lines = [f"{'metric':<28}" + "".join(f"{n:>{width}}" for n in names)]
     for metric in METRICS:
-        cells = "".join(f"{_cell(results[n].get(metric)):>12}" for n in names)
+        cells = "".join(f"{_cell(results[n].get(metric)):>{width}}" for n in names)
         lines.append(f"{metric:<28}{cells}")
     return "\n".join(lines)
 
@@ -51,7 +57,7 @@ def _cell(value: object) -> str:
 
 def run_paper_field(args: argparse.Namespace) -> None:
     settings = paper_field.Settings(robot_max_speed_mps=args.robot_max_speed, seed=args.seed)
-    results = paper_field.run(settings)
+    results = paper_field.run(settings, ablation=args.ablation)
     figures: dict[str, dict[str, object]] = {n: dict(m) for n, (_, m) in results.items()}
     if args.plots:
         from agents.scenarios.plots import write_figures  # matplotlib only when asked

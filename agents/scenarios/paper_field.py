@@ -13,13 +13,16 @@ import numpy as np
 
 from agents.control.advice import FollowerReport, driver_advice
 from agents.control.drive_script import FieldLayout, ScriptedDriver, field_drive
-from agents.control.follower import Follower, make_follower
+from agents.control.follower import Follower, SlotFollower, make_follower
 from agents.control.kinematics import DiffDrive, Limits, Pose
 from agents.control.reference import LeaderState, reference_pose
 from agents.geo import wrap_angle
 from agents.scenarios.sim import CONTROL_DT_S, Noise, farm_origin, rms, rounded
 
 CONTROLLERS = ("paper", "default")
+# Not a controller the runtime offers: the default law with equation (3)'s slot
+# kept through the turns, to show what the turn plan does on its own.
+ABLATION = "default-eq3-turns"
 MODE = "right"
 LAMBDA_M = 7.0
 RECONVERGED_M = 0.2
@@ -85,7 +88,11 @@ def run_controller(name: str, settings: Settings) -> tuple[Trace, float]:
     layout = settings.layout()
     driver = ScriptedDriver(field_drive(layout), layout.start_pose)
     robot = start_robot(layout, settings.limits)
-    follower = make_follower(name, settings.limits)
+    follower = (
+        SlotFollower(settings.limits, plan_turns=False)
+        if name == ABLATION
+        else make_follower(name, settings.limits)
+    )
     rng = np.random.default_rng(settings.seed)
     trace = Trace()
     t = 0.0
@@ -207,11 +214,13 @@ def metrics(trace: Trace, wall_s: float) -> dict[str, float | None]:
     }
 
 
-def run(settings: Settings | None = None) -> dict[str, tuple[Trace, dict[str, float | None]]]:
+def run(
+    settings: Settings | None = None, ablation: bool = False
+) -> dict[str, tuple[Trace, dict[str, float | None]]]:
     """Every controller on the same drive with the same noise: {name: (trace, metrics)}."""
     settings = settings or Settings()
     results = {}
-    for name in CONTROLLERS:
+    for name in CONTROLLERS + ((ABLATION,) if ablation else ()):
         trace, wall_s = run_controller(name, settings)
         results[name] = (trace, metrics(trace, wall_s))
     return results

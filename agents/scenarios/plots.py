@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from agents.scenarios.paper_field import Trace  # noqa: E402
 
-COLOURS = {"paper": "tab:red", "default": "tab:blue"}
+COLOURS = {"paper": "tab:red", "default": "tab:blue", "default-eq3-turns": "tab:green"}
 
 
 def figure_13(traces: dict[str, Trace], path: Path) -> None:
