@@ -1,6 +1,8 @@
+from django import forms
 from django.contrib import admin
 
-from fleet.models import Farm, Field, Membership, Place
+from fleet.models import Farm, Field, Membership, NotificationPreference, Place
+from vehicles.models import EventKind
 
 
 class MembershipInline(admin.TabularInline):
@@ -17,11 +19,28 @@ class FarmAdmin(admin.ModelAdmin):
     inlines = [MembershipInline]
 
 
+class NotificationPreferenceForm(forms.ModelForm):
+    event_kind = forms.ChoiceField(choices=EventKind.choices)
+
+    class Meta:
+        model = NotificationPreference
+        fields = ["event_kind", "by_email"]
+
+
+class NotificationPreferenceInline(admin.TabularInline):
+    """The kinds of event this member gets by e-mail."""
+
+    model = NotificationPreference
+    form = NotificationPreferenceForm
+    extra = 0
+
+
 @admin.register(Membership)
 class MembershipAdmin(admin.ModelAdmin):
     list_display = ["user", "farm", "role"]
     list_filter = ["role", "farm"]
     search_fields = ["user__username", "farm__name"]
+    inlines = [NotificationPreferenceInline]
 
 
 @admin.register(Field)

@@ -177,6 +177,7 @@ SPECTACULAR_SETTINGS = {
         "VehicleKindEnum": "vehicles.commands.Kind",
         "CommandKindEnum": "vehicles.commands.Command",
         "PlaceKindEnum": "fleet.models.PlaceKind",
+        "EventKindEnum": "vehicles.models.EventKind",
     },
 }
 

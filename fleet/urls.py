@@ -9,7 +9,7 @@ from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerView
 from rest_framework.routers import DefaultRouter
 
 from fleet import api as fleet_api
-from fleet import pages
+from fleet import notification_api, pages
 from tasks import api as tasks_api
 from vehicles import agent_api
 from vehicles import api as vehicles_api
@@ -33,6 +33,8 @@ urlpatterns = [
     path("api/agent/v1/report", agent_api.report, name="agent-report"),
     path("api/agent/v1/camera", agent_api.camera, name="agent-camera"),
     path("api/v1/farms/<slug:slug>/stop-all", tasks_api.stop_all, name="stop-all"),
+    path("api/v1/farms/<slug:slug>/notifications", notification_api.my_notifications,
+         name="my-notifications"),
     path("", include("tasks.upload_urls")),
     path("api/v1/", include(router.urls)),
     path("api/schema/", SpectacularAPIView.as_view(), name="schema"),

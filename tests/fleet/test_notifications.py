@@ -92,3 +92,24 @@ def test_an_unknown_kind_refuses_the_whole_choice(world):
 
 def test_the_job_for_a_deleted_event_sends_nothing(world):
     assert notify_event(987654) == 0
+
+
+URL = "/api/v1/farms/farm-a/notifications"
+
+
+def test_a_member_reads_and_replaces_their_choice_through_the_api(mailboxes):
+    world = mailboxes
+    client = world.client(world.viewer)
+    assert client.get(URL).json() == {"email_kinds": [], "email": "viewer@example.org"}
+    answer = client.put(URL, {"email_kinds": ["offline", "task_failed"]}, format="json")
+    assert answer.status_code == 200
+    assert answer.json()["email_kinds"] == ["offline", "task_failed"]
+    assert email_kinds(membership(world, world.viewer)) == ["offline", "task_failed"]
+    assert email_kinds(membership(world, world.owner)) == []
+
+
+def test_the_api_refuses_an_unknown_kind_and_outsiders(world):
+    owner = world.client(world.owner)
+    assert owner.put(URL, {"email_kinds": ["nope"]}, format="json").status_code == 400
+    assert world.client(world.outsider).get(URL).status_code == 404
+    assert world.client().get(URL).status_code in (401, 403)
