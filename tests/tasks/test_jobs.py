@@ -1,0 +1,75 @@
+"""Task jobs: coverage planning with progress, and the session analysis shell."""
+
+import sys
+import types
+
+import orjson
+import pytest
+from django.core.files.storage import default_storage
+
+from tasks import jobs, services
+from tasks.imports import CoverageRequest
+from tasks.models import Route, State
+
+
+@pytest.fixture(autouse=True)
+def media(settings, tmp_path):
+    settings.MEDIA_ROOT = tmp_path
+
+
+def test_a_coverage_plan_runs_on_commit_reports_progress_and_makes_a_route(
+        world, django_capture_on_commit_callbacks):
+    with django_capture_on_commit_callbacks(execute=True):
+        job_id = jobs.start_coverage_plan(
+            field=world.field, by=world.owner,
+            request=CoverageRequest(working_width_m=6.0, min_turn_radius_m=3.0, name="Big one"))
+        assert jobs.coverage_progress(job_id)["state"] == "queued"
+    progress = jobs.coverage_progress(job_id)
+    assert progress["state"] == "done" and progress["progress"] == 1.0
+    route = Route.objects.get(pk=progress["route_id"])
+    assert route.name == "Big one" and route.field == world.field
+    assert route.created_by == world.owner and len(route.points) > 2
+
+
+def test_the_job_reports_progress_while_it_plans(world, monkeypatch):
+    seen = []
+    real = jobs._set_progress
+    monkeypatch.setattr(jobs, "_set_progress",
+                        lambda job_id, **state: (seen.append(state["progress"]),
+                                                 real(job_id, **state)))
+    request = CoverageRequest(working_width_m=6.0, min_turn_radius_m=3.0)
+    jobs.plan_coverage_job("job-1", world.field.id, request.__dict__, None)
+    assert seen == sorted(seen) and 0 < seen[1] < 1 and seen[-1] == 1.0
+
+
+def test_a_field_that_cannot_be_planned_is_a_failed_job_not_an_error(world):
+    request = CoverageRequest(working_width_m=6.0, headland_m=500.0)
+    jobs.plan_coverage_job("job-2", world.field.id, request.__dict__, None)
+    progress = jobs.coverage_progress("job-2")
+    assert progress["state"] == "failed" and "headland" in progress["error"]
+    assert not Route.objects.filter(source_format="coverage").exists()
+
+
+def test_an_unknown_job_has_no_progress():
+    assert jobs.coverage_progress("nope") is None
+
+
+def test_the_session_analysis_waits_for_its_code(world):
+    assert jobs.render_session_analysis(12345) is None
+
+
+def test_a_finished_follow_leader_task_gets_its_analysis_stored(
+        world, monkeypatch, django_capture_on_commit_callbacks):
+    analysis = types.ModuleType("tasks.analysis")
+    analysis.analyse_session = lambda task: {"task": task.id, "rms_error_m": 0.12}
+    monkeypatch.setitem(sys.modules, "tasks.analysis", analysis)
+    task = services.dispatch(vehicle=world.robot, kind="follow_leader",
+                             params={"leader_id": world.tractor.id, "mode": "right"})
+    with django_capture_on_commit_callbacks(execute=True):
+        services.apply_task_status(world.robot, [
+            {"task_id": task.id, "revision": task.revision, "status": "succeeded",
+             "progress": 1.0, "message": "leader parked"}])
+    task.refresh_from_db()
+    assert task.state == State.SUCCEEDED
+    stored = orjson.loads(default_storage.open(jobs.analysis_path(task.id)).read())
+    assert stored == {"task": task.id, "rms_error_m": 0.12}
