@@ -1,7 +1,7 @@
 """python -m agents.ros adapter|sim-robot|check-config ... (run under the system Python).
 
 adapter      the robot's agent: ROS topics on one side, the fleet server on the other
-             --server URL --key KEY --config FILE [--name NAME] [--m2m-host IP]
+             --server URL --key KEY|--key-file F --config FILE [--name NAME] [--m2m-host IP]
              [--m2m-port P] [--buffer PATH] [--station-lat/--station-lon/--station-m2m]
 sim-robot    a simulated ROS robot on the config's topics, for tests and demos
              --config FILE [--lat --lon --heading] [--battery PCT] [--log FILE]
@@ -38,7 +38,9 @@ def _parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
     adapter = commands.add_parser("adapter", help="connect a ROS robot to the fleet server")
     adapter.add_argument("--server", required=True, help="the fleet server's base URL")
-    adapter.add_argument("--key", required=True, help="this robot's agent key")
+    key = adapter.add_mutually_exclusive_group(required=True)
+    key.add_argument("--key", help="this robot's agent key")
+    key.add_argument("--key-file", help="a file holding the key (kept out of the process list)")
     adapter.add_argument("--config", required=True, help="TOML or JSON, see example.toml")
     adapter.add_argument("--name", help="the vehicle's name (m2m 'from'); default: node_name")
     adapter.add_argument("--m2m-host", default="127.0.0.1", help="this computer's farm-LAN IP")
@@ -89,9 +91,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     if args.command == "sim-robot":
         return _sim(args, config, ros_argv)
+    if args.key_file:
+        args.key = _read_key(args.key_file)
     from agents.ros.adapter import run_adapter
 
     return run_adapter(args, config, ros_argv)
+
+
+def _read_key(path: str) -> str:
+    try:
+        with open(path, encoding="utf-8") as handle:
+            key = handle.read().strip()
+    except OSError as exc:
+        raise SystemExit(f"--key-file {path}: {exc.strerror}") from None
+    if not key:
+        raise SystemExit(f"--key-file {path} is empty")
+    return key
 
 
 def _sim(args: argparse.Namespace, config: RosConfig, ros_argv: list[str]) -> int:

@@ -52,3 +52,14 @@ def test_the_ros_commands_need_a_config(command, capsys):
     with pytest.raises(SystemExit):
         main([command])
     assert "--config" in capsys.readouterr().err
+
+
+def test_the_key_can_come_from_a_file_but_not_an_empty_one(tmp_path):
+    from agents.ros.__main__ import _read_key
+
+    key = tmp_path / "key"
+    key.write_text("s3cret-key\n")
+    assert _read_key(str(key)) == "s3cret-key"
+    key.write_text("\n")
+    with pytest.raises(SystemExit, match="empty"):
+        _read_key(str(key))
