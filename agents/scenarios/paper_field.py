@@ -33,8 +33,8 @@ SETTLE_WINDOW_S = 10.0  # after a turn (and at the start) rows count as straight
 @dataclass
 class Settings:
     robot_max_speed_mps: float = 2.0
-    rows: int = 4
-    row_length_m: float = 100.0
+    rows: int = 5  # four headland turns: right, left, right, left
+    row_length_m: float = 90.0
     turn_radius_m: float = 6.0
     seed: int = 7
     noise: Noise = field(default_factory=Noise)
