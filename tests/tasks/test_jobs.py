@@ -65,6 +65,7 @@ def test_a_finished_follow_leader_task_gets_its_analysis_stored(
     monkeypatch.setitem(sys.modules, "tasks.analysis", analysis)
     task = services.dispatch(vehicle=world.robot, kind="follow_leader",
                              params={"leader_id": world.tractor.id, "mode": "right"})
+    services.current_directive(world.robot)  # delivered with a report's answer
     with django_capture_on_commit_callbacks(execute=True):
         services.apply_task_status(world.robot, [
             {"task_id": task.id, "revision": task.revision, "status": "succeeded",
