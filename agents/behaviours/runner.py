@@ -51,6 +51,7 @@ class AgentRunner:
         self._next_sample_at = 0.0
         self._next_frame_at = 0.0
         self._next_stats_at = 0.0
+        self._last_signature: tuple[Any, ...] = ()
 
     def run(self, stop: threading.Event) -> None:
         target = self.clock.now()
@@ -103,11 +104,15 @@ class AgentRunner:
         return float(config.get("report_interval_idle_s") or 1.0)
 
     def _maybe_sample(self, now: float) -> None:
-        if now + 1e-9 < self._next_sample_at:
+        sample = self.behaviour.sample()
+        signature = _signature(sample)
+        # A change of state (or of why it holds) is reported at once, not at the next
+        # interval: the farmer, and a test measuring a halt, see it within one tick.
+        if now + 1e-9 < self._next_sample_at and signature == self._last_signature:
             return
+        self._last_signature = signature
         # The idle interval is capped at 1 s: the protocol's liveness floor.
         self._next_sample_at = now + min(1.0, self._report_interval_s())
-        sample = self.behaviour.sample()
         sample["t"] = iso_utc(self.clock.wall())
         sample.setdefault("extras", {})["m2m_dropped"] = self.m2m.dropped_total
         self.link.submit(sample)
@@ -145,3 +150,9 @@ class AgentRunner:
         tmp = self.stats_path.with_suffix(".tmp")
         tmp.write_text(json.dumps(self.stats()))
         tmp.replace(self.stats_path)  # atomic: a reader never sees half a file
+
+
+def _signature(sample: dict[str, Any]) -> tuple[Any, ...]:
+    extras = sample.get("extras") or {}
+    return (sample.get("state"), extras.get("reason"), extras.get("waiting_for_leader"),
+            extras.get("charge_phase"))

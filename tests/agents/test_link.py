@@ -45,7 +45,8 @@ def test_samples_reach_the_server_with_boot_id_and_increasing_seq(fake_server, t
         stored = fake_server.samples_in_order()
         assert [s["seq"] for s in stored] == list(range(20))
         assert {s["_boot"] for s in stored} == {link.boot_id}
-        assert fake_server.duplicates == 0 and link.buffer.count() == 0
+        wait_for(lambda: link.buffer.count() == 0)  # removed once the answer is read
+        assert fake_server.duplicates == 0
     finally:
         link.close()
 
@@ -55,7 +56,7 @@ def test_nothing_is_lost_while_the_server_is_away_and_the_oldest_go_first(fake_s
     try:
         for i in range(5):
             link.submit(sample(i))
-        wait_for(lambda: len(fake_server.samples) == 5)
+        wait_for(lambda: len(fake_server.samples) == 5 and link.buffer.count() == 0)
         fake_server.go_away()
         for i in range(5, 205):
             link.submit(sample(i))
@@ -64,7 +65,8 @@ def test_nothing_is_lost_while_the_server_is_away_and_the_oldest_go_first(fake_s
         reports_before = len(fake_server.reports)
         fake_server.start()  # back on the same port
         wait_for(lambda: len(fake_server.samples) == 205)
-        assert link.stats.produced == 205 and link.buffer.count() == 0
+        wait_for(lambda: link.buffer.count() == 0)
+        assert link.stats.produced == 205 and fake_server.duplicates == 0
         arrival = [s["seq"] for r in fake_server.reports[reports_before:] for s in r["samples"]]
         assert arrival == sorted(arrival) and arrival[0] == 5  # oldest first
         assert max(len(r["samples"]) for r in fake_server.reports) <= 50  # in batches
