@@ -7,6 +7,7 @@ spreadsheet shows them (the header is row 1).
 
 import csv
 import io
+import re
 from datetime import datetime
 
 from .problems import FileProblem
@@ -15,14 +16,14 @@ from .validate import RawRoute, Waypoint, parse_number
 
 LAT_NAMES = {"lat", "latitude", "y_lat", "lat_deg"}
 LON_NAMES = {"lon", "lng", "long", "longitude", "x_lon", "lon_deg"}
-SPEED_NAMES = {"speed", "speed_m_s", "speed_ms", "speed (m/s)", "v"}
+SPEED_NAMES = {"speed", "speed_m_s", "speed_ms", "speed_mps", "v"}
 
 
 def read(data: bytes) -> RawRoute:
     text = decode(data)
     delimiter = _delimiter(text.splitlines()[0] if text else "")
     rows = csv.reader(io.StringIO(text, newline=""), delimiter=delimiter)
-    header = [h.strip().lower() for h in next(rows, [])]
+    header = [_column_name(h) for h in next(rows, [])]
     lat_at, lon_at, speed_at = _columns(header)
     points: list[Waypoint] = []
     for row_number, row in enumerate(rows, start=2):
@@ -30,6 +31,12 @@ def read(data: bytes) -> RawRoute:
             continue  # blank lines, often at the end
         points.append(_waypoint(row, row_number, lat_at, lon_at, speed_at, delimiter))
     return RawRoute(points)
+
+
+def _column_name(header: str) -> str:
+    """'Latitude (deg)', ' LAT ', 'Speed [m/s]' -> 'latitude', 'lat', 'speed'."""
+    name = re.sub(r"[(\[].*?[)\]]", "", header).strip().lower()
+    return re.sub(r"[\s-]+", "_", name)
 
 
 def _delimiter(header_line: str) -> str:

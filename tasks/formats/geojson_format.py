@@ -59,14 +59,27 @@ def read_route(data: bytes) -> RawRoute:
         ]
         _apply_speeds(points, properties.get("speeds"))
         return RawRoute(points, warnings if len(lines) > 1 else [])
+    multi = [(g, w) for g, _, w in found if g and g.get("type") == "MultiLineString"]
+    if multi:
+        return _joined_lines(*multi[0])
     points_found = [(g, p, w) for g, p, w in found if g and g.get("type") == "Point"]
     if not points_found:
         kinds = sorted({str((g or {}).get("type")) for g, _, _ in found}) or ["nothing"]
         raise FileProblem(
-            "a route needs a LineString, a MultiPoint or Point features; the file has "
-            + ", ".join(kinds)
+            "a route needs a LineString, a MultiLineString, a MultiPoint or Point features; "
+            "the file has " + ", ".join(kinds)
         )
     return RawRoute(_ordered_points(points_found))
+
+
+def _joined_lines(geometry: dict, where: str) -> RawRoute:
+    parts = geometry.get("coordinates") or []
+    points = [
+        _coordinate(c, f"{where}, line {n}, coordinate {i}")
+        for n, line in enumerate(parts, start=1)
+        for i, c in enumerate(line or [], start=1)
+    ]
+    return RawRoute(points, [f"the {len(parts)} lines of {where} are joined into one route"])
 
 
 def _apply_speeds(points: list[Waypoint], speeds: object) -> None:

@@ -12,7 +12,7 @@ from lxml import etree
 
 from .problems import FileProblem
 from .validate import RawField, RawPolygon, RawRoute, Waypoint, parse_number
-from .xml import children, descendants, parse_xml
+from .xml import children, descendants, local, parse_xml
 from .zipped import open_zip, read_member
 
 
@@ -52,13 +52,31 @@ def coordinates(element: etree._Element, where: str) -> list[Waypoint]:
     return points
 
 
+def track_coordinates(track: etree._Element, where: str) -> list[Waypoint]:
+    """A recorded gx:Track (Google Earth, phone apps): <gx:coord>lon lat alt</gx:coord>."""
+    points = []
+    for i, coord in enumerate(children(track, "coord"), start=1):
+        parts = (coord.text or "").split()
+        place = f"{where}, coordinate {i}"
+        if len(parts) < 2:
+            raise FileProblem(
+                f"gx:coord {coord.text!r} must be 'longitude latitude [altitude]'", place
+            )
+        lon = parse_number(parts[0], "longitude", place)
+        lat = parse_number(parts[1], "latitude", place)
+        points.append(Waypoint(lat, lon, None, place))
+    return points
+
+
 def read_route(data: bytes) -> RawRoute:
     found = placemarks(data)
     lines = [(e, w) for p, w in found for e in descendants(p, "LineString")]
+    lines += [(e, w) for p, w in found for e in descendants(p, "Track")]
     if lines:
         element, where = lines[0]
         warnings = [f"the file has {len(lines)} lines; the first ({where}) is used"]
-        return RawRoute(coordinates(element, where), warnings if len(lines) > 1 else [])
+        read = track_coordinates if local(element) == "Track" else coordinates
+        return RawRoute(read(element, where), warnings if len(lines) > 1 else [])
     points = []
     for placemark, where in found:
         for point in descendants(placemark, "Point"):

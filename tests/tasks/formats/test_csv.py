@@ -56,3 +56,10 @@ def test_a_word_where_a_number_belongs_names_its_row():
 def test_a_negative_speed_is_refused():
     with pytest.raises(FileProblem, match="row 2: speed -1 m/s is negative"):
         read_route(b"lat,lon,speed\n60.8701,10.6101,-1\n60.8703,10.6104,1\n")
+
+
+def test_headers_with_units_in_brackets_are_understood(file_bytes):
+    route = read_route(file_bytes("route_units.csv"), "survey export.csv")
+
+    assert route.points == [A, B, C]
+    assert route.speeds == [1.1, 1.2, 1.3]

@@ -68,3 +68,15 @@ def test_a_point_without_latitude_names_the_feature():
         read_route(json.dumps(document).encode())
 
     assert caught.value.where == "feature 2"
+
+
+def test_a_multilinestring_is_joined_into_one_route_with_a_warning():
+    geometry = {
+        "type": "MultiLineString",
+        "coordinates": [[[10.6101, 60.8701], [10.6104, 60.8703]], [[10.6108, 60.8705]]],
+    }
+    route = read_route(json.dumps(geometry).encode())
+
+    assert route.points == [A, B, C]
+    assert route.warnings == ["the 2 lines of geometry are joined into one route"]
+    assert route.places[2] == "geometry, line 2, coordinate 1"

@@ -57,3 +57,10 @@ def test_a_latitude_out_of_range_names_the_placemark():
 def test_a_kml_without_polygons_is_no_field(file_bytes):
     with pytest.raises(FileProblem, match="no Polygon placemarks"):
         read_field(file_bytes("route.kml"))
+
+
+def test_a_recorded_gx_track_is_a_route(file_bytes):
+    route = read_route(file_bytes("recorded_track.kml"))
+
+    assert route.points == [A, B, C]
+    assert route.places[2] == "placemark 'Morning drive', coordinate 3"
