@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import shapely
 from shapely import affinity
-from shapely.geometry import LineString, MultiPolygon, Polygon, box
+from shapely.geometry import LineString, MultiPolygon, Point, Polygon, box
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import unary_union
 
@@ -67,6 +67,10 @@ class _Frame:
     def to_rotated(self, geometry: BaseGeometry) -> BaseGeometry:
         return affinity.rotate(geometry, -self.phi_deg, origin=self.origin)
 
+    def to_rotated_xy(self, latlon: tuple[float, float]) -> XY:
+        point = self.to_rotated(Point(self.utm.to_xy(*latlon)))
+        return point.x, point.y
+
     def to_latlon(self, points: list[XY]) -> list[tuple[float, float]]:
         if not points:
             return []
@@ -84,8 +88,12 @@ def plan_coverage(
     angle_deg: float | None = None,
     followers: int = 0,
     on_progress: Callable[[float], None] | None = None,
+    start_latlon: tuple[float, float] | None = None,
 ) -> CoveragePlan:
-    """The route, its coverage and length for one field; ValueError if it cannot be planned."""
+    """The route, its coverage and length for one field; ValueError if it cannot be planned.
+
+    With `start_latlon` (the field's entry) the work begins at the swath end nearest to it.
+    """
     _check_inputs(working_width_m, headland_m, min_turn_radius_m, followers)
     progress = on_progress or (lambda fraction: None)
     centre = boundary_lonlat.centroid
@@ -103,7 +111,7 @@ def plan_coverage(
     progress(0.7)
     leader_offset = working_width_m / 2 if followers % 2 else 0.0
     route = _Router(field_rot, headland_m, min_turn_radius_m, leader_offset)
-    path = route.drive(cells)
+    path = route.drive(cells, frame.to_rotated_xy(start_latlon) if start_latlon else None)
     progress(0.9)
     swaths = [s for cell in cells for s in cell]
     plan = CoveragePlan(
@@ -366,11 +374,11 @@ class _Router:
         self.free_check = self.free.buffer(0.01)
         shapely.prepare(self.free_check)
 
-    def drive(self, cells: list[list[_Swath]]) -> list[XY]:
+    def drive(self, cells: list[list[_Swath]], start: XY | None) -> list[XY]:
         path: list[XY] = []
         remaining = list(cells)
         while remaining:
-            here = path[-1] if path else None
+            here = path[-1] if path else start
             cell, first, direction = self._nearest(remaining, here)
             remaining.remove(cell)
             order = cell if first == 0 else cell[::-1]

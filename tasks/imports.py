@@ -137,6 +137,7 @@ def plan_field_coverage(
         angle_deg=request.angle_deg,
         followers=request.followers,
         on_progress=on_progress,
+        start_latlon=field.entry(),
     )
     if not save:
         return None, plan

@@ -124,3 +124,13 @@ def test_a_headland_turn_is_drivable_at_the_turning_radius(spacing_m):
     assert turn[-1] == pytest.approx((100.0, spacing_m), abs=1e-9)
     # It leaves heading +x and arrives heading -x, onto the next swath.
     assert turn[1][0] > turn[0][0] and turn[-2][0] > turn[-1][0]
+
+
+def test_the_work_starts_at_the_swath_end_nearest_the_fields_entry():
+    entry = FRAME.to_latlon(ORIGIN[0] + 330, ORIGIN[1] + 200)  # by the north-east corner
+
+    plan = plan_coverage(CONVEX, 12.0, 12.0, 6.0, angle_deg=0.0, start_latlon=entry)
+
+    ends = [end for swath in plan.swaths for end in swath]
+    nearest = min(ends, key=lambda end: math.dist(end, entry))
+    assert plan.points[0] == pytest.approx(nearest, abs=1e-6)
