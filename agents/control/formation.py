@@ -118,7 +118,11 @@ class Formation:
 
     def __post_init__(self) -> None:
         self._departures: list[_Departure] = []
+        self._joining: dict[str, str] = {}  # name -> side
         self._pending = False
+
+    def has_slot(self, name: str) -> bool:
+        return name in self.slots
 
     def command_for(self, name: str) -> tuple[str, float]:
         """(mode, lambda_m) to hand to the follower's `command`."""
@@ -136,6 +140,16 @@ class Formation:
         self._pending = True
         return strip
 
+    def join(self, name: str, side: str) -> None:
+        """A follower (back from charging) takes the outermost slot on `side` at the next headland.
+
+        Outermost, so nobody already working has to move over for it.
+        """
+        if side not in SIDES:
+            raise ValueError(f"a follower joins on the left or the right, not {side!r}")
+        self._joining[name] = side
+        self._pending = True
+
     def update(self, leader: LeaderState, dt: float) -> FormationChange | None:
         """In the next headland turn: close the strips and reassign slots."""
         self.turns.update(leader, dt)
@@ -148,6 +162,10 @@ class Formation:
         strips = [self._close(d, leader) for d in self._departures]
         self._departures.clear()
         self.slots = assign_slots(self.slots)
+        for name, side in self._joining.items():
+            taken = [slot.index for slot in self.slots.values() if slot.side == side]
+            self.slots[name] = Slot(side, max(taken, default=0) + 1)
+        self._joining.clear()
         return FormationChange({name: self.command_for(name) for name in self.slots}, strips)
 
     @staticmethod

@@ -5,6 +5,7 @@ import pytest
 
 from agents.control.formation import (
     Formation,
+    FormationChange,
     Slot,
     UncoveredStrip,
     assign_slots,
@@ -84,6 +85,27 @@ def test_slots_change_at_the_next_headland_not_at_once() -> None:
     assert change.uncovered == [strip]
     assert strip.end_xy == pytest.approx((7.0, 100.0), abs=0.2)
     assert strip.length_m == pytest.approx(60.0, abs=0.2)
+
+
+def headland(formation: Formation) -> FormationChange | None:
+    change, heading = None, math.pi / 2
+    for _ in range(100):  # a right-hand headland turn, R = 6 m
+        heading -= 1.7 / 6.0 * 0.1
+        change = change or formation.update(LeaderState(0.0, 100.0, heading, 1.7, -1.7 / 6), 0.1)
+    return change
+
+
+def test_a_follower_back_from_charging_joins_outermost_at_the_next_headland() -> None:
+    formation = Formation(WIDTH_M, {"B": Slot("right", 1)})
+    drive_north(formation, 0.0, 40.0)
+    formation.join("A", "right")
+    assert not formation.has_slot("A")  # it waits for the headland
+    drive_north(formation, 40.0, 100.0)
+    change = headland(formation)
+    assert change is not None
+    assert change.slots == {"B": ("right", 7.0), "A": ("right", 14.0)}
+    with pytest.raises(ValueError):
+        formation.join("C", "back")
 
 
 def test_an_uncovered_strip_becomes_an_event_with_a_polygon() -> None:
