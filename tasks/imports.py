@@ -28,7 +28,7 @@ def limits() -> Limits:
     return Limits(
         max_bytes=settings.UPLOAD_MAX_BYTES,
         max_points=settings.UPLOAD_MAX_POINTS,
-        max_jump_m=getattr(settings, "UPLOAD_MAX_JUMP_M", 500.0),
+        max_jump_m=settings.UPLOAD_MAX_JUMP_M,
     )
 
 
