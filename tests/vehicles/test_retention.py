@@ -7,7 +7,7 @@ from django.core.cache import cache
 
 from tasks.models import State, Task
 from vehicles import retention
-from vehicles.jobs import thin_telemetry
+from vehicles.jobs import THINNED_UNTIL, thin_telemetry
 from vehicles.models import TelemetrySample
 
 NOW = datetime(2026, 12, 13, 12, 0, 0, tzinfo=UTC)
@@ -18,7 +18,7 @@ RECENT = NOW - timedelta(days=1)
 @pytest.fixture(autouse=True)
 def raw_days(settings):
     settings.TELEMETRY_RAW_DAYS = 14.0
-    cache.clear()
+    cache.delete(THINNED_UNTIL)  # never cache.clear(): with Redis that empties a shared db
 
 
 def track(vehicle, start: datetime, count: int, boot: str = "boot-ret-1", first_seq: int = 0):
@@ -76,7 +76,7 @@ def test_thinning_twice_deletes_nothing_more(world):
 def test_the_job_thins_and_goes_on_from_where_it_stopped(world):
     track(world.robot, OLD, 30)
     assert thin_telemetry.delay().get() == 27
-    assert cache.get("telemetry:thinned-until") is not None
+    assert cache.get(THINNED_UNTIL) is not None
     # Samples far behind the mark (a week before it) are left for a full pass.
     track(world.robot, OLD - timedelta(days=10), 30, first_seq=1000)
     assert thin_telemetry.delay().get() == 0
