@@ -1,0 +1,162 @@
+"""A follower agent process halts when its leader's stream stops and resumes by itself.
+
+The leader here is the test: a real UDP socket that answers subscriptions with
+10 Hz poses of a tractor driving east, exactly as a tractor agent does, so the
+test knows to the millisecond when the last pose left.
+"""
+
+import threading
+import time
+from datetime import UTC, datetime
+
+import httpx
+import pytest
+
+from agents import demo_farm
+from agents.clock import iso_utc
+from agents.m2m import M2MSocket
+from tests.integration.conftest import AgentProcess, wait_until
+from tests.integration.test_agent_waypoints import robot_args
+
+pytestmark = pytest.mark.integration
+
+LEADER_SPEED_MPS = 1.5
+
+
+class FakeLeader:
+    def __init__(self) -> None:
+        self.sock = M2MSocket("Arvaker")
+        self.east_m = 30.0
+        self.streaming = threading.Event()
+        self.streaming.set()
+        self.stopped = threading.Event()
+        self.subscribers: set = set()
+        self.last_pose_at = 0.0
+        self.thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        while not self.stopped.is_set():
+            for message in self.sock.poll():
+                if message.type == "subscribe":
+                    self.subscribers.add(message.addr)
+            if self.streaming.is_set():
+                self.east_m += LEADER_SPEED_MPS * 0.1
+                lat, lon = demo_farm.latlon(self.east_m, 15.0)
+                for addr in self.subscribers:
+                    self.sock.send(
+                        addr,
+                        "pose",
+                        lat=lat,
+                        lon=lon,
+                        heading=90.0,
+                        speed=LEADER_SPEED_MPS,
+                        yaw_rate=0.0,
+                        in_field=False,
+                    )
+                self.last_pose_at = time.time()
+            time.sleep(0.1)
+
+    def pause(self) -> float:
+        self.streaming.clear()
+        time.sleep(0.15)  # let an in-flight pose go out before reading the time
+        return self.last_pose_at
+
+    def close(self) -> None:
+        self.stopped.set()
+        self.thread.join(timeout=2)
+        self.sock.close()
+
+
+def announce(server, leader: FakeLeader) -> None:
+    """Report as the manned tractor, so the server knows where its m2m endpoint is."""
+    lat, lon = demo_farm.latlon(leader.east_m, 15.0)
+    body = {
+        "boot_id": "test-leader-boot",
+        "task_status": [],
+        "m2m": leader.sock.endpoint,
+        "samples": [
+            {
+                "seq": 0,
+                "t": iso_utc(time.time()),
+                "lat": lat,
+                "lon": lon,
+                "heading": 90.0,
+                "speed": 0.0,
+                "battery": 80.0,
+                "state": "driving",
+            }
+        ],
+    }
+    answer = httpx.post(
+        server.url + "/api/agent/v1/report",
+        json=body,
+        timeout=5,
+        headers={"Authorization": f"Bearer {server.keys['Arvaker']}"},
+    )
+    assert answer.status_code == 200, answer.text
+
+
+def unix(text: str) -> float:
+    """A stored time (SQLite keeps it as naive UTC text) -> unix seconds."""
+    stamp = datetime.fromisoformat(text.replace("Z", "+00:00"))
+    return (stamp if stamp.tzinfo else stamp.replace(tzinfo=UTC)).timestamp()
+
+
+def test_a_follower_halts_within_1_2_s_of_a_silent_leader_and_resumes(
+    fleet_server, agents, tmp_path
+):
+    leader = FakeLeader()
+    leader.thread.start()
+    try:
+        announce(fleet_server, leader)
+        robot = AgentProcess(
+            tmp_path,
+            fleet_server.url,
+            fleet_server.keys["Alsvinn"],
+            "robot",
+            "Alsvinn",
+            *robot_args(speedup=1.0),
+        )
+        agents.append(robot)
+        wait_until(lambda: robot.stats().get("posts_ok"), 15, "the robot's first report")
+        farmer = fleet_server.farmer()
+        farmer.command(
+            fleet_server.vehicle_id("Alsvinn"),
+            "follow_leader",
+            leader_id=fleet_server.vehicle_id("Arvaker"),
+            mode="back",
+            lambda_m=5.0,
+        )
+        wait_until(lambda: leader.subscribers, 10, "the follower's subscription")
+        time.sleep(6.0)
+        last_pose_at = leader.pause()
+        time.sleep(3.5)
+        resumed_at = time.time()
+        leader.streaming.set()
+        time.sleep(3.0)
+        robot.stop()
+    finally:
+        leader.close()
+
+    rows = fleet_server.query(
+        "SELECT t, speed, state, json_extract(extras, '$.waiting_for_leader'), "
+        "json_extract(extras, '$.u_cmd') "
+        "FROM vehicles_telemetrysample WHERE vehicle_id = ? ORDER BY seq",
+        fleet_server.vehicle_id("Alsvinn"),
+    )
+    samples = [
+        (unix(t), speed, state, bool(waiting), u_cmd) for t, speed, state, waiting, u_cmd in rows
+    ]
+    before = [s for s in samples if last_pose_at - 1.0 < s[0] <= last_pose_at]
+    assert before and all(not s[3] for s in before) and min(s[1] for s in before) > 0.5
+    halted = next(s for s in samples if s[0] > last_pose_at and s[3])
+    halt_latency_s = halted[0] - last_pose_at
+    assert 0.9 <= halt_latency_s <= 1.2, halt_latency_s
+    gap = [s for s in samples if last_pose_at < s[0] < resumed_at]
+    assert all(s[2] == "following_leader" for s in gap)  # it waits; it does not give up
+    assert all(s[4] == 0.0 for s in gap if s[0] >= halted[0])  # commanded to a halt
+    assert gap[-1][1] < 0.1  # and braked to a standstill within the 0.8 m/s² limit
+    back = next(s for s in samples if s[0] > resumed_at and not s[3])
+    assert back[0] - resumed_at < 0.6
+    assert max(s[1] for s in samples if s[0] > resumed_at) > 0.5
+    print(f"halt latency {halt_latency_s:.3f} s; resumed after {back[0] - resumed_at:.3f} s")
