@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import sqlite3
 import uuid
 from collections.abc import Iterator
 from datetime import UTC, datetime
@@ -115,30 +116,59 @@ class BrowserServer:
         self.url = server.url
         self.keys = keys
         self.agents = {name: Agent(server.url, key) for name, key in keys.items()}
+        self.clients: dict[str, httpx.Client] = {}
 
     def report_all(self) -> None:
-        """Every vehicle reports where the demo puts it, so all are online and placed."""
-        east, north = 0.00018, 0.00009  # about 10 m
-        self.agents["Alsvinn"].report(YARD[0] + north, YARD[1] + 2 * east, battery=81)
-        self.agents["Arvaker"].report(
-            YARD[0] + 3 * north, YARD[1] + 2 * east, battery=64, state="driving"
-        )
-        self.agents["ACS"].report(YARD[0], YARD[1] + east, heading=0, battery=100, state="at_wall")
-        self.agents["Robbie"].report(YARD[0] + 2 * north, YARD[1] + 3 * east)
+        """Every vehicle reports near where the demo puts it, so all are online and placed."""
+        lat, lon = YARD
+        self.agents["Alsvinn"].report(lat + 0.00018, lon + 0.0011, battery=81)
+        self.agents["Arvaker"].report(lat + 0.00054, lon + 0.0015, battery=64, state="driving")
+        self.agents["ACS"].report(lat, lon + 0.00018, heading=0, battery=100, state="at_wall")
+        # Farm B's robot works right beside Apelsvoll: it must still never show there.
+        self.agents["Robbie"].report(lat + 0.0003, lon + 0.0008)
+
+    def reset(self) -> None:
+        """Lift every Stop and close every open task, so each test starts from a calm farm.
+
+        Straight SQL on the server's database: test set-up only, never how the product
+        changes a task (that is tasks.services and the task state machine).
+        """
+        with sqlite3.connect(self.server.db_path, timeout=10) as db:
+            db.execute("UPDATE vehicles_vehicle SET stop_requested = 0")
+            db.execute(
+                "UPDATE tasks_task SET state = 'cancelled' "
+                "WHERE state IN ('queued', 'sent', 'running')"
+            )
+        self.report_all()
+
+    def vehicle(self, name: str) -> dict:
+        client = self.api()
+        vehicles = client.get("/api/v1/vehicles/", params={"farm": "apelsvoll"}).json()
+        return next(v for v in vehicles["results"] if v["name"] == name)
+
+    def share_session(self, user: str, cookies: list[dict]) -> None:
+        """The API client takes the browser's session: one login per user, not two."""
+        if user in self.clients:
+            return
+        client = httpx.Client(base_url=self.url, timeout=10.0)
+        for cookie in cookies:
+            client.cookies.set(cookie["name"], cookie["value"])
+        client.headers["X-CSRFToken"] = client.cookies.get("csrftoken", "")
+        self.clients[user] = client
 
     def api(self, user: str = "farmer") -> httpx.Client:
-        client = httpx.Client(base_url=self.url, timeout=10.0)
-        client.get("/login/")
-        client.post(
-            "/login/",
-            data={
-                "username": user,
-                "password": PASSWORDS[user],
-                "csrfmiddlewaretoken": client.cookies["csrftoken"],
-            },
-        )
-        client.headers["X-CSRFToken"] = client.cookies["csrftoken"]
-        return client
+        """The farmer API as `user` (logged in once: password hashing is slow on purpose)."""
+        if user not in self.clients:
+            client = httpx.Client(base_url=self.url, timeout=10.0)
+            client.get("/login/")
+            token = client.cookies["csrftoken"]
+            client.post(
+                "/login/",
+                data={"username": user, "password": PASSWORDS[user], "csrfmiddlewaretoken": token},
+            )
+            client.headers["X-CSRFToken"] = client.cookies["csrftoken"]
+            self.clients[user] = client
+        return self.clients[user]
 
 
 @pytest.fixture(scope="session")
@@ -196,18 +226,22 @@ def browser(chromium_path):
 
 
 @pytest.fixture(scope="session")
-def sessions(live, browser, tmp_path_factory) -> dict[str, Path]:
-    """A logged-in browser state per user, made once by logging in through the page."""
-    states = {}
+def sessions(live, browser, tmp_path_factory):
+    """session(user): a logged-in browser state, made once per user through the login page."""
     folder = tmp_path_factory.mktemp("browser-states")
-    for user in PASSWORDS:
-        context = browser.new_context(viewport=DESKTOP)
-        page = context.new_page()
-        log_in(page, live.url, user)
-        states[user] = folder / f"{user}.json"
-        context.storage_state(path=str(states[user]))
-        context.close()
-    return states
+    states: dict[str, Path] = {}
+
+    def session(user: str) -> Path:
+        if user not in states:
+            context = browser.new_context(viewport=DESKTOP)
+            log_in(context.new_page(), live.url, user)
+            states[user] = folder / f"{user}.json"
+            context.storage_state(path=str(states[user]))
+            live.share_session(user, context.cookies())
+            context.close()
+        return states[user]
+
+    return session
 
 
 def log_in(page, url: str, user: str) -> None:
@@ -234,7 +268,7 @@ def open_page(request, browser, sessions, live):
     def opener(user: str = "farmer", viewport: dict | None = None, path: str | None = None):
         context = browser.new_context(
             viewport=viewport or DESKTOP,
-            storage_state=str(sessions[user]),
+            storage_state=str(sessions(user)),
             has_touch=viewport == PHONE,
             is_mobile=viewport == PHONE,
         )
