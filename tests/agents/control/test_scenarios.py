@@ -18,6 +18,7 @@ def test_the_default_controller_meets_the_targets_on_the_papers_drive(paper_run:
     assert figures["rms_slot_error_straight_m"] <= 0.05
     assert figures["reconverge_s"] is not None and figures["reconverge_s"] <= 10.0
     assert figures["min_separation_m"] >= 2.5
+    assert figures["sim_s"] >= 300.0  # the drive the issue asks for, not a shortened one
 
 
 def test_the_paper_controller_lags_v_over_k_pu_on_the_straights(paper_run: dict) -> None:
