@@ -462,13 +462,25 @@ class RobotBehaviour(StateMachine):
             if self.task.leader.handle(message, now):
                 return
         visit = self.visit
+        if visit is None and message.type == "plugged":
+            self._plugged_by_farmer(message)
+            return
         if visit is None or visit.client is None:
-            if message.type == "plugged" and self.state == IDLE:
-                log.info("%s: plugged by the farmer's command", self.name)
             return
         answer = visit.client.handle(message, now)
         if answer is not None:
             self._on_station_answer(answer, message)
+
+    def _plugged_by_farmer(self, message: Message) -> None:
+        """The farmer pressed Plug on the station: charge to the target, then ask to unplug."""
+        station = self.station
+        if station is None or message.addr != station.address or self.state not in (IDLE, HOLDING):
+            return  # a robot that is driving ignores it: the station cannot reach it anyway
+        self.visit = ChargingVisit(
+            station, phase="plugged", client=ChargingClient(self.m2m, message.addr)
+        )
+        self.hw.battery.set_plugged(True)
+        self.go(CHARGING, "plugged by the farmer's command")
 
     def _on_station_answer(self, answer: str, message: Message) -> None:
         visit = self.visit

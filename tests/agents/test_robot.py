@@ -346,3 +346,19 @@ def test_low_battery_parks_the_task_charges_and_resumes_it():
         assert progress == sorted(progress)  # resuming never goes back to zero
     finally:
         rig.close()
+
+
+def test_plugged_by_the_farmer_it_charges_to_the_target_and_asks_to_be_unplugged():
+    battery = BatteryModel(level=50.0, charge_pct_per_s=5.0)
+    rig = Rig(battery=battery, station=True)
+    try:
+        robot_endpoint = rig.sock.endpoint
+        params = {"robot_name": "Alsvinn", "robot_m2m": robot_endpoint}
+        rig.charger.on_answer(answer(directive(20, "plug_cable", params)))
+        rig.run(10.0, until=lambda: rig.robot.state == CHARGING)
+        assert rig.robot.state == CHARGING and rig.vehicle.battery.plugged
+        rig.run(60.0, until=lambda: rig.robot.state == IDLE)
+        assert rig.robot.state == IDLE and rig.vehicle.battery.level_pct() >= 89.0
+        assert rig.charger.state in ("returning_cable", "at_wall")
+    finally:
+        rig.close()
