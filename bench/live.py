@@ -1,0 +1,142 @@
+"""Live latency: 100 vehicles reporting at 5 Hz, 20 dashboards on the farm's websocket.
+
+A report's send time is kept by (vehicle, seq); the sample's `speed` carries
+seq/1000, so the map message that shows it names the report. For every
+dashboard and vehicle a report is delivered (its message arrived), coalesced
+(it never arrived but a newer one of that vehicle did: newest wins), or
+dropped (neither: the dashboard was left showing an older state).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import random
+import time
+from collections import defaultdict
+
+import orjson
+from websockets.asyncio.client import connect
+
+from bench.common import LIMITS, latency_summary, print_table
+from bench.load import AgentRun, run_agent, spread
+from bench.provision import FARM_SLUG, bench_vehicles
+from bench.stack import ProcessMeter, Server
+
+VEHICLES, DASHBOARDS, RATE_HZ = 100, 20, 5.0
+DRAIN_S = 1.5  # after the last report, for the last messages to arrive
+
+
+def run(ctx, seconds: float = 20.0) -> dict:
+    agents = bench_vehicles("Live", VEHICLES)
+    seconds = max(5.0, seconds * ctx.scale)
+    figures = {"vehicles": VEHICLES, "dashboards": DASHBOARDS, "rate_hz": RATE_HZ,
+               "seconds": seconds, "server_workers": ctx.server.workers}
+    figures |= _measure(ctx, ctx.server, agents, seconds)
+    if ctx.config_name == "embedded":
+        # The in-memory channel layer lives inside one process: with two workers a
+        # dashboard hears only the reports its own worker took. One worker is the
+        # embedded stack that can serve the live map whole; measure it too.
+        with Server(workers=1) as single:
+            figures["one_worker"] = _measure(ctx, single, agents, seconds)
+    _show(ctx.config_name, figures)
+    return figures
+
+
+def _measure(ctx, server: Server, agents, seconds: float) -> dict:
+    sent: dict[tuple[int, int], float] = {}
+    runs = [AgentRun(agent) for agent in agents]
+    meter = ProcessMeter(server.processes())
+    dashboards = asyncio.run(_drive(server, ctx.farmer, runs, sent, seconds, meter))
+    return _account(runs, sent, dashboards) | {"server": meter.result(),
+                                               "reports": spread(runs)}
+
+
+async def _drive(server, farmer, runs, sent, seconds, meter) -> list[dict]:
+    heard = [defaultdict(dict) for _ in range(DASHBOARDS)]
+    stop = asyncio.Event()
+    listeners = [asyncio.create_task(_dashboard(server, farmer, heard[n], stop))
+                 for n in range(DASHBOARDS)]
+    await asyncio.sleep(2.0)  # every dashboard connected and past its snapshot
+
+    def on_send(run: AgentRun, at: float) -> None:
+        sent[(run.agent.vehicle_id, run.next_seq)] = at
+
+    start = time.monotonic()
+    until = start + seconds
+    sampler = asyncio.create_task(_sample(meter, stop))
+    async with asyncio.timeout(seconds + 60):
+        await asyncio.gather(*(_staggered(r, server.url, until, n, on_send)
+                               for n, r in enumerate(runs)))
+    await asyncio.sleep(DRAIN_S)
+    stop.set()
+    await asyncio.gather(*listeners, sampler, return_exceptions=True)
+    return heard
+
+
+async def _staggered(run: AgentRun, url: str, until: float, index: int, on_send) -> None:
+    # Real vehicles do not report in lockstep: spread the first reports over one period.
+    await asyncio.sleep(random.random() / RATE_HZ)
+    await run_agent(run, url, batch=1, until=until, measure_from=0.0,
+                    interval_s=1 / RATE_HZ, index=index, on_send=on_send)
+
+
+async def _sample(meter: ProcessMeter, stop: asyncio.Event) -> None:
+    while not stop.is_set():
+        meter.sample()
+        await asyncio.sleep(1.0)
+
+
+async def _dashboard(server, farmer, heard: dict, stop: asyncio.Event) -> None:
+    """One browser: every vehicle message's arrival time by (vehicle, seq)."""
+    uri = f"ws://127.0.0.1:{server.port}/ws/farms/{FARM_SLUG}/live/"
+    headers = {"Cookie": f"sessionid={farmer.session}"}
+    async with connect(uri, additional_headers=headers, origin=server.url,
+                       max_queue=None, compression=None) as socket:
+        while not stop.is_set():
+            try:
+                raw = await asyncio.wait_for(socket.recv(), timeout=0.5)
+            except TimeoutError:
+                continue
+            arrived = time.monotonic()
+            message = orjson.loads(raw)
+            if message.get("type") == "vehicle" and message.get("speed") is not None:
+                heard[message["id"]][round(message["speed"] * 1000)] = arrived
+
+
+def _account(runs: list[AgentRun], sent: dict, dashboards: list[dict]) -> dict:
+    by_vehicle: dict[int, list[int]] = defaultdict(list)
+    for vehicle_id, seq in sent:
+        by_vehicle[vehicle_id].append(seq)
+    latencies, delivered, coalesced, dropped = [], 0, 0, 0
+    for heard in dashboards:
+        for vehicle_id, seqs in by_vehicle.items():
+            arrivals = heard.get(vehicle_id, {})
+            newest_heard = max(arrivals, default=-1)
+            for seq in seqs:
+                if seq in arrivals:
+                    delivered += 1
+                    latencies.append(arrivals[seq] - sent[(vehicle_id, seq)])
+                elif seq < newest_heard:
+                    coalesced += 1
+                else:
+                    dropped += 1
+    return {"reports_sent": len(sent), "expected_messages": len(sent) * len(dashboards),
+            "delivered": delivered, "coalesced": coalesced, "dropped": dropped,
+            "latency": latency_summary(latencies),
+            "report_latency": latency_summary([x for r in runs for x in r.latencies])}
+
+
+def _show(config: str, f: dict) -> None:
+    rows = [("live map", "workers", "p50 ms", "p99 ms", "max ms", "delivered", "coalesced",
+             "dropped", "server CPU %", "RSS MB", "limit")]
+    for label, part, workers in (("as deployed", f, f["server_workers"]),
+                                 ("one worker", f.get("one_worker"), 1)):
+        if part is None:
+            continue
+        lat, server = part["latency"], part["server"]
+        rows.append((label, workers, lat["p50_ms"], lat["p99_ms"], lat["max_ms"],
+                     part["delivered"], part["coalesced"], part["dropped"],
+                     server["cpu_pct_of_one_core"], server["rss_max_mb"],
+                     f"p99 {LIMITS['live_p99_ms']}"))
+    print_table(f"Live latency ({config}): {f['vehicles']} vehicles x {f['rate_hz']:g} Hz, "
+                f"{f['dashboards']} dashboards, report send -> browser message", rows)
