@@ -571,6 +571,9 @@ class RobotBehaviour(StateMachine):
         if self.state == FOLLOWING_LEADER:
             extras["waiting_for_leader"] = self.waiting_for_leader
             extras["slot_error_m"] = round(float(self.follower.slot_error_m), 3)
+            # For the cab page's driver advice (agents.control.advice).
+            extras["saturated"] = bool(self.follower.saturated)
+            extras["slot_speed_mps"] = round(float(self.follower.slot_speed_mps), 3)
         if self.visit is not None:
             extras["charge_phase"] = self.visit.phase
         extras["u_cmd"] = round(self.u_cmd, 3)
