@@ -154,5 +154,9 @@ class AgentRunner:
 
 def _signature(sample: dict[str, Any]) -> tuple[Any, ...]:
     extras = sample.get("extras") or {}
-    return (sample.get("state"), extras.get("reason"), extras.get("waiting_for_leader"),
-            extras.get("charge_phase"))
+    return (
+        sample.get("state"),
+        extras.get("reason"),
+        extras.get("waiting_for_leader"),
+        extras.get("charge_phase"),
+    )

@@ -18,18 +18,42 @@ def collapse(states: list[str]) -> list[str]:
     return [s for i, s in enumerate(states) if i == 0 or states[i - 1] != s]
 
 
-def test_low_battery_drive_to_station_plug_charge_unplug_and_resume(
-        fleet_server, agents, tmp_path):
+def test_low_battery_drive_to_station_plug_charge_unplug_and_resume(fleet_server, agents, tmp_path):
     station_lat, station_lon = demo_farm.latlon(*demo_farm.CHARGING_STATION_M)
     station_port = free_udp_port()
-    charger = AgentProcess(tmp_path, fleet_server.url, fleet_server.keys["ACS"], "charger",
-                           "ACS", "--lat", str(station_lat), "--lon", str(station_lon),
-                           "--speedup", str(SPEEDUP), "--m2m-port", str(station_port))
-    robot = AgentProcess(tmp_path, fleet_server.url, fleet_server.keys["Alsvinn"], "robot",
-                         "Alsvinn", *robot_args(speedup=SPEEDUP), "--battery", "25.6",
-                         "--charge-rate", "2.0",
-                         "--station-lat", str(station_lat), "--station-lon", str(station_lon),
-                         "--station-m2m", f"127.0.0.1:{station_port}")
+    charger = AgentProcess(
+        tmp_path,
+        fleet_server.url,
+        fleet_server.keys["ACS"],
+        "charger",
+        "ACS",
+        "--lat",
+        str(station_lat),
+        "--lon",
+        str(station_lon),
+        "--speedup",
+        str(SPEEDUP),
+        "--m2m-port",
+        str(station_port),
+    )
+    robot = AgentProcess(
+        tmp_path,
+        fleet_server.url,
+        fleet_server.keys["Alsvinn"],
+        "robot",
+        "Alsvinn",
+        *robot_args(speedup=SPEEDUP),
+        "--battery",
+        "25.6",
+        "--charge-rate",
+        "2.0",
+        "--station-lat",
+        str(station_lat),
+        "--station-lon",
+        str(station_lon),
+        "--station-m2m",
+        f"127.0.0.1:{station_port}",
+    )
     agents.extend([charger, robot])
     alsvinn, acs = fleet_server.vehicle_id("Alsvinn"), fleet_server.vehicle_id("ACS")
     wait_until(lambda: robot.stats().get("posts_ok"), 15, "the robot's first report")
@@ -38,25 +62,41 @@ def test_low_battery_drive_to_station_plug_charge_unplug_and_resume(
     farmer = fleet_server.farmer()
     task = farmer.command(alsvinn, "follow_waypoints", route_id=route_id)
 
-    final = wait_until(lambda: (t := farmer.task(task["id"]))["state"] in (
-        "succeeded", "failed") and t, 28, f"task end; robot log:\n{robot.log_tail()}")
+    final = wait_until(
+        lambda: (t := farmer.task(task["id"]))["state"] in ("succeeded", "failed") and t,
+        28,
+        f"task end; robot log:\n{robot.log_tail()}",
+    )
     assert final["state"] == "succeeded", final
     robot.stop()
     charger.stop()
 
     robot_rows = fleet_server.query(
         "SELECT state, battery, json_extract(extras, '$.reason') FROM vehicles_telemetrysample"
-        " WHERE vehicle_id = ? ORDER BY t, seq", alsvinn)
+        " WHERE vehicle_id = ? ORDER BY t, seq",
+        alsvinn,
+    )
     # At 20x a slow answer from a busy machine is 20x longer in the robot's time, so it may
     # hold for its lease now and then; that is the lease working, not the cycle failing.
     holds = {r[2] for r in robot_rows if r[0] == "holding"}
     assert holds <= {"link_lost"}
     assert collapse([r[0] for r in robot_rows if r[0] not in ("idle", "holding")]) == [
-        "following_waypoints", "going_to_charging_station", "charging", "following_waypoints"]
+        "following_waypoints",
+        "going_to_charging_station",
+        "charging",
+        "following_waypoints",
+    ]
     charged = [r[1] for r in robot_rows if r[0] == "charging"]
     assert min(charged) < 25.0 and max(charged) >= 89.5
-    station_states = collapse([r[0] for r in fleet_server.query(
-        "SELECT state FROM vehicles_telemetrysample WHERE vehicle_id = ? ORDER BY t, seq", acs)])
+    station_states = collapse(
+        [
+            r[0]
+            for r in fleet_server.query(
+                "SELECT state FROM vehicles_telemetrysample WHERE vehicle_id = ? ORDER BY t, seq",
+                acs,
+            )
+        ]
+    )
     for state in ("moving_to_robot", "plugging", "plugged", "unplugging", "returning_cable"):
         assert state in station_states
     assert station_states[-1] == "at_wall"
