@@ -23,6 +23,14 @@ def offline_after(settings):
 
 
 @pytest.fixture
+def layer(settings):
+    """The in-memory channel layer, whatever the suite runs on: these tests are about what
+    the rules send; the real Redis path is the service tests' (tests/integration)."""
+    settings.CHANNEL_LAYERS = {"default": {"BACKEND": "channels.layers.InMemoryChannelLayer"}}
+    return get_channel_layer()
+
+
+@pytest.fixture
 def clock():
     with time_machine.travel(START, tick=False) as traveller:
         yield traveller
@@ -62,8 +70,8 @@ def test_a_report_that_lands_during_the_sweep_wins(world, clock):
     assert not Event.objects.exists()
 
 
-def test_the_map_hears_the_vehicle_went_offline(world, clock, django_capture_on_commit_callbacks):
-    layer = get_channel_layer()
+def test_the_map_hears_the_vehicle_went_offline(world, clock, layer,
+                                                 django_capture_on_commit_callbacks):
     channel = async_to_sync(layer.new_channel)()
     async_to_sync(layer.group_add)(farm_group(world.farm_a.id), channel)
     seen(world.robot, 6)

@@ -29,6 +29,14 @@ def settings_for_rules(settings):
 
 
 @pytest.fixture
+def layer(settings):
+    """The in-memory channel layer, whatever the suite runs on: these tests are about what
+    the rules send; the real Redis path is the service tests' (tests/integration)."""
+    settings.CHANNEL_LAYERS = {"default": {"BACKEND": "channels.layers.InMemoryChannelLayer"}}
+    return get_channel_layer()
+
+
+@pytest.fixture
 def clock():
     with time_machine.travel(START, tick=False) as traveller:
         yield traveller
@@ -223,9 +231,8 @@ def test_a_failed_import_is_recorded_once(world, clock):
     assert event.vehicle is None and "rows.kml: no coordinates" in event.message
 
 
-def test_an_event_goes_live_to_the_farm_on_commit(world, clock,
+def test_an_event_goes_live_to_the_farm_on_commit(world, clock, layer,
                                                   django_capture_on_commit_callbacks):
-    layer = get_channel_layer()
     channel = async_to_sync(layer.new_channel)()
     async_to_sync(layer.group_add)(farm_group(world.farm_a.id), channel)
     with django_capture_on_commit_callbacks(execute=True):

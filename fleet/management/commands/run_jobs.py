@@ -54,12 +54,13 @@ class Command(BaseCommand):
                 due, next_s = schedule.is_due(last[name])
                 if due:
                     last[name] = timezone.now()
+                    # A long-lived process: drop connections the database has closed.
+                    close_old_connections()
                     self._run(name, task)
                 nap = min(nap, next_s)
             time.sleep(max(nap, 0.05))
 
     def _run(self, name: str, task: str) -> None:
-        close_old_connections()
         result = app.tasks[task].apply()
         if result.failed():
             log.error("job %s (%s) failed:\n%s", name, task, result.traceback)
