@@ -105,7 +105,7 @@ export class TaskPanel {
 
   async cancel(id) {
     try {
-      this.store.upsertTask(await api(`/api/v1/tasks/${id}/cancel`, { method: "POST" }));
+      this.store.upsertTask(await api(`/api/v1/tasks/${id}/cancel/`, { method: "POST" }));
     } catch (problem) {
       this.toast(problem.message, true);
     }
@@ -145,7 +145,7 @@ export class EventPanel {
   async acknowledge(id, button) {
     button.disabled = true;
     try {
-      const event = await api(`/api/v1/events/${id}/acknowledge`, { method: "POST" });
+      const event = await api(`/api/v1/events/${id}/acknowledge/`, { method: "POST" });
       this.store.upsertEvent({ ...this.store.events.get(id), acknowledged: event.acknowledged });
     } catch (problem) {
       button.disabled = false;

@@ -61,6 +61,8 @@ Membership.objects.create(user=outsider, farm=nordgard, role=Role.OWNER)
 robbie = Vehicle.objects.create(farm=nordgard, name="Robbie", kind="robot_tractor")
 Route.objects.create(farm=apelsvoll, name="Row 1", points=json.loads(sys.argv[-1]),
                      length_m=300.0)
+Route.objects.create(farm=apelsvoll, name="Old headland", points=json.loads(sys.argv[-1]),
+                     length_m=300.0)
 print(json.dumps({"Robbie": VehicleKey.issue(robbie)[1]}))
 """
 

@@ -21,7 +21,10 @@ def test_follow_waypoints_shows_the_route_asks_and_its_progress_updates_live(ope
     page = open_page()
     sheet = open_menu(page, "Alsvinn")
     sheet.get_by_role("button", name="Follow waypoints").click()
-    expect(sheet.get_by_label("Route")).to_contain_text("Row 1")
+    routes = live.api().get("/api/v1/routes/", params={"farm": "apelsvoll"}).json()["results"]
+    sheet.get_by_label("Route").select_option(
+        str(next(r["id"] for r in routes if r["name"] == "Row 1"))
+    )
     expect(page.locator("path.route-preview")).to_have_count(1)
     sheet.get_by_role("button", name="Follow waypoints…").click()
     expect(sheet.locator(".confirm")).to_contain_text("Row 1")
@@ -116,3 +119,36 @@ def test_a_viewer_sees_the_menus_but_cannot_send(open_page, live):
     )
     assert answer.status_code == 403
     assert "viewer" in answer.json()["error"]
+
+
+def test_the_task_panel_cancels_and_the_events_panel_acknowledges(open_page, live):
+    live.reset()
+    farmer = live.api()
+    robot = live.vehicle("Alsvinn")
+    route = farmer.get("/api/v1/routes/", params={"farm": "apelsvoll"}).json()["results"][0]
+    task = farmer.post(
+        "/api/v1/tasks/",
+        json={
+            "vehicle": robot["id"],
+            "kind": "follow_waypoints",
+            "params": {"route_id": route["id"]},
+        },
+    ).json()
+    page = open_page()
+    page.get_by_role("button", name="Tasks").click()
+    card = page.locator(f'#tasks-panel .task[data-task="{task["id"]}"]')
+    expect(card).to_have_attribute("data-state", "queued")
+    card.get_by_role("button", name="Cancel").click()
+    expect(card).to_have_attribute("data-state", "cancelled")
+
+    farmer.post("/api/v1/tasks/", json={"vehicle": robot["id"], "kind": "stop"})
+    page.get_by_role("tab", name="Events").click()
+    event = page.locator("#events-panel .event.open", has_text="Stop").first
+    expect(event).to_contain_text("Alsvinn")
+    event_id = event.get_attribute("data-event")
+    event.get_by_role("button", name="Acknowledge").click()
+    expect(page.locator(f'#events-panel .event[data-event="{event_id}"]')).not_to_have_class(
+        "event open"
+    )
+    answer = farmer.get(f"/api/v1/events/{event_id}/").json()
+    assert answer["acknowledged"] is True

@@ -1,0 +1,333 @@
+// The fleet page: routine management without the admin panel. Vehicles with
+// their state (live), add and edit (owners), keys shown once with the command
+// that provisions the vehicle, and the farm's routes and fields with a preview.
+
+import { api, config as readConfig, listAll } from "./api.js";
+import { LiveLink } from "./live.js";
+import { ago, batteryText, clock, escapeHtml, STATUS_WORDS, statusOf, words } from "./status.js";
+
+const config = readConfig();
+const farm = encodeURIComponent(config.farm.slug);
+const $ = (selector, root = document) => root.querySelector(selector);
+const AGENT_KIND = { robot_tractor: "robot", manned_tractor: "tractor", charging_station: "charger" };
+const vehicles = new Map();
+let routes = [];
+let fields = [];
+
+// --- vehicles ---
+
+// Rows are rebuilt only when vehicles come or go; otherwise their cells change
+// in place, so an Edit button is never swapped out from under a finger.
+let shownIds = "";
+
+function renderVehicles() {
+  const rows = [...vehicles.values()].sort((a, b) => a.name.localeCompare(b.name));
+  const ids = rows.map((v) => v.id).join(",");
+  if (ids !== shownIds) {
+    shownIds = ids;
+    $("#vehicles tbody").innerHTML = rows.length ? rows.map(vehicleRow).join("")
+      : `<tr><td colspan="7" class="empty">No vehicles yet.</td></tr>`;
+  }
+  for (const vehicle of rows) updateRow(vehicle);
+}
+
+function vehicleRow(vehicle) {
+  const manage = config.can_manage ? `<td><div class="actions">
+    <button type="button" class="small" data-edit="${vehicle.id}">Edit</button>
+    <button type="button" class="small" data-keys="${vehicle.id}">Keys</button></div></td>` : "";
+  return `<tr data-vehicle="${vehicle.id}"><td class="name"></td><td class="kind hide-phone"></td>
+    <td class="state"></td><td class="battery"></td><td class="hide-phone seen"></td>
+    <td class="hide-phone limit"></td>${manage}</tr>`;
+}
+
+function updateRow(vehicle) {
+  const row = $(`#vehicles tr[data-vehicle="${vehicle.id}"]`);
+  const status = statusOf(vehicle, config.offline_after);
+  const cells = {
+    name: `<strong>${escapeHtml(vehicle.name)}</strong>`,
+    kind: escapeHtml(config.kinds[vehicle.kind] || words(vehicle.kind)),
+    state: `<span class="chip status-${status}">${STATUS_WORDS[status]}</span> ${escapeHtml(words(vehicle.state))}`,
+    battery: batteryText(vehicle.battery),
+    seen: ago(vehicle.last_seen),
+    limit: vehicle.max_speed_mps != null ? `${vehicle.max_speed_mps} m/s` : "",
+  };
+  for (const [name, html] of Object.entries(cells)) {
+    const cell = $(`td.${name}`, row);
+    if (cell.innerHTML !== html) cell.innerHTML = html;
+  }
+}
+
+async function loadVehicles() {
+  for (const vehicle of await listAll(`/api/v1/vehicles/?farm=${farm}`)) {
+    vehicles.set(vehicle.id, { ...vehicles.get(vehicle.id), ...vehicle });
+  }
+  renderVehicles();
+}
+
+function editVehicle(vehicle) {
+  const dialog = $("#vehicle-dialog");
+  const form = $("#vehicle-form");
+  form.reset();
+  form.dataset.vehicle = vehicle ? vehicle.id : "";
+  $("#vehicle-dialog-title").textContent = vehicle ? `Edit ${vehicle.name}` : "Add vehicle";
+  if (vehicle) {
+    form.elements.name.value = vehicle.name;
+    form.elements.kind.value = vehicle.kind;
+    form.elements.max_speed_mps.value = vehicle.max_speed_mps;
+    form.elements.model.value = vehicle.model || "";
+  }
+  // A vehicle's kind decides its agent and its commands: it is chosen once.
+  form.elements.kind.disabled = Boolean(vehicle);
+  $(".result", form).innerHTML = "";
+  dialog.showModal();
+}
+
+async function saveVehicle(form) {
+  const id = form.dataset.vehicle;
+  const body = { name: form.elements.name.value.trim(), model: form.elements.model.value.trim(),
+    max_speed_mps: Number(form.elements.max_speed_mps.value) };
+  if (!id) Object.assign(body, { farm: config.farm.slug, kind: form.elements.kind.value });
+  try {
+    const saved = await api(id ? `/api/v1/vehicles/${id}/` : "/api/v1/vehicles/",
+      { method: id ? "PATCH" : "POST", body });
+    vehicles.set(saved.id, { ...vehicles.get(saved.id), ...saved });
+    renderVehicles();
+    $("#vehicle-dialog").close();
+  } catch (problem) {
+    showResult(form, problem.message);
+  }
+}
+
+// --- keys ---
+
+async function showKeys(vehicle) {
+  const dialog = $("#keys-dialog");
+  dialog.dataset.vehicle = vehicle.id;
+  $("#keys-dialog-title").textContent = `Keys of ${vehicle.name}`;
+  $(".new-key", dialog).innerHTML = "";
+  $(".result", dialog).innerHTML = "";
+  $("#key-form").reset();
+  if (!dialog.open) dialog.showModal();
+  await renderKeys(vehicle);
+}
+
+async function renderKeys(vehicle) {
+  const list = $("#keys-dialog .keys-list");
+  try {
+    const keys = await api(`/api/v1/vehicles/${vehicle.id}/keys/`);
+    list.innerHTML = keys.length ? `<table><thead><tr><th>Key</th><th>Label</th><th>Last used</th><th></th></tr></thead><tbody>
+      ${keys.map((key) => `<tr data-key="${key.id}" class="${key.revoked ? "revoked" : ""}">
+        <td><code>${escapeHtml(key.prefix)}…</code></td><td>${escapeHtml(key.label)}</td>
+        <td>${key.revoked ? "revoked" : ago(key.last_used_at)}</td>
+        <td>${key.revoked ? "" : `<button type="button" class="small" data-revoke="${key.id}">Revoke</button>`}</td></tr>`).join("")}
+      </tbody></table>` : `<p class="empty">No keys yet: this vehicle cannot report.</p>`;
+  } catch (problem) {
+    list.innerHTML = `<div class="alert">${escapeHtml(problem.message)}</div>`;
+  }
+}
+
+async function createKey(form) {
+  const dialog = $("#keys-dialog");
+  const vehicle = vehicles.get(Number(dialog.dataset.vehicle));
+  try {
+    const key = await api(`/api/v1/vehicles/${vehicle.id}/keys/`, { method: "POST",
+      body: { label: form.elements.label.value.trim() } });
+    const command = `python -m agents run --server ${location.origin} --key ${key.key} --kind ${AGENT_KIND[vehicle.kind]}`;
+    $(".new-key", dialog).innerHTML = `<div class="key-secret">
+      <p><strong>Copy it now: this key is shown only this once.</strong></p>
+      <div class="copy-row"><code class="secret">${escapeHtml(key.key)}</code>
+        <button type="button" class="small" data-copy="secret">Copy</button></div>
+      <p>On the vehicle's computer, start its agent with:</p>
+      <div class="copy-row"><code class="command">${escapeHtml(command)}</code>
+        <button type="button" class="small" data-copy="command">Copy</button></div></div>`;
+    form.reset();
+    await renderKeys(vehicle);
+  } catch (problem) {
+    showResult(dialog, problem.message);
+  }
+}
+
+async function revokeKey(keyId) {
+  const dialog = $("#keys-dialog");
+  const vehicle = vehicles.get(Number(dialog.dataset.vehicle));
+  try {
+    await api(`/api/v1/vehicles/${vehicle.id}/keys/${keyId}/revoke/`, { method: "POST" });
+    await renderKeys(vehicle);
+  } catch (problem) {
+    showResult(dialog, problem.message);
+  }
+}
+
+async function copy(button) {
+  const text = $(`code.${button.dataset.copy}`, button.closest(".key-secret")).textContent;
+  try {
+    await navigator.clipboard.writeText(text);
+    button.textContent = "Copied";
+  } catch {
+    // No clipboard (plain http on a phone): select the text so a long press copies it.
+    const range = document.createRange();
+    range.selectNodeContents($(`code.${button.dataset.copy}`, button.closest(".key-secret")));
+    getSelection().removeAllRanges();
+    getSelection().addRange(range);
+    button.textContent = "Selected";
+  }
+}
+
+// --- routes and fields ---
+
+const preview = L.map("preview-map", { zoomSnap: 0.25 }).setView([config.farm.lat, config.farm.lon], config.zoom);
+if (config.tiles[0]) L.tileLayer(config.tiles[0].url, config.tiles[0].options).addTo(preview);
+const previewLayer = L.layerGroup().addTo(preview);
+const fieldsLayer = L.layerGroup().addTo(preview);
+
+function renderRoutes() {
+  $("#routes tbody").innerHTML = routes.length ? routes.map((route) => `<tr data-route="${route.id}">
+    <td><strong>${escapeHtml(route.name)}</strong></td><td class="hide-phone">${escapeHtml(words(route.purpose))}</td>
+    <td>${route.waypoint_count}</td><td>${Math.round(route.length_m)} m</td>
+    <td><div class="actions"><button type="button" class="small" data-preview-route="${route.id}">Preview</button>
+    ${config.can_command ? `<button type="button" class="small" data-delete-route="${route.id}">Delete</button>` : ""}</div></td></tr>`).join("")
+    : `<tr><td colspan="5" class="empty">No routes yet: upload a waypoint file.</td></tr>`;
+}
+
+function renderFields() {
+  $("#fields tbody").innerHTML = fields.length ? fields.map((field) => `<tr data-field="${field.id}">
+    <td><strong>${escapeHtml(field.name)}</strong></td><td>${field.area_ha.toFixed(2)} ha</td>
+    <td class="hide-phone">${field.headland_m} m</td>
+    <td class="hide-phone">${field.entry_lat != null ? "entry" : "–"} / ${field.exit_lat != null ? "exit" : "–"}</td>
+    <td><div class="actions"><button type="button" class="small" data-preview-field="${field.id}">Preview</button>
+    ${config.can_command ? `<button type="button" class="small" data-delete-field="${field.id}">Delete</button>` : ""}</div></td></tr>`).join("")
+    : `<tr><td colspan="5" class="empty">No fields yet: draw one on the map or upload a boundary.</td></tr>`;
+  fieldsLayer.clearLayers();
+  for (const field of fields) {
+    L.geoJSON(field.boundary, { style: { color: "#2e7d32", weight: 1.5, fillOpacity: 0.1 } })
+      .bindTooltip(escapeHtml(field.name)).addTo(fieldsLayer);
+  }
+}
+
+function showOnPreview(layer) {
+  previewLayer.clearLayers();
+  layer.addTo(previewLayer);
+  preview.fitBounds(layer.getBounds(), { padding: [20, 20], maxZoom: 18 });
+  $("#preview-card").scrollIntoView({ behavior: "smooth", block: "nearest" });
+}
+
+function previewRoute(route) {
+  const group = L.featureGroup([
+    L.polyline(route.points, { color: "#6a1b9a", weight: 4, className: "route-preview" }),
+    L.circleMarker(route.points[0], { radius: 6, color: "#fff", fillColor: "#1e8e3e", fillOpacity: 1 }),
+    L.circleMarker(route.points.at(-1), { radius: 6, color: "#fff", fillColor: "#d93025", fillOpacity: 1 }),
+  ]);
+  showOnPreview(group);
+}
+
+function previewField(field) {
+  const parts = [L.geoJSON(field.boundary, { style: { color: "#6a1b9a", weight: 3, fillOpacity: 0.2 } })];
+  if (field.entry_lat != null) parts.push(L.circleMarker([field.entry_lat, field.entry_lon], { radius: 6, color: "#fff", fillColor: "#1e8e3e", fillOpacity: 1 }));
+  if (field.exit_lat != null) parts.push(L.circleMarker([field.exit_lat, field.exit_lon], { radius: 6, color: "#fff", fillColor: "#d93025", fillOpacity: 1 }));
+  showOnPreview(L.featureGroup(parts));
+}
+
+function confirmDelete(text, action) {
+  const dialog = $("#confirm-dialog");
+  $("#confirm-text").textContent = text;
+  $(".result", dialog).innerHTML = "";
+  $("[data-yes]", dialog).onclick = async () => {
+    try {
+      await action();
+      dialog.close();
+    } catch (problem) {
+      showResult(dialog, problem.message);
+    }
+  };
+  dialog.showModal();
+}
+
+async function loadRoutesAndFields() {
+  [routes, fields] = await Promise.all([listAll(`/api/v1/routes/?farm=${farm}`),
+    listAll(`/api/v1/fields/?farm=${farm}`)]);
+  renderRoutes();
+  renderFields();
+  const all = L.featureGroup(fieldsLayer.getLayers());
+  if (all.getLayers().length) preview.fitBounds(all.getBounds(), { padding: [20, 20] });
+}
+
+function toast(text) {
+  const element = $("#toast");
+  element.textContent = text;
+  element.hidden = false;
+  clearTimeout(toast.timer);
+  toast.timer = setTimeout(() => { element.hidden = true; }, 5000);
+}
+
+function showResult(root, text) {
+  $(".result", root).innerHTML = `<div class="alert" role="alert">${escapeHtml(text)}</div>`;
+}
+
+// --- wiring ---
+
+document.addEventListener("click", (event) => {
+  const target = event.target.closest("button");
+  if (!target) return;
+  const { edit, keys, revoke, previewRoute: routeId, previewField: fieldId, deleteRoute, deleteField } = target.dataset;
+  if (target.id === "add-vehicle") editVehicle(null);
+  else if (edit) editVehicle(vehicles.get(Number(edit)));
+  else if (keys) showKeys(vehicles.get(Number(keys)));
+  else if (revoke) revokeKey(Number(revoke));
+  else if (target.dataset.copy) copy(target);
+  else if (routeId) previewRoute(routes.find((r) => r.id === Number(routeId)));
+  else if (fieldId) previewField(fields.find((f) => f.id === Number(fieldId)));
+  else if (deleteRoute) {
+    const route = routes.find((r) => r.id === Number(deleteRoute));
+    confirmDelete(`Delete the route ${route.name}? Tasks that used it keep their records.`, async () => {
+      await api(`/api/v1/routes/${route.id}/`, { method: "DELETE" });
+      routes = routes.filter((r) => r.id !== route.id);
+      previewLayer.clearLayers();
+      renderRoutes();
+    });
+  } else if (deleteField) {
+    const field = fields.find((f) => f.id === Number(deleteField));
+    confirmDelete(`Delete the field ${field.name}?`, async () => {
+      await api(`/api/v1/fields/${field.id}/`, { method: "DELETE" });
+      fields = fields.filter((f) => f.id !== field.id);
+      previewLayer.clearLayers();
+      renderFields();
+    });
+  } else if (target.hasAttribute("data-close")) target.closest("dialog").close();
+});
+
+$("#vehicle-form").addEventListener("submit", (event) => {
+  event.preventDefault();
+  saveVehicle(event.target);
+});
+$("#key-form").addEventListener("submit", (event) => {
+  event.preventDefault();
+  createKey(event.target);
+});
+
+$("#stop-all").addEventListener("click", async () => {
+  try {
+    const answer = await api(`/api/v1/farms/${farm}/stop-all`, { method: "POST" });
+    toast(`Stop all: ${answer.stopped} vehicles told to stop.`);
+  } catch (problem) {
+    toast(problem.message);
+  }
+});
+
+new LiveLink(config.live_path, {
+  onMessage(message) {
+    clock.sync(message.server_time);
+    if (message.type === "snapshot") for (const v of message.vehicles) vehicles.set(v.id, { ...vehicles.get(v.id), ...v });
+    else if (message.type === "vehicle") vehicles.set(message.id, { ...vehicles.get(message.id), ...message });
+    else return;
+    renderVehicles();
+  },
+  onState(state) {
+    $("#link-dot").dataset.state = state.state;
+    $("#link-banner").hidden = state.state !== "lost";
+    if (state.state === "lost") $("#link-text").textContent = "Connection lost: vehicle states are not live. Reconnecting…";
+  },
+}).start();
+
+setInterval(renderVehicles, 1000);
+loadVehicles();
+loadRoutesAndFields();
