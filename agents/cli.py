@@ -204,6 +204,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",
         stream=sys.stderr,
     )
+    logging.getLogger("httpx").setLevel(logging.WARNING)  # one line per POST drowns the rest
     if args.command == "run":
         return run_agent(args)
     return fleet.run_fleet(args)

@@ -7,7 +7,6 @@ test knows to the millisecond when the last pose left.
 
 import threading
 import time
-from datetime import UTC, datetime
 
 import httpx
 import pytest
@@ -16,7 +15,7 @@ from agents import demo_farm
 from agents.clock import iso_utc
 from agents.m2m import M2MSocket
 from tests.integration.conftest import AgentProcess, wait_until
-from tests.integration.test_agent_waypoints import robot_args
+from tests.integration.test_agent_waypoints import robot_args, unix
 
 pytestmark = pytest.mark.integration
 
@@ -94,12 +93,6 @@ def announce(server, leader: FakeLeader) -> None:
         headers={"Authorization": f"Bearer {server.keys['Arvaker']}"},
     )
     assert answer.status_code == 200, answer.text
-
-
-def unix(text: str) -> float:
-    """A stored time (SQLite keeps it as naive UTC text) -> unix seconds."""
-    stamp = datetime.fromisoformat(text.replace("Z", "+00:00"))
-    return (stamp if stamp.tzinfo else stamp.replace(tzinfo=UTC)).timestamp()
 
 
 def test_a_follower_halts_within_1_2_s_of_a_silent_leader_and_resumes(

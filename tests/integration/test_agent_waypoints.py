@@ -1,5 +1,8 @@
 """A robot agent process drives a waypoint task against a live server process."""
 
+import time
+from datetime import UTC, datetime
+
 import pytest
 
 from agents import demo_farm
@@ -62,3 +65,56 @@ def test_a_robot_completes_a_waypoint_task_and_the_whole_track_is_stored(
     # The track passes every waypoint: each one has a stored sample within 1.5 m.
     for lat, lon in route:
         assert min(distance_m(r[1], r[2], lat, lon) for r in driving) < 1.5
+
+
+def test_a_farmers_stop_is_obeyed_at_once(fleet_server, agents, tmp_path):
+    robot = AgentProcess(
+        tmp_path,
+        fleet_server.url,
+        fleet_server.keys["Alsvinn"],
+        "robot",
+        "Alsvinn",
+        *robot_args(speedup=1.0),
+    )
+    agents.append(robot)
+    alsvinn = fleet_server.vehicle_id("Alsvinn")
+    wait_until(lambda: robot.stats().get("posts_ok"), 15, "the robot's first report")
+    route = [demo_farm.latlon(*p) for p in ROUTE_M]
+    route_id = import_route(fleet_server, route_file(tmp_path, "lap", route), "lap")
+    farmer = fleet_server.farmer()
+    farmer.command(alsvinn, "follow_waypoints", route_id=route_id)
+    wait_until(
+        lambda: fleet_server.query(
+            "SELECT COUNT(*) FROM vehicles_telemetrysample WHERE vehicle_id = ? AND speed > 1.0",
+            alsvinn,
+        )[0][0],
+        15,
+        "the robot under way",
+    )
+    asked_at = time.time()
+    farmer.command(alsvinn, "stop")
+    first = wait_until(
+        lambda: fleet_server.query(
+            "SELECT t FROM vehicles_telemetrysample WHERE vehicle_id = ? AND state = 'stopped' "
+            "ORDER BY seq LIMIT 1",
+            alsvinn,
+        ),
+        5,
+        "a stopped sample",
+    )
+    stop_latency_s = unix(first[0][0]) - asked_at
+    assert stop_latency_s < 0.6, stop_latency_s  # the next answer, one loop tick, one sample
+    time.sleep(3.0)
+    last = fleet_server.query(
+        "SELECT state, speed FROM vehicles_telemetrysample "
+        "WHERE vehicle_id = ? ORDER BY seq DESC LIMIT 1",
+        alsvinn,
+    )[0]
+    assert last == ("stopped", 0.0) or (last[0] == "stopped" and last[1] < 0.05)
+    print(f"stop latency {stop_latency_s:.3f} s")
+
+
+def unix(text: str) -> float:
+    """A stored time (SQLite keeps it as naive UTC text) -> unix seconds."""
+    stamp = datetime.fromisoformat(text.replace("Z", "+00:00"))
+    return (stamp if stamp.tzinfo else stamp.replace(tzinfo=UTC)).timestamp()
