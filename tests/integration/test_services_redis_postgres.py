@@ -40,8 +40,9 @@ OFFLINE_AFTER_S = 1.0
 WAIT_S = 30.0  # a deadline against hanging, never a measurement
 
 
-def unavailable(what: str) -> None:
-    message = f"{what} is not running on 127.0.0.1; start it to run the service tests"
+def unavailable(what: str, problem: Exception) -> None:
+    message = (f"{what} on 127.0.0.1 does not answer ({str(problem).strip()}); "
+               "start it to run the service tests")
     if os.environ.get("FLEET_REQUIRE_SERVICES") == "1":
         pytest.fail(f"FLEET_REQUIRE_SERVICES=1 but {message}")
     pytest.skip(message)
@@ -72,8 +73,8 @@ def postgres() -> Iterator[str]:
     try:
         admin = psycopg.connect(host=PG_HOST, port=PG_PORT, user="postgres", dbname="postgres",
                                 autocommit=True, connect_timeout=3)
-    except psycopg.OperationalError:
-        unavailable("PostgreSQL")
+    except psycopg.OperationalError as problem:
+        unavailable("PostgreSQL", problem)
     name = f"fleet_it_{secrets.token_hex(4)}"
     admin.execute(f'CREATE DATABASE "{name}"')
     try:
@@ -91,8 +92,8 @@ def redis_url() -> Iterator[str]:
     client = redis.Redis.from_url(url, socket_connect_timeout=3)
     try:
         client.ping()
-    except redis.RedisError:
-        unavailable("Redis")
+    except redis.RedisError as problem:
+        unavailable("Redis", problem)
     yield url
     client.close()
 
@@ -171,7 +172,7 @@ def stack(postgres, redis_url, tmp_path_factory) -> Iterator[Stack]:
     env = {**os.environ, "DATABASE_URL": postgres, "REDIS_URL": redis_url,
            "FLEET_PROFILE": "dev", "FLEET_VAR_DIR": str(workdir), "CELERY_QUEUE": queue,
            "OFFLINE_AFTER": str(OFFLINE_AFTER_S), "LIVENESS_SWEEP_INTERVAL": "0.5",
-           "LOG_LEVEL": "WARNING", "PYTHONUNBUFFERED": "1"}
+           "DB_CONN_MAX_AGE": "0", "LOG_LEVEL": "WARNING", "PYTHONUNBUFFERED": "1"}
     env.pop("DJANGO_SETTINGS_MODULE", None)
     stack = Stack(env, workdir, postgres, redis_url, queue)
     manage(env, "migrate", "--noinput", "-v0")
@@ -294,17 +295,29 @@ def sweeps_done(stack: Stack) -> int:
     return sum(1 for line in lines if "sweep_liveness[" in line and "succeeded" in line)
 
 
-def test_beat_drives_the_liveness_sweep_so_a_silent_vehicle_is_offline_once(
-        stack):
-    first, _ = stack.ports
+def test_beat_drives_the_liveness_sweep_so_a_silent_vehicle_is_offline_once(stack):
+    first, second = stack.ports
     tractor = vehicle_id(stack, "Arvaker")
-    report(first, stack.keys["Arvaker"])  # then silence
+
+    heard: set[str] = set()
+
+    def map_knows(message: dict) -> bool:
+        # The live consumer coalesces vehicle updates, so the two may come in either order.
+        if message.get("type") == "event" and message.get("vehicle") == tractor:
+            heard.add(message.get("kind"))
+        if message.get("type") == "vehicle" and message.get("id") == tractor:
+            heard.add("online" if message.get("online") else "shown offline")
+        return {"offline", "shown offline"} <= heard
+
+    # One report to the first process, then silence; the browser is on the second.
+    asyncio.run(live_messages(second, session_cookie(second), map_knows,
+                              then=lambda: report(first, stack.keys["Arvaker"])))
 
     def offline_events() -> list[tuple]:
         return stack.sql("SELECT id FROM vehicles_event WHERE vehicle_id = %s AND kind = %s",
                          tractor, "offline")
 
-    stack.wait_until(offline_events, "the beat-driven sweep to mark the tractor offline")
+    stack.wait_until(offline_events, "the offline event in PostgreSQL")
     after = sweeps_done(stack)
     stack.wait_until(lambda: sweeps_done(stack) >= after + 3, "three more sweeps")
     assert len(offline_events()) == 1
