@@ -1,0 +1,215 @@
+"""The live map's websocket against the real ASGI application (fleet.asgi).
+
+Login and membership are checked in connect; one farm's messages never reach
+another farm's sockets; position updates are coalesced per vehicle without
+delaying the first one.
+"""
+
+import json
+
+import pytest
+from asgiref.sync import sync_to_async
+from channels.layers import get_channel_layer
+from channels.testing import HttpCommunicator, WebsocketCommunicator
+from django.test import Client
+
+from fleet.asgi import application
+from fleet.live import farm_group
+from tests.conftest import FARM_A_LAT, FARM_A_LON, now_iso
+
+pytestmark = pytest.mark.django_db(transaction=True)
+ORIGIN = (b"origin", b"http://testserver")
+
+
+@pytest.fixture
+def cookies(world):
+    """Session cookie headers per persona, as a logged-in browser would send them."""
+    headers = {}
+    for name in ("owner", "viewer", "outsider"):
+        client = Client()
+        client.force_login(getattr(world, name))
+        headers[name] = (b"cookie", f"sessionid={client.cookies['sessionid'].value}".encode())
+    return headers
+
+
+@pytest.fixture
+async def sockets():
+    """Open sockets for a test; every one is disconnected at the end whatever happened."""
+    opened = []
+
+    async def connect(slug: str, cookie=None) -> tuple[WebsocketCommunicator, bool, int]:
+        headers = [ORIGIN] + ([cookie] if cookie else [])
+        communicator = WebsocketCommunicator(
+            application, f"/ws/farms/{slug}/live/", headers=headers
+        )
+        opened.append(communicator)
+        connected, code = await communicator.connect()
+        return communicator, connected, code
+
+    yield connect
+    for communicator in opened:
+        await communicator.disconnect()
+
+
+async def connected_with_snapshot(sockets, slug, cookie) -> tuple[WebsocketCommunicator, dict]:
+    socket, connected, _ = await sockets(slug, cookie)
+    assert connected
+    snapshot = await socket.receive_json_from(timeout=2)
+    assert snapshot["type"] == "snapshot"
+    return socket, snapshot
+
+
+async def report(key: str, boot: str, seq: int, lat: float, lon: float) -> None:
+    """An agent's report through the real HTTP stack, as a vehicle sends it."""
+    body = {
+        "boot_id": boot,
+        "samples": [
+            {
+                "seq": seq,
+                "t": now_iso(),
+                "lat": lat,
+                "lon": lon,
+                "heading": 90.0,
+                "speed": 1.0,
+                "battery": 70.0,
+                "state": "idle",
+            }
+        ],
+    }
+    http = HttpCommunicator(
+        application,
+        "POST",
+        "/api/agent/v1/report",
+        body=json.dumps(body).encode(),
+        headers=[
+            (b"host", b"testserver"),
+            (b"authorization", f"Bearer {key}".encode()),
+            (b"content-type", b"application/json"),
+        ],
+    )
+    answer = await http.get_response(timeout=5)
+    assert answer["status"] == 200, answer["body"]
+
+
+def vehicle_message(vehicle_id: int, lat: float) -> dict:
+    return {
+        "type": "farm.message",
+        "kind": "vehicle",
+        "payload": {"id": vehicle_id, "name": "Alsvinn", "lat": lat, "lon": FARM_A_LON},
+    }
+
+
+async def test_an_anonymous_socket_is_refused(world, sockets):
+    _, connected, code = await sockets("farm-a")
+    assert not connected
+    assert code == 4403
+
+
+async def test_a_member_of_another_farm_is_refused(world, cookies, sockets):
+    _, connected, _ = await sockets("farm-a", cookies["outsider"])
+    assert not connected
+
+
+async def test_an_unknown_farm_is_refused(world, cookies, sockets):
+    _, connected, _ = await sockets("no-such-farm", cookies["owner"])
+    assert not connected
+
+
+async def test_a_socket_from_a_foreign_site_is_refused(world, cookies):
+    communicator = WebsocketCommunicator(
+        application,
+        "/ws/farms/farm-a/live/",
+        headers=[(b"origin", b"http://evil.example"), cookies["owner"]],
+    )
+    connected, _ = await communicator.connect()
+    await communicator.disconnect()
+    assert not connected
+
+
+async def test_a_member_gets_a_snapshot_of_only_their_farm(world, cookies, sockets):
+    _, snapshot = await connected_with_snapshot(sockets, "farm-a", cookies["viewer"])
+    assert {v["name"] for v in snapshot["vehicles"]} == {"Alsvinn", "Arvaker", "ACS"}
+    alsvinn = next(v for v in snapshot["vehicles"] if v["name"] == "Alsvinn")
+    assert alsvinn["commands"] == [
+        "go_to_field",
+        "follow_leader",
+        "follow_waypoints",
+        "go_to_charging_station",
+        "stop",
+    ]
+    assert snapshot["server_time"].endswith("Z")
+    assert snapshot["offline_after"] == 5.0
+    assert snapshot["tasks"] == [] and snapshot["events"] == []
+
+
+async def test_messages_of_farm_b_never_reach_farm_a(world, cookies, sockets):
+    socket_a, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
+    socket_b, _ = await connected_with_snapshot(sockets, "farm-b", cookies["outsider"])
+    await report(world.robot_b_key, "boot-farm-b", 1, 59.66, 10.78)
+    seen_by_b = await socket_b.receive_json_from(timeout=2)
+    assert seen_by_b["type"] == "vehicle" and seen_by_b["name"] == "Robbie"
+    await report(world.robot_key, "boot-farm-a", 1, FARM_A_LAT, FARM_A_LON + 0.001)
+    seen_by_a = [await socket_a.receive_json_from(timeout=2)]
+    while not await socket_a.receive_nothing(timeout=0.3):
+        seen_by_a.append(await socket_a.receive_json_from())
+    assert {m.get("name") for m in seen_by_a if m["type"] == "vehicle"} == {"Alsvinn"}
+    assert all(m.get("vehicle") != world.robot_b.id for m in seen_by_a)
+
+
+async def test_a_burst_of_positions_is_coalesced_and_the_newest_wins(
+    world, cookies, sockets, settings
+):
+    settings.LIVE_MIN_INTERVAL = 0.5
+    socket, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
+    layer = get_channel_layer()
+    for step in range(10):
+        await layer.group_send(
+            farm_group(world.farm_a.id), vehicle_message(world.robot.id, 60.0 + step)
+        )
+    # The first goes out at once: well before the interval is over.
+    first = await socket.receive_json_from(timeout=0.3)
+    assert first["lat"] == 60.0
+    newest = await socket.receive_json_from(timeout=2)
+    assert newest["lat"] == 69.0, "the browser gets the newest position, not a stale one"
+    assert await socket.receive_nothing(timeout=0.7)
+
+
+async def test_coalescing_is_per_vehicle_and_leaves_other_messages_alone(
+    world, cookies, sockets, settings
+):
+    settings.LIVE_MIN_INTERVAL = 5.0
+    socket, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
+    layer = get_channel_layer()
+    group = farm_group(world.farm_a.id)
+    await layer.group_send(group, vehicle_message(world.robot.id, 61.0))
+    await layer.group_send(group, vehicle_message(world.tractor.id, 62.0))
+    for event_id in (1, 2):
+        await layer.group_send(
+            group,
+            {"type": "farm.message", "kind": "event", "payload": {"id": event_id, "kind": "stop"}},
+        )
+    received = [await socket.receive_json_from(timeout=1) for _ in range(4)]
+    assert [(m["type"], m["id"]) for m in received] == [
+        ("vehicle", world.robot.id),
+        ("vehicle", world.tractor.id),
+        ("event", 1),
+        ("event", 2),
+    ]
+
+
+async def test_a_ping_is_answered_with_the_server_clock(world, cookies, sockets):
+    socket, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
+    await socket.send_json_to({"type": "ping"})
+    pong = await socket.receive_json_from(timeout=1)
+    assert pong["type"] == "pong" and pong["server_time"].endswith("Z")
+
+
+async def test_a_command_reaches_the_farm_as_task_and_vehicle_messages(world, cookies, sockets):
+    from tasks.services import dispatch
+
+    socket, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
+    await sync_to_async(dispatch)(
+        vehicle=world.robot, kind="follow_waypoints", params={"route_id": world.route.id}
+    )
+    kinds = [(await socket.receive_json_from(timeout=2))["type"] for _ in range(2)]
+    assert sorted(kinds) == ["task", "vehicle"]
