@@ -15,6 +15,7 @@ from agents.behaviours.robot import (
     FOLLOWING_LEADER,
     FOLLOWING_WAYPOINTS,
     GOING_TO_CHARGING_STATION,
+    GOING_TO_FIELD,
     HOLDING,
     IDLE,
     STOPPED,
@@ -360,5 +361,30 @@ def test_plugged_by_the_farmer_it_charges_to_the_target_and_asks_to_be_unplugged
         rig.run(60.0, until=lambda: rig.robot.state == IDLE)
         assert rig.robot.state == IDLE and rig.vehicle.battery.level_pct() >= 89.0
         assert rig.charger.state in ("returning_cable", "at_wall")
+    finally:
+        rig.close()
+
+
+def test_go_to_field_drives_the_route_to_the_entry_and_goes_idle(rig):
+    params = {"field_id": 1, "field_name": "Storåker", "waypoints": rig.route((15, 0), (25, 5))}
+    rig.robot.on_answer(answer(directive(30, "go_to_field", params)))
+    assert rig.robot.state == GOING_TO_FIELD
+    rig.run(60.0, until=lambda: rig.robot.state == IDLE)
+    assert rig.status.last(30)["status"] == "succeeded"
+    east, north = rig.offset_m()
+    assert math.hypot(east - 25, north - 5) <= 0.6
+
+
+def test_a_stop_while_charging_keeps_the_cable_and_resumes_charging():
+    rig = Rig(battery=BatteryModel(level=24.0, charge_pct_per_s=2.0), station=True)
+    try:
+        rig.robot.on_answer(answer(None))
+        rig.run(60.0, until=lambda: rig.vehicle.battery.plugged)
+        rig.robot.on_answer(answer(None, stop=True))
+        assert rig.robot.state == STOPPED
+        rig.robot.on_answer(answer(None, stop=False))
+        assert rig.robot.state == CHARGING
+        rig.run(60.0, until=lambda: rig.robot.state == IDLE)
+        assert rig.vehicle.battery.level_pct() >= 89.0
     finally:
         rig.close()
