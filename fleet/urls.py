@@ -11,6 +11,7 @@ from rest_framework.routers import DefaultRouter
 from fleet import api as fleet_api
 from fleet import notification_api, pages
 from tasks import api as tasks_api
+from tasks import coverage_jobs_api
 from vehicles import agent_api
 from vehicles import api as vehicles_api
 
@@ -35,6 +36,10 @@ urlpatterns = [
     path("api/v1/farms/<slug:slug>/stop-all", tasks_api.stop_all, name="stop-all"),
     path("api/v1/farms/<slug:slug>/notifications", notification_api.my_notifications,
          name="my-notifications"),
+    path("api/v1/fields/<int:pk>/coverage/jobs", coverage_jobs_api.start_coverage_job,
+         name="coverage-job-start"),
+    path("api/v1/coverage/jobs/<str:job_id>", coverage_jobs_api.coverage_job,
+         name="coverage-job"),
     path("", include("tasks.upload_urls")),
     path("api/v1/", include(router.urls)),
     path("api/schema/", SpectacularAPIView.as_view(), name="schema"),

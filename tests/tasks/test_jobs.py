@@ -18,11 +18,14 @@ def media(settings, tmp_path):
 
 
 def test_a_coverage_plan_runs_on_commit_reports_progress_and_makes_a_route(
-        world, django_capture_on_commit_callbacks):
+    world, django_capture_on_commit_callbacks
+):
     with django_capture_on_commit_callbacks(execute=True):
         job_id = jobs.start_coverage_plan(
-            field=world.field, by=world.owner,
-            request=CoverageRequest(working_width_m=6.0, min_turn_radius_m=3.0, name="Big one"))
+            field=world.field,
+            by=world.owner,
+            request=CoverageRequest(working_width_m=6.0, min_turn_radius_m=3.0, name="Big one"),
+        )
         assert jobs.coverage_progress(job_id)["state"] == "queued"
     progress = jobs.coverage_progress(job_id)
     assert progress["state"] == "done" and progress["progress"] == 1.0
@@ -34,9 +37,11 @@ def test_a_coverage_plan_runs_on_commit_reports_progress_and_makes_a_route(
 def test_the_job_reports_progress_while_it_plans(world, monkeypatch):
     seen = []
     real = jobs._set_progress
-    monkeypatch.setattr(jobs, "_set_progress",
-                        lambda job_id, **state: (seen.append(state["progress"]),
-                                                 real(job_id, **state)))
+    monkeypatch.setattr(
+        jobs,
+        "_set_progress",
+        lambda job_id, **state: (seen.append(state["progress"]), real(job_id, **state)),
+    )
     request = CoverageRequest(working_width_m=6.0, min_turn_radius_m=3.0)
     jobs.plan_coverage_job("job-1", world.field.id, request.__dict__, None)
     assert seen == sorted(seen) and 0 < seen[1] < 1 and seen[-1] == 1.0
@@ -59,18 +64,55 @@ def test_the_session_analysis_waits_for_its_code(world):
 
 
 def test_a_finished_follow_leader_task_gets_its_analysis_stored(
-        world, monkeypatch, django_capture_on_commit_callbacks):
+    world, monkeypatch, django_capture_on_commit_callbacks
+):
     analysis = types.ModuleType("tasks.analysis")
     analysis.analyse_session = lambda task: {"task": task.id, "rms_error_m": 0.12}
     monkeypatch.setitem(sys.modules, "tasks.analysis", analysis)
-    task = services.dispatch(vehicle=world.robot, kind="follow_leader",
-                             params={"leader_id": world.tractor.id, "mode": "right"})
+    task = services.dispatch(
+        vehicle=world.robot,
+        kind="follow_leader",
+        params={"leader_id": world.tractor.id, "mode": "right"},
+    )
     services.current_directive(world.robot)  # delivered with a report's answer
     with django_capture_on_commit_callbacks(execute=True):
-        services.apply_task_status(world.robot, [
-            {"task_id": task.id, "revision": task.revision, "status": "succeeded",
-             "progress": 1.0, "message": "leader parked"}])
+        services.apply_task_status(
+            world.robot,
+            [
+                {
+                    "task_id": task.id,
+                    "revision": task.revision,
+                    "status": "succeeded",
+                    "progress": 1.0,
+                    "message": "leader parked",
+                }
+            ],
+        )
     task.refresh_from_db()
     assert task.state == State.SUCCEEDED
     stored = orjson.loads(default_storage.open(jobs.analysis_path(task.id)).read())
     assert stored == {"task": task.id, "rms_error_m": 0.12}
+
+
+def test_the_api_starts_a_plan_and_the_page_polls_it(world, django_capture_on_commit_callbacks):
+    operator = world.client(world.operator)
+    with django_capture_on_commit_callbacks(execute=True):
+        started = operator.post(f"/api/v1/fields/{world.field.id}/coverage/jobs",
+                                {"working_width_m": 6.0, "min_turn_radius_m": 3.0},
+                                format="json")
+    assert started.status_code == 202 and started.json()["state"] == "queued"
+    polled = operator.get(f"/api/v1/coverage/jobs/{started.json()['job']}").json()
+    assert polled["state"] == "done" and polled["progress"] == 1.0
+    assert Route.objects.get(pk=polled["route_id"]).field == world.field
+
+
+def test_the_api_keeps_plans_to_the_farm_and_its_operators(world):
+    job_id = jobs.start_coverage_plan(field=world.field, request=CoverageRequest(6.0))
+    assert world.client(world.outsider).get(f"/api/v1/coverage/jobs/{job_id}").status_code == 404
+    assert world.client(world.viewer).get(f"/api/v1/coverage/jobs/{job_id}").status_code == 200
+    refused = world.client(world.viewer).post(f"/api/v1/fields/{world.field.id}/coverage/jobs",
+                                              {"working_width_m": 6.0}, format="json")
+    assert refused.status_code == 403
+    bad = world.client(world.owner).post(f"/api/v1/fields/{world.field.id}/coverage/jobs",
+                                         {"working_width_m": -1}, format="json")
+    assert bad.status_code == 400
