@@ -295,13 +295,19 @@ class Link:
             self._post_report()
             self._post_frame()
         except (httpx.HTTPError, ServerRefused) as exc:
-            self.stats.posts_failed += 1
-            self.stats.last_error = str(exc)[:200]
-            delay = self.backoff.fail()
-            log.info("server unreachable (%s); retrying in %.1f s", exc, delay)
-            return delay
+            return self._failed(str(exc))
+        except Exception as exc:  # a bug or a corrupt answer must not end the link thread
+            log.exception("report failed unexpectedly")
+            return self._failed(repr(exc))
         self.backoff.reset()
         return 0.0
+
+    def _failed(self, error: str) -> float:
+        self.stats.posts_failed += 1
+        self.stats.last_error = error[:200]
+        delay = self.backoff.fail()
+        log.info("server unreachable (%s); retrying in %.1f s", error, delay)
+        return delay
 
     def _post_report(self) -> None:
         boot_id, ids, samples = self.buffer.oldest_batch()
@@ -323,9 +329,15 @@ class Link:
             return
         if answer.status_code != 200:
             raise ServerRefused(f"report answered {answer.status_code}")
+        try:
+            body = answer.json()
+        except ValueError:  # a proxy's error page with a 200, say
+            raise ServerRefused("the report answer is not JSON") from None
+        if not isinstance(body, dict):
+            raise ServerRefused("the report answer is not a JSON object")
         self.buffer.remove(ids)
         self._forget_delivered(statuses)
-        self._take_answer(answer.json())
+        self._take_answer(body)
 
     def _forget_delivered(self, sent: list[dict[str, Any]]) -> None:
         with self._lock:

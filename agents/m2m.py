@@ -149,8 +149,11 @@ class M2MSocket:
                 data, addr = self._sock.recvfrom(MAX_DATAGRAM)
             except (BlockingIOError, InterruptedError):
                 return messages
-            except OSError:  # e.g. ICMP port unreachable surfaced on Linux
+            except ConnectionRefusedError:  # an earlier send's ICMP "port unreachable"
                 continue
+            except OSError as exc:  # anything else: try again next tick, never spin here
+                log.warning("m2m receive failed: %s", exc)
+                return messages
             message, reason = decode(data, (str(addr[0]), int(addr[1])))
             if message is None:
                 self.dropped[reason] += 1

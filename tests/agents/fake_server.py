@@ -42,6 +42,7 @@ class FakeFleetServer:
         self.stop = False
         self.config = dict(DEFAULT_CONFIG)
         self.port = 0
+        self.broken_answers = 0  # answer this many reports with a 200 that is not JSON
         self.lock = threading.Lock()
         self._httpd: ThreadingHTTPServer | None = None
 
@@ -111,13 +112,18 @@ class _Handler(BaseHTTPRequestHandler):
             with self.fake.lock:
                 self.fake.frames.append(data)
             self._send(204, None)
+        elif self.path == "/api/agent/v1/report" and self.fake.broken_answers > 0:
+            self.fake.broken_answers -= 1
+            self._send_raw(200, b"<html>a proxy's error page</html>")
         elif self.path == "/api/agent/v1/report":
             self._send(200, self.fake.answer(json.loads(data)))
         else:
             self._send(404, {"error": "not found"})
 
     def _send(self, status: int, body: dict[str, Any] | None) -> None:
-        payload = b"" if body is None else json.dumps(body).encode()
+        self._send_raw(status, b"" if body is None else json.dumps(body).encode())
+
+    def _send_raw(self, status: int, payload: bytes) -> None:
         self.send_response(status)
         self.send_header("Content-Type", "application/json")
         self.send_header("Content-Length", str(len(payload)))

@@ -189,3 +189,14 @@ def test_back_off_doubles_up_to_a_ceiling_and_resets():
     assert [backoff.fail() for _ in range(5)] == pytest.approx([0.2, 0.4, 0.8, 1.0, 1.0])
     backoff.reset()
     assert backoff.fail() == pytest.approx(0.2)
+
+
+def test_an_answer_that_is_not_json_keeps_the_samples_and_the_link_alive(fake_server, tmp_path):
+    fake_server.broken_answers = 3
+    link = make_link(fake_server, tmp_path)
+    try:
+        link.submit(sample(0))
+        wait_for(lambda: len(fake_server.samples) == 1 and link.buffer.count() == 0)
+        assert link.stats.posts_failed == 3 and link.latest_answer is not None
+    finally:
+        link.close()
