@@ -1,0 +1,80 @@
+"""Session analysis pages: pick a finished Follow leader task, read its figures-of-merit.
+
+Members of the farm (viewers too) may read them; another farm's task is a 404.
+"""
+
+from django.contrib.auth.decorators import login_required
+from django.http import Http404, HttpResponse
+from django.shortcuts import get_object_or_404, render
+
+from fleet.permissions import farms_of
+from tasks import analysis
+from tasks.models import FINISHED_STATES, Task
+from vehicles.commands import Command
+
+# What each figure-of-merit means to the farmer, in the order the page lists them.
+METRICS = [
+    ("rms_slot_error_straight_m", "Slot error in the rows, rms", "m"),
+    ("max_slot_error_straight_m", "Slot error in the rows, worst", "m"),
+    ("max_slot_error_turn_m", "Slot error in the headland turns, worst", "m"),
+    ("reconverge_s", "Back in the slot after a turn (under 0.2 m for 2 s), worst", "s"),
+    ("mean_leader_distance_m", "Distance to the tractor, mean", "m"),
+    ("rms_heading_error_deg", "Heading against the tractor's, rms", "°"),
+    ("min_separation_m", "Closest to the tractor", "m"),
+    ("saturated_fraction", "Share of the time at the speed or steering limit", ""),
+    ("turns", "Headland turns", ""),
+    ("duration_s", "Duration analysed", "s"),
+    ("samples", "Robot samples analysed", ""),
+]
+
+
+def _farm_task(request, slug: str, task_id: int):
+    farm = get_object_or_404(farms_of(request.user), slug=slug)
+    task = get_object_or_404(
+        Task.objects.select_related("vehicle__farm", "leader"), pk=task_id, vehicle__farm=farm
+    )
+    return farm, task
+
+
+@login_required
+def session_list(request, slug: str):
+    farm = get_object_or_404(farms_of(request.user), slug=slug)
+    tasks = (
+        Task.objects.filter(
+            vehicle__farm=farm,
+            kind=Command.FOLLOW_LEADER,
+            state__in=FINISHED_STATES,
+            finished_at__isnull=False,
+        )
+        .select_related("vehicle", "leader")
+        .order_by("-finished_at")[:200]
+    )
+    return render(request, "tasks/analysis.html", {"farm": farm, "tasks": tasks, "task": None})
+
+
+@login_required
+def session_detail(request, slug: str, task_id: int):
+    farm, task = _farm_task(request, slug, task_id)
+    context = {"farm": farm, "task": task, "params": task.params or {}}
+    try:
+        merit = analysis.cached_metrics(task)
+    except analysis.NotAnalysable as problem:
+        context["problem"] = str(problem)
+    else:
+        context["metrics"] = [(label, merit.get(key), unit, key) for key, label, unit in METRICS]
+        context["figures"] = analysis.FIGURES
+    return render(request, "tasks/analysis.html", context)
+
+
+@login_required
+def session_figure(request, slug: str, task_id: int, name: str):
+    _, task = _farm_task(request, slug, task_id)
+    if name not in analysis.FIGURES:
+        raise Http404("no such figure")
+    try:
+        png = analysis.cached_figure(task, name)
+    except analysis.NotAnalysable as problem:
+        raise Http404(str(problem)) from None
+    response = HttpResponse(png, content_type="image/png")
+    response["Cache-Control"] = "private, max-age=300"
+    return response

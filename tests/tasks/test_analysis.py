@@ -1,0 +1,228 @@
+"""Session analysis of a Follow leader task: figures-of-merit from recorded telemetry, pages."""
+
+import math
+from datetime import UTC, datetime, timedelta
+
+import numpy as np
+import pytest
+from django.core.cache import cache
+from django.test import Client
+
+from agents.geo import theta_to_compass
+from tasks import analysis
+from tasks.models import State, Task
+from tests.conftest import FARM_A_LAT, FARM_A_LON
+from vehicles.models import TelemetrySample
+
+START = datetime(2026, 6, 1, 10, 0, tzinfo=UTC)
+SPEED_MPS = 1.6
+DRIVE_S = 50.0
+RATE_HZ = 5.0
+
+
+@pytest.fixture(autouse=True)
+def fresh_cache():
+    cache.clear()
+
+
+def follow_task(world, state=State.SUCCEEDED, mode="right", lambda_m=7.0, controller="default"):
+    return Task.objects.create(
+        vehicle=world.robot,
+        kind="follow_leader",
+        leader=world.tractor,
+        params={
+            "leader_id": world.tractor.id,
+            "mode": mode,
+            "lambda_m": lambda_m,
+            "controller": controller,
+        },
+        state=state,
+        revision=Task.objects.filter(vehicle=world.robot).count() + 1,
+        created_at=START - timedelta(seconds=5),
+        started_at=START,
+        finished_at=None
+        if state in (State.RUNNING, State.SENT)
+        else START + timedelta(seconds=DRIVE_S + 1),
+        expires_at=START + timedelta(hours=1),
+    )
+
+
+def record(vehicle, frame, poses, boot="b1", offset_s=0.0):
+    """poses: [(t_s, x, y, theta, speed)] in UTM metres -> stored samples."""
+    rows = []
+    for seq, (t_s, x, y, theta, speed) in enumerate(poses):
+        lat, lon = frame.to_latlon(x, y)
+        rows.append(
+            TelemetrySample(
+                vehicle=vehicle,
+                boot_id=boot,
+                seq=seq,
+                t=START + timedelta(seconds=t_s + offset_s),
+                lat=lat,
+                lon=lon,
+                heading=theta_to_compass(theta),
+                speed=speed,
+                battery=80.0,
+                state="x",
+                extras={"saturated": False, "slot_error_m": 0.0},
+            )
+        )
+    TelemetrySample.objects.bulk_create(rows)
+
+
+def straight_north(world, robot_right_m: float, robot_offset_s: float = 0.1):
+    """The tractor drives north through the field; the robot robot_right_m to its right.
+
+    The robot samples fall between the tractor's (offset by 0.1 s), so the leader
+    must be interpolated onto them.
+    """
+    frame = world.farm_a.frame()
+    x0, y0 = frame.to_xy(FARM_A_LAT + 0.0022, FARM_A_LON)  # inside the field Storåker
+    steps = int(DRIVE_S * RATE_HZ)
+    north = math.pi / 2
+    tractor = [
+        (i / RATE_HZ, x0, y0 + SPEED_MPS * i / RATE_HZ, north, SPEED_MPS) for i in range(steps)
+    ]
+    robot = [
+        (
+            t + robot_offset_s,
+            x0 + robot_right_m,
+            y0 + SPEED_MPS * (t + robot_offset_s),
+            north,
+            SPEED_MPS,
+        )
+        for t, *_ in tractor[:-1]
+    ]
+    record(world.tractor, frame, tractor, "lead")
+    record(world.robot, frame, robot, "robot")
+
+
+@pytest.mark.parametrize("controller", ["default", "paper"])
+def test_a_robot_exactly_at_t_ref_on_a_straight_has_no_slot_error(world, controller):
+    straight_north(world, robot_right_m=7.0)
+    merit = analysis.figures_of_merit(
+        analysis.load_session(follow_task(world, controller=controller))
+    )
+    assert merit["rms_slot_error_straight_m"] < 0.01
+    assert merit["max_slot_error_straight_m"] < 0.02
+    assert merit["mean_leader_distance_m"] == pytest.approx(7.0, abs=0.02)
+    assert merit["min_separation_m"] == pytest.approx(7.0, abs=0.02)
+    assert merit["rms_heading_error_deg"] < 0.01
+    assert merit["max_slot_error_turn_m"] is None and merit["turns"] == 0
+    assert merit["saturated_fraction"] == 0.0
+
+
+def test_a_robot_one_metre_off_its_slot_shows_one_metre(world):
+    straight_north(world, robot_right_m=8.0)
+    merit = analysis.figures_of_merit(analysis.load_session(follow_task(world)))
+    assert merit["rms_slot_error_straight_m"] == pytest.approx(1.0, abs=0.01)
+    assert merit["max_slot_error_straight_m"] == pytest.approx(1.0, abs=0.01)
+    assert merit["mean_leader_distance_m"] == pytest.approx(8.0, abs=0.02)
+
+
+def test_the_left_mode_puts_t_ref_on_the_other_side(world):
+    straight_north(world, robot_right_m=-7.0)
+    merit = analysis.figures_of_merit(analysis.load_session(follow_task(world, mode="left")))
+    assert merit["rms_slot_error_straight_m"] < 0.01
+
+
+def test_rows_count_as_straight_only_after_the_settle_window():
+    t = np.arange(100) * 0.2  # 20 s at 5 Hz
+    turning = (np.arange(100) >= 25) & (np.arange(100) < 35)  # 5.0 to 6.8 s
+    mask = analysis.straight_mask(t, turning)
+    assert not mask[:84].any()  # the first 10 s, the turn, and 10 s after its last sample
+    assert mask[84:].all()
+    assert analysis.turn_ends(turning) == [35]
+
+
+def test_an_unfinished_or_other_task_is_not_analysed_with_a_reason(world):
+    straight_north(world, robot_right_m=7.0)
+    with pytest.raises(analysis.NotAnalysable, match="still running"):
+        analysis.load_session(follow_task(world, state=State.RUNNING))
+    waypoints = Task.objects.create(
+        vehicle=world.robot,
+        kind="follow_waypoints",
+        state="succeeded",
+        revision=9,
+        finished_at=START,
+        expires_at=START,
+    )
+    with pytest.raises(analysis.NotAnalysable, match="not Follow leader"):
+        analysis.load_session(waypoints)
+
+
+def test_too_few_samples_says_how_many(world):
+    task = follow_task(world)
+    with pytest.raises(analysis.NotAnalysable, match="too few samples"):
+        analysis.load_session(task)
+    assert analysis.analyse_session(task)["error"].startswith("too few samples")
+
+
+def test_the_job_gets_the_figures_of_merit(world):
+    straight_north(world, robot_right_m=7.0)
+    task = follow_task(world)
+    result = analysis.analyse_session(task)
+    assert result["task"] == task.id and result["metrics"]["rms_slot_error_straight_m"] < 0.01
+
+
+# --- pages --------------------------------------------------------------------------------
+
+
+def browser_as(user) -> Client:
+    client = Client()
+    client.force_login(user)
+    return client
+
+
+def test_a_viewer_reads_the_list_the_page_and_the_figures(world):
+    straight_north(world, robot_right_m=8.0)
+    task = follow_task(world)
+    running = follow_task(world, state=State.RUNNING)
+    client = browser_as(world.viewer)
+    listing = client.get("/farms/farm-a/analysis/")
+    assert listing.status_code == 200
+    assert f"/farms/farm-a/tasks/{task.id}/analysis/" in listing.content.decode()
+    assert f"/tasks/{running.id}/analysis/" not in listing.content.decode()
+    page = client.get(f"/farms/farm-a/tasks/{task.id}/analysis/")
+    assert page.status_code == 200
+    assert page.context["metrics"][0][:2] == ("Slot error in the rows, rms", 1.0)
+    for name in ("figure13", "figure15"):
+        png = client.get(f"/farms/farm-a/tasks/{task.id}/analysis/{name}.png")
+        assert png.status_code == 200 and png["Content-Type"] == "image/png"
+        assert png.content.startswith(b"\x89PNG")
+
+
+def test_a_figure_is_computed_once(world, monkeypatch):
+    straight_north(world, robot_right_m=7.0)
+    task = follow_task(world)
+    drawn = []
+    real = analysis.figure_13_png
+    monkeypatch.setattr(analysis, "figure_13_png", lambda s: drawn.append(1) or real(s))
+    client = browser_as(world.owner)
+    for _ in range(2):
+        assert client.get(f"/farms/farm-a/tasks/{task.id}/analysis/figure13.png").status_code == 200
+    assert drawn == [1]
+
+
+def test_another_farms_task_is_a_404_and_a_stranger_must_log_in(world):
+    straight_north(world, robot_right_m=7.0)
+    task = follow_task(world)
+    outsider = browser_as(world.outsider)
+    assert outsider.get(f"/farms/farm-a/tasks/{task.id}/analysis/").status_code == 404
+    assert outsider.get(f"/farms/farm-b/tasks/{task.id}/analysis/").status_code == 404
+    assert outsider.get(f"/farms/farm-b/tasks/{task.id}/analysis/figure13.png").status_code == 404
+    assert outsider.get("/farms/farm-a/analysis/").status_code == 404
+    anonymous = Client().get(f"/farms/farm-a/tasks/{task.id}/analysis/")
+    assert anonymous.status_code == 302 and "/login/" in anonymous["Location"]
+
+
+def test_the_page_says_clearly_why_there_is_no_analysis(world):
+    running = follow_task(world, state=State.RUNNING)
+    page = browser_as(world.owner).get(f"/farms/farm-a/tasks/{running.id}/analysis/")
+    assert page.status_code == 200
+    assert "No analysis: task" in page.content.decode() and "still running" in page.content.decode()
+    empty = follow_task(world, state=State.CANCELLED)
+    page = browser_as(world.owner).get(f"/farms/farm-a/tasks/{empty.id}/analysis/")
+    assert "too few samples" in page.content.decode()
+    figure = browser_as(world.owner).get(f"/farms/farm-a/tasks/{empty.id}/analysis/figure15.png")
+    assert figure.status_code == 404
