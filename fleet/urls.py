@@ -9,7 +9,7 @@ from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerView
 from rest_framework.routers import DefaultRouter
 
 from fleet import api as fleet_api
-from fleet import notification_api, pages
+from fleet import cab, notification_api, pages
 from tasks import api as tasks_api
 from tasks import coverage_jobs_api
 from vehicles import agent_api
@@ -41,6 +41,9 @@ urlpatterns = [
     path("api/v1/coverage/jobs/<str:job_id>", coverage_jobs_api.coverage_job,
          name="coverage-job"),
     path("", include("tasks.upload_urls")),
+    path("", include("tasks.analysis_urls")),
+    path("cab/<int:vehicle_id>/", cab.cab, name="cab"),
+    path("cab/<int:vehicle_id>/state.json", cab.cab_state, name="cab-state"),
     path("api/v1/", include(router.urls)),
     path("api/schema/", SpectacularAPIView.as_view(), name="schema"),
     path("api/docs/", SpectacularSwaggerView.as_view(url_name="schema"), name="docs"),

@@ -1,0 +1,112 @@
+// The cab page: polls the tractor's state every second and shows the driver advice.
+// An advice stays on screen at least hold_ms (hysteresis): the followers report at
+// 5 Hz and the advice would otherwise flicker on and off at the edge of trouble.
+// A more urgent advice (a lower speed) replaces it at once.
+
+const config = JSON.parse(document.getElementById("cab-config").textContent);
+const LOST_AFTER_FAILURES = 3;
+
+export function holdAdvice(held, incoming, nowMs, holdMs) {
+  // held: {advice, until} ; returns the new held state.
+  const current = held.advice;
+  if (incoming && (!current || incoming.target_speed_kmh < current.target_speed_kmh)) {
+    return { advice: incoming, until: nowMs + holdMs };
+  }
+  if (incoming && current && incoming.message === current.message) {
+    return { advice: current, until: nowMs + holdMs };
+  }
+  if (nowMs >= held.until) {
+    return { advice: incoming, until: incoming ? nowMs + holdMs : 0 };
+  }
+  return held;
+}
+
+let held = { advice: null, until: 0 };
+let failures = 0;
+
+function el(tag, className, text) {
+  const node = document.createElement(tag);
+  if (className) node.className = className;
+  if (text !== undefined) node.textContent = text;
+  return node;
+}
+
+function troubled(follower, advice) {
+  return Boolean(advice && advice.followers.includes(follower.name));
+}
+
+function followerCard(follower, advice) {
+  const item = el("li");
+  item.dataset.follower = follower.name;
+  item.dataset.trouble = String(troubled(follower, advice) || follower.saturated);
+  item.append(el("div", "name", follower.name));
+  const error = el("div", "error");
+  if (follower.slot_error_m === null || follower.slot_error_m === undefined) {
+    error.textContent = "—";
+  } else {
+    error.textContent = `${Number(follower.slot_error_m).toFixed(2)} `;
+    error.append(el("small", "", "m from its slot"));
+  }
+  item.append(error);
+  const flags = el("div", "flags");
+  if (!follower.online) flags.append(el("span", "flag", "Offline"));
+  if (follower.saturated) flags.append(el("span", "flag", "At its limit"));
+  if (follower.waiting_for_leader) flags.append(el("span", "flag", "Waiting for your position"));
+  if (follower.online && !follower.saturated && !troubled(follower, advice)) {
+    flags.append(el("span", "flag ok", "Keeping up"));
+  }
+  flags.append(el("span", "flag ok", `${follower.mode ?? "?"}, ${follower.lambda_m ?? "?"} m`));
+  item.append(flags);
+  return item;
+}
+
+function showAdvice(state) {
+  const box = document.getElementById("cab-advice");
+  const advice = held.advice;
+  box.replaceChildren();
+  if (advice) {
+    box.dataset.kind = "advice";
+    box.append(advice.message[0].toUpperCase() + advice.message.slice(1));
+    box.append(el("span", "why", `for ${advice.followers.join(", ")}`));
+  } else if (state.followers.length) {
+    box.dataset.kind = "calm";
+    box.textContent = "Followers are keeping up";
+  } else {
+    box.dataset.kind = "calm";
+    box.textContent = "No followers";
+  }
+}
+
+function render(state) {
+  held = holdAdvice(held, state.advice, Date.now(), config.hold_ms);
+  document.getElementById("cab-speed").textContent = `${state.tractor.speed_kmh.toFixed(1)} km/h`;
+  showAdvice(state);
+  const list = document.getElementById("cab-followers");
+  list.replaceChildren(...state.followers.map((f) => followerCard(f, held.advice)));
+  document.getElementById("cab-none").hidden = state.followers.length > 0;
+  document.getElementById("cab-updated").textContent =
+    `Updated ${new Date().toLocaleTimeString()}`;
+}
+
+function showLost() {
+  const box = document.getElementById("cab-advice");
+  box.dataset.kind = "lost";
+  box.textContent = "No contact with the farm server";
+  held = { advice: null, until: 0 };  // an old advice must not stay up without fresh reports
+}
+
+async function poll() {
+  try {
+    const answer = await fetch(config.state_url, { headers: { Accept: "application/json" } });
+    if (!answer.ok) throw new Error(`HTTP ${answer.status}`);
+    render(await answer.json());
+    failures = 0;
+  } catch (problem) {
+    failures += 1;
+    if (failures >= LOST_AFTER_FAILURES) showLost();
+  } finally {
+    setTimeout(poll, config.poll_ms);
+  }
+}
+
+poll();
