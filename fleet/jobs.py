@@ -28,8 +28,12 @@ def send_on_commit(job, *args) -> None:
 
 @shared_task(
     autoretry_for=(smtplib.SMTPException, OSError),
-    retry_backoff=True, retry_backoff_max=600, max_retries=8,
-    soft_time_limit=60, time_limit=90, ignore_result=True,
+    retry_backoff=True,
+    retry_backoff_max=600,
+    max_retries=8,
+    soft_time_limit=60,
+    time_limit=90,
+    ignore_result=True,
 )
 def notify_event(event_id: int) -> int:
     """E-mail one event to the members who chose its kind."""

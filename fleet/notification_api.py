@@ -12,8 +12,9 @@ from vehicles.models import EventKind
 
 
 class NotificationChoiceSerializer(serializers.Serializer):
-    email_kinds = serializers.ListField(child=serializers.ChoiceField(EventKind.choices),
-                                        max_length=len(EventKind.values))
+    email_kinds = serializers.ListField(
+        child=serializers.ChoiceField(EventKind.choices), max_length=len(EventKind.values)
+    )
     email = serializers.EmailField(read_only=True, help_text="Where the e-mails go")
 
 

@@ -20,8 +20,11 @@ class UnknownKind(ValueError):
 
 def email_kinds(membership: Membership) -> list[str]:
     """The kinds of event this member gets by e-mail."""
-    return sorted(membership.notification_preferences.filter(by_email=True)
-                  .values_list("event_kind", flat=True))
+    return sorted(
+        membership.notification_preferences.filter(by_email=True).values_list(
+            "event_kind", flat=True
+        )
+    )
 
 
 @transaction.atomic
@@ -33,18 +36,23 @@ def choose_email_kinds(membership: Membership, kinds: list[str]) -> list[str]:
     membership.notification_preferences.exclude(event_kind__in=kinds).delete()
     for kind in set(kinds):
         NotificationPreference.objects.update_or_create(
-            membership=membership, event_kind=kind, defaults={"by_email": True})
+            membership=membership, event_kind=kind, defaults={"by_email": True}
+        )
     return email_kinds(membership)
 
 
 def recipients(event: Event) -> list[str]:
     """Addresses of the farm's members who chose this kind of event."""
-    users = get_user_model().objects.filter(
-        memberships__farm_id=event.farm_id,
-        memberships__notification_preferences__event_kind=event.kind,
-        memberships__notification_preferences__by_email=True,
-        is_active=True,
-    ).exclude(email="")
+    users = (
+        get_user_model()
+        .objects.filter(
+            memberships__farm_id=event.farm_id,
+            memberships__notification_preferences__event_kind=event.kind,
+            memberships__notification_preferences__by_email=True,
+            is_active=True,
+        )
+        .exclude(email="")
+    )
     return sorted(set(users.values_list("email", flat=True)))
 
 

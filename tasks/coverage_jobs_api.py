@@ -56,8 +56,11 @@ def coverage_job(request, job_id: str):
 
 def _answer(job_id: str, user=None) -> dict:
     progress = jobs.coverage_progress(job_id)
-    farm_id = Field.objects.filter(pk=(progress or {}).get("field_id")).values_list(
-        "farm_id", flat=True).first()
+    farm_id = (
+        Field.objects.filter(pk=(progress or {}).get("field_id"))
+        .values_list("farm_id", flat=True)
+        .first()
+    )
     # Another farm's job is as unknown as a made-up one.
     if progress is None or (user is not None and role_in(user, farm_id) is None):
         raise NotFound("no such coverage job")

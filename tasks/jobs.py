@@ -48,27 +48,42 @@ def coverage_progress(job_id: str) -> dict | None:
 
 
 @shared_task(
-    autoretry_for=(OperationalError,), retry_backoff=True, max_retries=2,
-    soft_time_limit=600, time_limit=660, ignore_result=True,
+    autoretry_for=(OperationalError,),
+    retry_backoff=True,
+    max_retries=2,
+    soft_time_limit=600,
+    time_limit=660,
+    ignore_result=True,
 )
 def plan_coverage_job(job_id: str, field_id: int, request: dict, user_id: int | None) -> None:
     """Plan a field's coverage (tasks.coverage via tasks.imports), progress in the cache."""
     field = Field.objects.filter(pk=field_id).first()
     if field is None:
-        _set_progress(job_id, state="failed", progress=0.0, field_id=field_id,
-                      error="the field is gone")
+        _set_progress(
+            job_id, state="failed", progress=0.0, field_id=field_id, error="the field is gone"
+        )
         return
     by = get_user_model().objects.filter(pk=user_id).first() if user_id else None
     try:
         route, plan = imports.plan_field_coverage(
-            field=field, request=CoverageRequest(**request), by=by,
-            on_progress=_reporter(job_id, field_id))
+            field=field,
+            request=CoverageRequest(**request),
+            by=by,
+            on_progress=_reporter(job_id, field_id),
+        )
     except (ValueError, SoftTimeLimitExceeded, FileProblem) as problem:
         error = str(problem) or "the plan took too long"
         _set_progress(job_id, state="failed", progress=0.0, field_id=field_id, error=error)
         return
-    _set_progress(job_id, state="done", progress=1.0, field_id=field_id, route_id=route.id,
-                  coverage_pct=plan.coverage_pct, warnings=plan.warnings)
+    _set_progress(
+        job_id,
+        state="done",
+        progress=1.0,
+        field_id=field_id,
+        route_id=route.id,
+        coverage_pct=plan.coverage_pct,
+        warnings=plan.warnings,
+    )
 
 
 def _reporter(job_id: str, field_id: int):
@@ -77,8 +92,7 @@ def _reporter(job_id: str, field_id: int):
     def report(fraction: float) -> None:
         if fraction - last[0] >= PROGRESS_STEP or fraction >= 1.0:
             last[0] = fraction
-            _set_progress(job_id, state="running", progress=round(fraction, 3),
-                          field_id=field_id)
+            _set_progress(job_id, state="running", progress=round(fraction, 3), field_id=field_id)
 
     return report
 

@@ -26,11 +26,13 @@ class ConditionQuerySet(models.QuerySet):
 
 
 class Condition(models.Model):
-    vehicle = models.ForeignKey("vehicles.Vehicle", on_delete=models.CASCADE,
-                                related_name="conditions")
+    vehicle = models.ForeignKey(
+        "vehicles.Vehicle", on_delete=models.CASCADE, related_name="conditions"
+    )
     name = models.CharField(max_length=32)
-    subject = models.CharField(max_length=64, blank=True,
-                               help_text="What the condition is about, e.g. the task's field")
+    subject = models.CharField(
+        max_length=64, blank=True, help_text="What the condition is about, e.g. the task's field"
+    )
     active = models.BooleanField(default=False, help_text="As last observed")
     changed_at = models.DateTimeField(help_text="When the observation last changed")
     announced = models.BooleanField(default=False, help_text="As the farmer was last told")
@@ -44,8 +46,11 @@ class Condition(models.Model):
             models.UniqueConstraint(fields=["vehicle", "name"], name="condition_once"),
         ]
         indexes = [
-            models.Index(fields=["announced", "active"], name="condition_unsettled",
-                         condition=Q(announced=True, active=False)),
+            models.Index(
+                fields=["announced", "active"],
+                name="condition_unsettled",
+                condition=Q(announced=True, active=False),
+            ),
         ]
 
     def __str__(self) -> str:
@@ -76,4 +81,3 @@ class Condition(models.Model):
         self.announced, self.announced_at = False, now
         self.save(update_fields=["announced", "announced_at"])
         return True
-

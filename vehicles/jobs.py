@@ -21,8 +21,12 @@ def sweep_liveness() -> int:
 
 
 @shared_task(
-    autoretry_for=(OSError,), retry_backoff=True, max_retries=3,
-    soft_time_limit=3000, time_limit=3600, ignore_result=True,
+    autoretry_for=(OSError,),
+    retry_backoff=True,
+    max_retries=3,
+    soft_time_limit=3000,
+    time_limit=3600,
+    ignore_result=True,
 )
 def thin_telemetry() -> int:
     """Thin raw telemetry past TELEMETRY_RAW_DAYS, from where the last run stopped."""

@@ -33,8 +33,9 @@ def mark_offline(vehicle_id: int, cutoff, now) -> bool:
         # the row lock and sets last_seen, so this matches nothing and the vehicle stays
         # online. When it matches, the row stays locked until commit, so the next report
         # waits and then sees online=False (and counts as "back").
-        flipped = Vehicle.objects.filter(
-            pk=vehicle_id, online=True, last_seen__lt=cutoff).update(online=False)
+        flipped = Vehicle.objects.filter(pk=vehicle_id, online=True, last_seen__lt=cutoff).update(
+            online=False
+        )
         if not flipped:
             return False
         vehicle = Vehicle.objects.select_related("farm").get(pk=vehicle_id)

@@ -32,8 +32,9 @@ def thin(*, now=None, since: datetime | None = None) -> int:
     if since is not None:
         old = old.filter(t__gte=since)
     deleted = 0
-    for vehicle_id, oldest in old.values("vehicle_id").annotate(oldest=Min("t")).values_list(
-            "vehicle_id", "oldest"):
+    for vehicle_id, oldest in (
+        old.values("vehicle_id").annotate(oldest=Min("t")).values_list("vehicle_id", "oldest")
+    ):
         deleted += thin_vehicle(vehicle_id, oldest, cutoff)
     return deleted
 
@@ -50,22 +51,26 @@ def thin_vehicle(vehicle_id: int, start: datetime, cutoff: datetime) -> int:
 
 def _thin_span(vehicle_id: int, start: datetime, end: datetime, keep: set[int]) -> int:
     ranked = TelemetrySample.objects.filter(vehicle_id=vehicle_id, t__gte=start, t__lt=end)
-    ranked = ranked.annotate(rank=Window(
-        RowNumber(), partition_by=[Trunc("t", "second")], order_by=[F("t").asc(), F("id").asc()]))
-    extra = [pk for pk in ranked.filter(rank__gt=1).values_list("id", flat=True)
-             if pk not in keep]
+    ranked = ranked.annotate(
+        rank=Window(
+            RowNumber(), partition_by=[Trunc("t", "second")], order_by=[F("t").asc(), F("id").asc()]
+        )
+    )
+    extra = [pk for pk in ranked.filter(rank__gt=1).values_list("id", flat=True) if pk not in keep]
     for at in range(0, len(extra), DELETE_BATCH):
-        TelemetrySample.objects.filter(pk__in=extra[at:at + DELETE_BATCH]).delete()
+        TelemetrySample.objects.filter(pk__in=extra[at : at + DELETE_BATCH]).delete()
     return len(extra)
 
 
 def task_ends(vehicle_id: int, start: datetime, cutoff: datetime) -> set[int]:
     """Ids of the first and last sample of each of the vehicle's tasks in the span."""
-    tasks = (Task.objects.filter(vehicle_id=vehicle_id)
-             .annotate(began=Coalesce("started_at", "sent_at", "created_at"))
-             .filter(began__lt=cutoff)
-             .exclude(finished_at__lt=start)
-             .values_list("began", "finished_at"))
+    tasks = (
+        Task.objects.filter(vehicle_id=vehicle_id)
+        .annotate(began=Coalesce("started_at", "sent_at", "created_at"))
+        .filter(began__lt=cutoff)
+        .exclude(finished_at__lt=start)
+        .values_list("began", "finished_at")
+    )
     keep: set[int] = set()
     for began, finished in tasks:
         during = TelemetrySample.objects.filter(vehicle_id=vehicle_id, t__gte=began)

@@ -34,8 +34,9 @@ CHARGING_STATE = "charging"
 WORKING_STATE = "following_waypoints"
 
 
-def record(kind: str, message: str, *, farm_id: int, vehicle: Vehicle | None = None,
-           by=None) -> Event:
+def record(
+    kind: str, message: str, *, farm_id: int, vehicle: Vehicle | None = None, by=None
+) -> Event:
     """Record one event: listed in the admin, shown live, e-mailed to who chose it."""
     event = Event.objects.create(farm_id=farm_id, vehicle=vehicle, kind=kind, message=message)
     send_to_farm(farm_id, "event", event.as_message())
@@ -60,8 +61,7 @@ class Snapshot:
     @classmethod
     def of(cls, vehicle: Vehicle) -> "Snapshot":
         reason = str((vehicle.extras or {}).get("reason") or "")
-        return cls(vehicle.online, vehicle.battery, vehicle.state, reason, vehicle.lat,
-                   vehicle.lon)
+        return cls(vehicle.online, vehicle.battery, vehicle.state, reason, vehicle.lat, vehicle.lon)
 
 
 # An observation: (active, subject), or None when the rule has no opinion.
@@ -120,22 +120,35 @@ def _pct(value: float | None) -> str:
 
 
 RULES: dict[str, Rule] = {
-    "battery_low": Rule(_battery_low, EventKind.BATTERY_LOW,
-                        lambda v: f"{v.name} battery at {_pct(v.battery)}"),
-    "outside_farm": Rule(_outside_farm, EventKind.LEFT_BOUNDARY,
-                         lambda v: f"{v.name} left the farm boundary"),
-    "outside_field": Rule(_outside_field, EventKind.LEFT_BOUNDARY,
-                          lambda v: f"{v.name} left the field it is working"),
-    "leader_lost": Rule(_leader_lost, EventKind.LEADER_LOST,
-                        lambda v: f"{v.name} halted: the link to its leader was lost"),
-    "charging": Rule(_charging, EventKind.CHARGING_STARTED,
-                     lambda v: f"{v.name} started charging at {_pct(v.battery)}",
-                     EventKind.CHARGING_FINISHED,
-                     lambda v: f"{v.name} finished charging at {_pct(v.battery)}"),
+    "battery_low": Rule(
+        _battery_low, EventKind.BATTERY_LOW, lambda v: f"{v.name} battery at {_pct(v.battery)}"
+    ),
+    "outside_farm": Rule(
+        _outside_farm, EventKind.LEFT_BOUNDARY, lambda v: f"{v.name} left the farm boundary"
+    ),
+    "outside_field": Rule(
+        _outside_field, EventKind.LEFT_BOUNDARY, lambda v: f"{v.name} left the field it is working"
+    ),
+    "leader_lost": Rule(
+        _leader_lost,
+        EventKind.LEADER_LOST,
+        lambda v: f"{v.name} halted: the link to its leader was lost",
+    ),
+    "charging": Rule(
+        _charging,
+        EventKind.CHARGING_STARTED,
+        lambda v: f"{v.name} started charging at {_pct(v.battery)}",
+        EventKind.CHARGING_FINISHED,
+        lambda v: f"{v.name} finished charging at {_pct(v.battery)}",
+    ),
     # Observed by the liveness sweep (on) and by the next report (off), not by a rule.
-    "offline": Rule(lambda vehicle, seen: None, EventKind.OFFLINE,
-                    lambda v: f"{v.name} has not reported for {settings.OFFLINE_AFTER:g} s",
-                    EventKind.ONLINE, lambda v: f"{v.name} is reporting again"),
+    "offline": Rule(
+        lambda vehicle, seen: None,
+        EventKind.OFFLINE,
+        lambda v: f"{v.name} has not reported for {settings.OFFLINE_AFTER:g} s",
+        EventKind.ONLINE,
+        lambda v: f"{v.name} is reporting again",
+    ),
 }
 
 
@@ -176,8 +189,9 @@ def import_failed(*, farm_id: int, file_name: str, problem: str, by=None) -> Eve
     who = f" (uploaded by {by})" if by else ""
     message = f"{file_name}: {problem}{who}"
     recent = timezone.now() - timedelta(seconds=settings.EVENT_SETTLE)
-    if Event.objects.filter(farm_id=farm_id, kind=EventKind.IMPORT_FAILED, message=message,
-                            time__gte=recent).exists():
+    if Event.objects.filter(
+        farm_id=farm_id, kind=EventKind.IMPORT_FAILED, message=message, time__gte=recent
+    ).exists():
         return None
     return record(EventKind.IMPORT_FAILED, message, farm_id=farm_id)
 
@@ -197,16 +211,16 @@ def _observe(vehicle: Vehicle, seen: dict[str, tuple[bool, str]], now) -> None:
 def _settle_vehicle(vehicle_id: int, now) -> int:
     with transaction.atomic():
         # skip_locked: a report holding the vehicle is newer news; the next sweep settles.
-        vehicle = (Vehicle.objects.select_for_update(skip_locked=True)
-                   .filter(pk=vehicle_id).first())
+        vehicle = Vehicle.objects.select_for_update(skip_locked=True).filter(pk=vehicle_id).first()
         if vehicle is None:
             return 0
         done = 0
         for row in Condition.objects.unsettled(now).filter(vehicle=vehicle):
             rule = RULES.get(row.name)
             if row.settle(now) and rule is not None and rule.off_kind:
-                record(rule.off_kind, rule.off_text(vehicle), farm_id=vehicle.farm_id,
-                       vehicle=vehicle)
+                record(
+                    rule.off_kind, rule.off_text(vehicle), farm_id=vehicle.farm_id, vehicle=vehicle
+                )
                 done += 1
         return done
 
@@ -234,8 +248,12 @@ def _task_field(vehicle: Vehicle) -> tuple[int, dict] | None:
     """(task id, field boundary) of the route the robot is working, cached per revision."""
     key = (vehicle.id, vehicle.revision)
     if key not in _FIELDS:
-        task = (Task.objects.filter(vehicle=vehicle, state__in=OPEN_STATES)
-                .select_related("field", "route__field").order_by("-id").first())
+        task = (
+            Task.objects.filter(vehicle=vehicle, state__in=OPEN_STATES)
+            .select_related("field", "route__field")
+            .order_by("-id")
+            .first()
+        )
         field = task and (task.field or (task.route and task.route.field))
         if len(_FIELDS) > 10_000:
             _FIELDS.clear()

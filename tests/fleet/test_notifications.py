@@ -25,12 +25,17 @@ def membership(world, user, farm=None) -> Membership:
 
 def battery_low(world, django_capture_on_commit_callbacks):
     with django_capture_on_commit_callbacks(execute=True):
-        return rules.record(EventKind.BATTERY_LOW, "Alsvinn battery at 20 %",
-                            farm_id=world.farm_a.id, vehicle=world.robot)
+        return rules.record(
+            EventKind.BATTERY_LOW,
+            "Alsvinn battery at 20 %",
+            farm_id=world.farm_a.id,
+            vehicle=world.robot,
+        )
 
 
-def test_a_member_gets_the_kinds_they_chose_and_no_others(mailboxes,
-                                                          django_capture_on_commit_callbacks):
+def test_a_member_gets_the_kinds_they_chose_and_no_others(
+    mailboxes, django_capture_on_commit_callbacks
+):
     world = mailboxes
     choose_email_kinds(membership(world, world.operator), [EventKind.BATTERY_LOW])
     choose_email_kinds(membership(world, world.viewer), [EventKind.OFFLINE])
@@ -40,8 +45,9 @@ def test_a_member_gets_the_kinds_they_chose_and_no_others(mailboxes,
     assert "Alsvinn battery at 20 %" in mail.outbox[0].body
 
 
-def test_another_farms_member_never_gets_this_farms_events(mailboxes,
-                                                           django_capture_on_commit_callbacks):
+def test_another_farms_member_never_gets_this_farms_events(
+    mailboxes, django_capture_on_commit_callbacks
+):
     world = mailboxes
     choose_email_kinds(membership(world, world.outsider, world.farm_b), [EventKind.BATTERY_LOW])
     battery_low(world, django_capture_on_commit_callbacks)
@@ -65,7 +71,8 @@ def test_a_member_without_an_address_is_skipped(world):
 
 
 def test_nothing_is_mailed_for_an_event_that_was_rolled_back(
-        mailboxes, django_capture_on_commit_callbacks):
+    mailboxes, django_capture_on_commit_callbacks
+):
     world = mailboxes
     choose_email_kinds(membership(world, world.owner), [EventKind.BATTERY_LOW])
     with django_capture_on_commit_callbacks(execute=True):

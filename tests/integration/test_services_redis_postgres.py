@@ -41,8 +41,10 @@ WAIT_S = 30.0  # a deadline against hanging, never a measurement
 
 
 def unavailable(what: str, problem: Exception) -> None:
-    message = (f"{what} on 127.0.0.1 does not answer ({str(problem).strip()}); "
-               "start it to run the service tests")
+    message = (
+        f"{what} on 127.0.0.1 does not answer ({str(problem).strip()}); "
+        "start it to run the service tests"
+    )
     if os.environ.get("FLEET_REQUIRE_SERVICES") == "1":
         pytest.fail(f"FLEET_REQUIRE_SERVICES=1 but {message}")
     pytest.skip(message)
@@ -71,8 +73,14 @@ def wait_until(check: Callable[[], object], what: str, timeout_s: float = WAIT_S
 def postgres() -> Iterator[str]:
     psycopg = pytest.importorskip("psycopg")
     try:
-        admin = psycopg.connect(host=PG_HOST, port=PG_PORT, user="postgres", dbname="postgres",
-                                autocommit=True, connect_timeout=3)
+        admin = psycopg.connect(
+            host=PG_HOST,
+            port=PG_PORT,
+            user="postgres",
+            dbname="postgres",
+            autocommit=True,
+            connect_timeout=3,
+        )
     except psycopg.OperationalError as problem:
         unavailable("PostgreSQL", problem)
     name = f"fleet_it_{secrets.token_hex(4)}"
@@ -111,15 +119,30 @@ class Stack:
 
     def start(self, name: str, *argv: str) -> Path:
         log = self.workdir / f"{name}.log"
-        process = subprocess.Popen(argv, cwd=REPO, env=self.env, stdout=log.open("wb"),
-                                   stderr=subprocess.STDOUT, start_new_session=True)
+        process = subprocess.Popen(
+            argv,
+            cwd=REPO,
+            env=self.env,
+            stdout=log.open("wb"),
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
         self.processes.append((process, log))
         return log
 
     def daphne(self) -> int:
         port = free_port()
-        self.start(f"daphne-{port}", PYTHON, "-m", "daphne", "-b", "127.0.0.1", "-p", str(port),
-                   "fleet.asgi:application")
+        self.start(
+            f"daphne-{port}",
+            PYTHON,
+            "-m",
+            "daphne",
+            "-b",
+            "127.0.0.1",
+            "-p",
+            str(port),
+            "fleet.asgi:application",
+        )
         self.ports.append(port)
         return port
 
@@ -142,8 +165,10 @@ class Stack:
             raise AssertionError(f"{problem}\n{self.logs()}") from None
 
     def logs(self) -> str:
-        return "\n".join(f"--- {log.name}\n{log.read_text(errors='replace')[-2000:]}"
-                         for _, log in self.processes)
+        return "\n".join(
+            f"--- {log.name}\n{log.read_text(errors='replace')[-2000:]}"
+            for _, log in self.processes
+        )
 
     def sql(self, query: str, *params) -> list[tuple]:
         import psycopg
@@ -153,8 +178,9 @@ class Stack:
 
 
 def manage(env: dict[str, str], *args: str) -> None:
-    result = subprocess.run([PYTHON, "manage.py", *args], cwd=REPO, env=env,
-                            capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        [PYTHON, "manage.py", *args], cwd=REPO, env=env, capture_output=True, text=True, timeout=120
+    )
     assert result.returncode == 0, f"manage.py {args[0]}: {result.stderr[-3000:]}"
 
 
@@ -169,10 +195,19 @@ def answers(port: int) -> bool:
 def stack(postgres, redis_url, tmp_path_factory) -> Iterator[Stack]:
     workdir = tmp_path_factory.mktemp("services")
     queue = f"fleet-it-{uuid.uuid4().hex[:8]}"
-    env = {**os.environ, "DATABASE_URL": postgres, "REDIS_URL": redis_url,
-           "FLEET_PROFILE": "dev", "FLEET_VAR_DIR": str(workdir), "CELERY_QUEUE": queue,
-           "OFFLINE_AFTER": str(OFFLINE_AFTER_S), "LIVENESS_SWEEP_INTERVAL": "0.5",
-           "DB_CONN_MAX_AGE": "0", "LOG_LEVEL": "WARNING", "PYTHONUNBUFFERED": "1"}
+    env = {
+        **os.environ,
+        "DATABASE_URL": postgres,
+        "REDIS_URL": redis_url,
+        "FLEET_PROFILE": "dev",
+        "FLEET_VAR_DIR": str(workdir),
+        "CELERY_QUEUE": queue,
+        "OFFLINE_AFTER": str(OFFLINE_AFTER_S),
+        "LIVENESS_SWEEP_INTERVAL": "0.5",
+        "DB_CONN_MAX_AGE": "0",
+        "LOG_LEVEL": "WARNING",
+        "PYTHONUNBUFFERED": "1",
+    }
     env.pop("DJANGO_SETTINGS_MODULE", None)
     stack = Stack(env, workdir, postgres, redis_url, queue)
     manage(env, "migrate", "--noinput", "-v0")
@@ -181,11 +216,30 @@ def stack(postgres, redis_url, tmp_path_factory) -> Iterator[Stack]:
     try:
         for _ in range(2):
             stack.daphne()
-        stack.start("worker", CELERY, "-A", "fleet", "worker", "--pool=solo", "--loglevel=INFO",
-                    "-Q", f"{queue},{queue}.heavy", "--without-heartbeat", "--without-gossip",
-                    "--without-mingle")
-        stack.start("beat", CELERY, "-A", "fleet", "beat", "--loglevel=INFO",
-                    "--schedule", str(workdir / "beat"))
+        stack.start(
+            "worker",
+            CELERY,
+            "-A",
+            "fleet",
+            "worker",
+            "--pool=solo",
+            "--loglevel=INFO",
+            "-Q",
+            f"{queue},{queue}.heavy",
+            "--without-heartbeat",
+            "--without-gossip",
+            "--without-mingle",
+        )
+        stack.start(
+            "beat",
+            CELERY,
+            "-A",
+            "fleet",
+            "beat",
+            "--loglevel=INFO",
+            "--schedule",
+            str(workdir / "beat"),
+        )
         for port in stack.ports:
             stack.wait_until(lambda port=port: answers(port), f"Daphne on port {port}")
         yield stack
@@ -208,11 +262,28 @@ def _forget_queues(url: str, queue: str) -> None:
 
 def report(port: int, key: str, **sample) -> dict:
     now = datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z"
-    body = {"boot_id": secrets.token_hex(8), "samples": [
-        {"seq": 1, "t": now, "lat": 60.8707, "lon": 10.6108, "heading": 0.0, "speed": 0.0,
-         "battery": 80.0, "state": "idle"} | sample]}
-    answer = httpx.post(f"http://127.0.0.1:{port}/api/agent/v1/report", json=body,
-                        headers={"Authorization": f"Bearer {key}"}, timeout=10)
+    body = {
+        "boot_id": secrets.token_hex(8),
+        "samples": [
+            {
+                "seq": 1,
+                "t": now,
+                "lat": 60.8707,
+                "lon": 10.6108,
+                "heading": 0.0,
+                "speed": 0.0,
+                "battery": 80.0,
+                "state": "idle",
+            }
+            | sample
+        ],
+    }
+    answer = httpx.post(
+        f"http://127.0.0.1:{port}/api/agent/v1/report",
+        json=body,
+        headers={"Authorization": f"Bearer {key}"},
+        timeout=10,
+    )
     assert answer.status_code == 200, answer.text
     return answer.json()
 
@@ -222,21 +293,25 @@ def session_cookie(port: int) -> str:
     with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=10) as browser:
         form = browser.get("/login/")
         token = form.text.split('name="csrfmiddlewaretoken" value="', 1)[1].split('"', 1)[0]
-        answer = browser.post("/login/", data={"username": "farmer", "password": "apelsvoll",
-                                               "csrfmiddlewaretoken": token})
+        answer = browser.post(
+            "/login/",
+            data={"username": "farmer", "password": "apelsvoll", "csrfmiddlewaretoken": token},
+        )
         assert answer.status_code == 302, answer.text[-500:]
         return browser.cookies["sessionid"]
 
 
-async def live_messages(port: int, cookie: str, until: Callable[[dict], bool],
-                        then: Callable[[], object] | None = None) -> list[dict]:
+async def live_messages(
+    port: int, cookie: str, until: Callable[[dict], bool], then: Callable[[], object] | None = None
+) -> list[dict]:
     """Open the farm's live websocket, call `then()`, collect messages until one matches."""
     from websockets.asyncio.client import connect
 
     url = f"ws://127.0.0.1:{port}/ws/farms/apelsvoll/live/"
     seen: list[dict] = []
-    async with connect(url, origin=f"http://127.0.0.1:{port}",
-                       additional_headers={"Cookie": f"sessionid={cookie}"}) as socket_:
+    async with connect(
+        url, origin=f"http://127.0.0.1:{port}", additional_headers={"Cookie": f"sessionid={cookie}"}
+    ) as socket_:
         seen.append(json.loads(await asyncio.wait_for(socket_.recv(), WAIT_S)))
         if then is not None:
             await asyncio.to_thread(then)
@@ -260,31 +335,52 @@ def test_a_report_to_one_daphne_reaches_a_browser_on_the_other(stack):
     lat = 60.8711
 
     def is_the_report(message: dict) -> bool:
-        return (message.get("type") == "vehicle" and message.get("id") == robot
-                and message.get("lat") == lat)
+        return (
+            message.get("type") == "vehicle"
+            and message.get("id") == robot
+            and message.get("lat") == lat
+        )
 
-    seen = asyncio.run(live_messages(
-        second, cookie, is_the_report,
-        then=lambda: report(first, stack.keys["Alsvinn"], lat=lat)))
+    seen = asyncio.run(
+        live_messages(
+            second,
+            cookie,
+            is_the_report,
+            then=lambda: report(first, stack.keys["Alsvinn"], lat=lat),
+        )
+    )
     assert seen[0]["type"] == "snapshot"
     assert is_the_report(seen[-1]) and seen[-1]["online"] is True
 
 
-def test_a_worker_takes_a_job_from_redis_and_its_result_is_in_the_database(
-        stack):
+def test_a_worker_takes_a_job_from_redis_and_its_result_is_in_the_database(stack):
     from celery import Celery
 
     field_id, farm_id = stack.sql("SELECT id, farm_id FROM fleet_field ORDER BY id LIMIT 1")[0]
     client = Celery(broker=stack.redis_url)
-    request = {"working_width_m": 12.0, "min_turn_radius_m": 4.0, "headland_m": None,
-               "angle_deg": 90.0, "followers": 0, "name": "Worker-made coverage"}
-    client.send_task("tasks.jobs.plan_coverage_job",
-                     args=[uuid.uuid4().hex, field_id, request, None],
-                     queue=f"{stack.queue}.heavy", serializer="json")
-    rows = stack.wait_until(lambda: stack.sql(
-        "SELECT field_id, source_format, jsonb_array_length(points::jsonb) FROM tasks_route "
-        "WHERE farm_id = %s AND name = %s", farm_id, "Worker-made coverage"),
-        "the worker's route in PostgreSQL")
+    request = {
+        "working_width_m": 12.0,
+        "min_turn_radius_m": 4.0,
+        "headland_m": None,
+        "angle_deg": 90.0,
+        "followers": 0,
+        "name": "Worker-made coverage",
+    }
+    client.send_task(
+        "tasks.jobs.plan_coverage_job",
+        args=[uuid.uuid4().hex, field_id, request, None],
+        queue=f"{stack.queue}.heavy",
+        serializer="json",
+    )
+    rows = stack.wait_until(
+        lambda: stack.sql(
+            "SELECT field_id, source_format, jsonb_array_length(points::jsonb) FROM tasks_route "
+            "WHERE farm_id = %s AND name = %s",
+            farm_id,
+            "Worker-made coverage",
+        ),
+        "the worker's route in PostgreSQL",
+    )
     client.close()
     assert rows[0][0] == field_id and rows[0][1] == "coverage" and rows[0][2] > 2
 
@@ -310,12 +406,19 @@ def test_beat_drives_the_liveness_sweep_so_a_silent_vehicle_is_offline_once(stac
         return {"offline", "shown offline"} <= heard
 
     # One report to the first process, then silence; the browser is on the second.
-    asyncio.run(live_messages(second, session_cookie(second), map_knows,
-                              then=lambda: report(first, stack.keys["Arvaker"])))
+    asyncio.run(
+        live_messages(
+            second,
+            session_cookie(second),
+            map_knows,
+            then=lambda: report(first, stack.keys["Arvaker"]),
+        )
+    )
 
     def offline_events() -> list[tuple]:
-        return stack.sql("SELECT id FROM vehicles_event WHERE vehicle_id = %s AND kind = %s",
-                         tractor, "offline")
+        return stack.sql(
+            "SELECT id FROM vehicles_event WHERE vehicle_id = %s AND kind = %s", tractor, "offline"
+        )
 
     stack.wait_until(offline_events, "the offline event in PostgreSQL")
     after = sweeps_done(stack)

@@ -97,9 +97,11 @@ def test_a_finished_follow_leader_task_gets_its_analysis_stored(
 def test_the_api_starts_a_plan_and_the_page_polls_it(world, django_capture_on_commit_callbacks):
     operator = world.client(world.operator)
     with django_capture_on_commit_callbacks(execute=True):
-        started = operator.post(f"/api/v1/fields/{world.field.id}/coverage/jobs",
-                                {"working_width_m": 6.0, "min_turn_radius_m": 3.0},
-                                format="json")
+        started = operator.post(
+            f"/api/v1/fields/{world.field.id}/coverage/jobs",
+            {"working_width_m": 6.0, "min_turn_radius_m": 3.0},
+            format="json",
+        )
     assert started.status_code == 202 and started.json()["state"] == "queued"
     polled = operator.get(f"/api/v1/coverage/jobs/{started.json()['job']}").json()
     assert polled["state"] == "done" and polled["progress"] == 1.0
@@ -110,9 +112,11 @@ def test_the_api_keeps_plans_to_the_farm_and_its_operators(world):
     job_id = jobs.start_coverage_plan(field=world.field, request=CoverageRequest(6.0))
     assert world.client(world.outsider).get(f"/api/v1/coverage/jobs/{job_id}").status_code == 404
     assert world.client(world.viewer).get(f"/api/v1/coverage/jobs/{job_id}").status_code == 200
-    refused = world.client(world.viewer).post(f"/api/v1/fields/{world.field.id}/coverage/jobs",
-                                              {"working_width_m": 6.0}, format="json")
+    refused = world.client(world.viewer).post(
+        f"/api/v1/fields/{world.field.id}/coverage/jobs", {"working_width_m": 6.0}, format="json"
+    )
     assert refused.status_code == 403
-    bad = world.client(world.owner).post(f"/api/v1/fields/{world.field.id}/coverage/jobs",
-                                         {"working_width_m": -1}, format="json")
+    bad = world.client(world.owner).post(
+        f"/api/v1/fields/{world.field.id}/coverage/jobs", {"working_width_m": -1}, format="json"
+    )
     assert bad.status_code == 400

@@ -38,7 +38,8 @@ def clock():
 
 def seen(vehicle: Vehicle, seconds_ago: float) -> None:
     Vehicle.objects.filter(pk=vehicle.pk).update(
-        online=True, last_seen=START - timedelta(seconds=seconds_ago))
+        online=True, last_seen=START - timedelta(seconds=seconds_ago)
+    )
 
 
 def test_a_vehicle_silent_for_offline_after_becomes_offline_with_one_event(world, clock):
@@ -48,7 +49,8 @@ def test_a_vehicle_silent_for_offline_after_becomes_offline_with_one_event(world
     world.robot.refresh_from_db()
     assert world.robot.online is False
     assert list(Event.objects.filter(vehicle=world.robot).values_list("kind", flat=True)) == [
-        EventKind.OFFLINE]
+        EventKind.OFFLINE
+    ]
 
 
 def test_a_vehicle_heard_recently_stays_online(world, clock):
@@ -70,8 +72,9 @@ def test_a_report_that_lands_during_the_sweep_wins(world, clock):
     assert not Event.objects.exists()
 
 
-def test_the_map_hears_the_vehicle_went_offline(world, clock, layer,
-                                                 django_capture_on_commit_callbacks):
+def test_the_map_hears_the_vehicle_went_offline(
+    world, clock, layer, django_capture_on_commit_callbacks
+):
     channel = async_to_sync(layer.new_channel)()
     async_to_sync(layer.group_add)(farm_group(world.farm_a.id), channel)
     seen(world.robot, 6)

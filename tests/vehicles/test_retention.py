@@ -23,22 +23,41 @@ def raw_days(settings):
 
 def track(vehicle, start: datetime, count: int, boot: str = "boot-ret-1", first_seq: int = 0):
     """`count` samples at 10 Hz from `start`."""
-    TelemetrySample.objects.bulk_create([
-        TelemetrySample(vehicle=vehicle, boot_id=boot, seq=first_seq + k,
-                        t=start + timedelta(milliseconds=100 * k), lat=60.87, lon=10.61,
-                        battery=80.0, state="following_waypoints")
-        for k in range(count)])
+    TelemetrySample.objects.bulk_create(
+        [
+            TelemetrySample(
+                vehicle=vehicle,
+                boot_id=boot,
+                seq=first_seq + k,
+                t=start + timedelta(milliseconds=100 * k),
+                lat=60.87,
+                lon=10.61,
+                battery=80.0,
+                state="following_waypoints",
+            )
+            for k in range(count)
+        ]
+    )
 
 
 def seqs(vehicle, start: datetime, end: datetime) -> list[int]:
-    return list(TelemetrySample.objects.filter(vehicle=vehicle, t__gte=start, t__lt=end)
-                .order_by("t").values_list("seq", flat=True))
+    return list(
+        TelemetrySample.objects.filter(vehicle=vehicle, t__gte=start, t__lt=end)
+        .order_by("t")
+        .values_list("seq", flat=True)
+    )
 
 
 def a_task(world, started: datetime, finished: datetime) -> Task:
-    return Task.objects.create(vehicle=world.robot, kind="follow_waypoints", revision=1,
-                               state=State.SUCCEEDED, started_at=started, finished_at=finished,
-                               expires_at=finished)
+    return Task.objects.create(
+        vehicle=world.robot,
+        kind="follow_waypoints",
+        revision=1,
+        state=State.SUCCEEDED,
+        started_at=started,
+        finished_at=finished,
+        expires_at=finished,
+    )
 
 
 def test_old_samples_are_thinned_to_one_per_second_and_recent_ones_kept(world):

@@ -56,17 +56,32 @@ class Agent:
 
     def report(self, task_status=(), **sample) -> dict:
         self.seq += 1
-        body = {"boot_id": "boot-rules-1", "task_status": list(task_status), "samples": [
-            {"seq": self.seq, "t": stamp(self.seq), "lat": FARM_A_LAT, "lon": FARM_A_LON,
-             "heading": 0.0, "speed": 0.0, "battery": 80.0, "state": "idle"} | sample]}
+        body = {
+            "boot_id": "boot-rules-1",
+            "task_status": list(task_status),
+            "samples": [
+                {
+                    "seq": self.seq,
+                    "t": stamp(self.seq),
+                    "lat": FARM_A_LAT,
+                    "lon": FARM_A_LON,
+                    "heading": 0.0,
+                    "speed": 0.0,
+                    "battery": 80.0,
+                    "state": "idle",
+                }
+                | sample
+            ],
+        }
         response = self.client.post(URL, orjson.dumps(body), content_type="application/json")
         assert response.status_code == 200, response.content
         return response.json()
 
 
 def kinds(vehicle) -> list[str]:
-    return list(Event.objects.filter(vehicle=vehicle).order_by("time", "id")
-                .values_list("kind", flat=True))
+    return list(
+        Event.objects.filter(vehicle=vehicle).order_by("time", "id").values_list("kind", flat=True)
+    )
 
 
 def test_a_vehicle_that_goes_silent_is_offline_once(world, clock):
@@ -155,8 +170,9 @@ def test_a_robot_leaving_the_farm_boundary_is_one_event(world, clock):
 def test_a_robot_leaving_the_field_it_works_is_one_event(world, clock):
     world.route.field = world.field
     world.route.save()
-    services.dispatch(vehicle=world.robot, kind="follow_waypoints",
-                      params={"route_id": world.route.id})
+    services.dispatch(
+        vehicle=world.robot, kind="follow_waypoints", params={"route_id": world.route.id}
+    )
     robot = Agent(world, world.robot_key)
     field_lat = FARM_A_LAT + 0.003  # the field is a square around this point
     # It starts outside its field (driving in): that is not leaving it, and neither is
@@ -202,37 +218,50 @@ def test_charging_started_and_finished(world, clock):
         clock.shift(2)
         robot.report(state="idle", battery=90)
         liveness.sweep()
-    assert kinds(world.robot) == [EventKind.BATTERY_LOW, EventKind.CHARGING_STARTED,
-                                  EventKind.CHARGING_FINISHED]
+    assert kinds(world.robot) == [
+        EventKind.BATTERY_LOW,
+        EventKind.CHARGING_STARTED,
+        EventKind.CHARGING_FINISHED,
+    ]
     assert "90 %" in Event.objects.filter(vehicle=world.robot).first().message
 
 
-@pytest.mark.parametrize("status, kind", [("succeeded", EventKind.TASK_SUCCEEDED),
-                                          ("failed", EventKind.TASK_FAILED)])
+@pytest.mark.parametrize(
+    "status, kind", [("succeeded", EventKind.TASK_SUCCEEDED), ("failed", EventKind.TASK_FAILED)]
+)
 def test_a_task_outcome_is_one_event(world, clock, status, kind):
-    task = services.dispatch(vehicle=world.robot, kind="follow_waypoints",
-                             params={"route_id": world.route.id})
+    task = services.dispatch(
+        vehicle=world.robot, kind="follow_waypoints", params={"route_id": world.route.id}
+    )
     robot = Agent(world, world.robot_key)
     robot.report()
-    outcome = {"task_id": task.id, "revision": task.revision, "status": status,
-               "progress": 1.0, "message": "done" if status == "succeeded" else "stuck"}
+    outcome = {
+        "task_id": task.id,
+        "revision": task.revision,
+        "status": status,
+        "progress": 1.0,
+        "message": "done" if status == "succeeded" else "stuck",
+    }
     robot.report(task_status=[outcome])
     robot.report(task_status=[outcome])  # re-sent by store-and-forward
     assert kinds(world.robot) == [kind]
 
 
 def test_a_failed_import_is_recorded_once(world, clock):
-    first = rules.import_failed(farm_id=world.farm_a.id, file_name="rows.kml",
-                                problem="no coordinates", by=world.owner)
-    again = rules.import_failed(farm_id=world.farm_a.id, file_name="rows.kml",
-                                problem="no coordinates", by=world.owner)
+    first = rules.import_failed(
+        farm_id=world.farm_a.id, file_name="rows.kml", problem="no coordinates", by=world.owner
+    )
+    again = rules.import_failed(
+        farm_id=world.farm_a.id, file_name="rows.kml", problem="no coordinates", by=world.owner
+    )
     assert first is not None and again is None
     event = Event.objects.get(kind=EventKind.IMPORT_FAILED)
     assert event.vehicle is None and "rows.kml: no coordinates" in event.message
 
 
-def test_an_event_goes_live_to_the_farm_on_commit(world, clock, layer,
-                                                  django_capture_on_commit_callbacks):
+def test_an_event_goes_live_to_the_farm_on_commit(
+    world, clock, layer, django_capture_on_commit_callbacks
+):
     channel = async_to_sync(layer.new_channel)()
     async_to_sync(layer.group_add)(farm_group(world.farm_a.id), channel)
     with django_capture_on_commit_callbacks(execute=True):

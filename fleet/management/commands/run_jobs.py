@@ -25,13 +25,14 @@ class Command(BaseCommand):
     help = "Run the periodic jobs (liveness sweep, telemetry retention) in-process."
 
     def add_arguments(self, parser) -> None:
-        parser.add_argument("--once", action="store_true",
-                            help="run every job once now and exit")
+        parser.add_argument("--once", action="store_true", help="run every job once now and exit")
 
     def handle(self, *args, once: bool = False, **options) -> None:
         app.loader.import_default_modules()
-        entries = {name: (entry["task"], maybe_schedule(entry["schedule"], app=app))
-                   for name, entry in app.conf.beat_schedule.items()}
+        entries = {
+            name: (entry["task"], maybe_schedule(entry["schedule"], app=app))
+            for name, entry in app.conf.beat_schedule.items()
+        }
         if once:
             for name, (task, _) in entries.items():
                 self._run(name, task)
