@@ -282,6 +282,7 @@ class Link:
             delay = self._send_once()
             if delay:
                 self._stop.wait(delay)
+                self._wake.set()  # try again as soon as the back-off is over
                 continue
             if self.buffer.count():
                 self._wake.set()  # more backlog: keep draining, oldest first
