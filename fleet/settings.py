@@ -135,6 +135,10 @@ CELERY_TASK_ROUTES = {"tasks.jobs.*": {"queue": CELERY_HEAVY_QUEUE}}
 CELERY_TASK_ACKS_LATE = True
 CELERY_WORKER_PREFETCH_MULTIPLIER = 1
 CELERY_BROKER_CONNECTION_RETRY_ON_STARTUP = True
+# Jobs are sent after a report's data committed: with Redis gone, give up within about
+# a second (logged by fleet.jobs.send_on_commit) instead of holding the vehicle's answer.
+CELERY_TASK_PUBLISH_RETRY_POLICY = {"max_retries": 2, "interval_start": 0,
+                                    "interval_step": 0.2, "interval_max": 0.5}
 
 AUTH_PASSWORD_VALIDATORS = [
     {"NAME": "django.contrib.auth.password_validation.MinimumLengthValidator"},
