@@ -246,7 +246,7 @@ class RobotBehaviour(StateMachine):
         start = [(self.pose.x, self.pose.y)] if self.pose is not None else []
         full_speeds = [None, *speeds] if speeds is not None and start else speeds
         tracked = start + path_xy
-        pursuit = PurePursuit(tracked, max_speed_mps=self.config.max_speed_mps, speeds=full_speeds)
+        pursuit = PurePursuit(tracked, max_speed_mps=self.max_speed_mps, speeds=full_speeds)
         return pursuit, tracked
 
     def _drop_task(self) -> None:
@@ -270,6 +270,11 @@ class RobotBehaviour(StateMachine):
         self.status.report_task_status(
             directive.task_id, directive.revision, "failed", 0.0, message
         )
+
+    @property
+    def max_speed_mps(self) -> float:
+        """The farm's limit for this robot, never above what the drive can do."""
+        return min(self.config.max_speed_mps, self.limits.max_speed_mps)
 
     # --- the control tick -------------------------------------------------------------
 
@@ -362,7 +367,7 @@ class RobotBehaviour(StateMachine):
             self.go(IDLE, f"task {task.directive.task_id} done")
             return 0.0, 0.0
         self._report(task, "running")
-        return min(u, self.config.max_speed_mps), r
+        return min(u, self.max_speed_mps), r
 
     def _follow_leader(self, dt_s: float) -> tuple[float, float]:
         task = self.task
@@ -384,7 +389,7 @@ class RobotBehaviour(StateMachine):
         mode = field_mode(str(task.directive.params.get("mode") or "back"), leader.in_field)
         lambda_m = float(task.directive.params.get("lambda_m") or 5.0)
         u, r = self.follower.command(self.pose, state, mode, lambda_m, dt_s)
-        return min(u, self.config.max_speed_mps), r
+        return min(u, self.max_speed_mps), r
 
     # --- charging ---------------------------------------------------------------------
 
@@ -421,7 +426,7 @@ class RobotBehaviour(StateMachine):
             visit.task.pursuit = visit.pursuit
             self._report(visit.task, "running")
         if not visit.pursuit.done:
-            return min(u, self.config.max_speed_mps), r
+            return min(u, self.max_speed_mps), r
         self.go(CHARGING, f"arrived at {visit.station.name}")
         self._ask_plug()
         return 0.0, 0.0

@@ -11,7 +11,7 @@ from tests.integration.test_agent_waypoints import robot_args
 
 pytestmark = pytest.mark.integration
 
-ROUTE_M = [(40.0, 15.0), (80.0, 15.0), (80.0, 45.0), (40.0, 45.0)]
+ROUTE_M = [(40.0, 15.0), (70.0, 15.0), (70.0, 35.0)]
 
 
 def stored(server, vehicle_id: int, boot_id: str) -> list[tuple]:
@@ -30,7 +30,7 @@ def test_a_server_killed_mid_mission_loses_no_sample(fleet_server, agents, tmp_p
         fleet_server.keys["Alsvinn"],
         "robot",
         "Alsvinn",
-        *robot_args(speedup=8.0),
+        *robot_args(speedup=10.0),
     )
     agents.append(robot)
     alsvinn = fleet_server.vehicle_id("Alsvinn")
@@ -47,7 +47,7 @@ def test_a_server_killed_mid_mission_loses_no_sample(fleet_server, agents, tmp_p
 
     time.sleep(1.0)
     fleet_server.kill()  # mid-mission, without warning
-    time.sleep(2.5)  # 20 s of virtual time: longer than the 10 s lease
+    time.sleep(2.5)  # 25 s of virtual time: longer than the 10 s lease
     buffered = robot.stats()["buffered"]
     assert buffered > 0 and robot.alive()
     fleet_server.start()  # same port, same database
