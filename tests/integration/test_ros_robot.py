@@ -106,9 +106,14 @@ class RosWorld:
         return path.read_text(errors="replace")[-3000:] if path.exists() else ""
 
     def stop_all(self) -> None:
-        for _, process in reversed(self.processes):  # the adapter first, the master last
-            if process.poll() is None:
-                process.send_signal(signal.SIGINT)
+        """The nodes together (each leaves cleanly on SIGINT), then the master (SIGTERM)."""
+        nodes = [p for name, p in self.processes if name != "rosmaster"]
+        masters = [p for name, p in self.processes if name == "rosmaster"]
+        for group, sig in ((nodes, signal.SIGINT), (masters, signal.SIGTERM)):
+            for process in group:
+                if process.poll() is None:
+                    process.send_signal(sig)
+            for process in group:
                 try:
                     process.wait(timeout=10)
                 except subprocess.TimeoutExpired:
@@ -152,9 +157,11 @@ def test_a_ros_robot_follows_waypoints_and_holds_when_its_sensors_fall_silent(
         "sim", SYSTEM_PYTHON, "-m", "agents.ros", "sim-robot", "--config", str(CONFIG),
         "--lat", str(lat), "--lon", str(lon), "--heading", "90", "--log", str(log_path),
     )  # fmt: skip
+    key_file = tmp_path / "alsvinn.key"
+    key_file.write_text(fleet_server.keys["Alsvinn"] + "\n")
     ros.start(
         "adapter", SYSTEM_PYTHON, "-m", "agents.ros", "adapter", "--config", str(CONFIG),
-        "--server", fleet_server.url, "--key", fleet_server.keys["Alsvinn"], "--name", "Alsvinn",
+        "--server", fleet_server.url, "--key-file", str(key_file), "--name", "Alsvinn",
         "--stats-file", str(tmp_path / "adapter-stats.json"),
     )  # fmt: skip
     alsvinn = fleet_server.vehicle_id("Alsvinn")
