@@ -4,7 +4,6 @@ Both run on the heavy queue (settings.CELERY_TASK_ROUTES), so a long plan never
 delays the liveness sweep or an e-mail.
 """
 
-import logging
 import uuid
 from dataclasses import asdict
 
@@ -25,7 +24,6 @@ from tasks.imports import CoverageRequest
 from tasks.models import State, Task
 from vehicles.commands import Command
 
-log = logging.getLogger(__name__)
 
 PROGRESS_TTL_S = 24 * 3600
 PROGRESS_STEP = 0.02  # fewer cache writes: a plan reports progress often
@@ -122,14 +120,12 @@ def analysis_path(task_id: int) -> str:
 def render_session_analysis(task_id: int) -> str | None:
     """Run the session analysis of a finished leader-follower task and store its result.
 
-    The analysis itself (tasks.analysis.analyse_session(task) -> JSON-able dict) comes
-    from the leader-follower work; until it lands this job logs and does nothing.
+    tasks.analysis.analyse_session(task) gives a JSON-able dict (figures of merit, or
+    why there are none) and warms its cache, so the analysis page opens at once.
     """
-    try:
-        from tasks.analysis import analyse_session
-    except ImportError:
-        log.info("session analysis is not available yet; task %s not analysed", task_id)
-        return None
+    # Imported here: the analysis brings matplotlib, which only the worker needs.
+    from tasks.analysis import analyse_session
+
     task = Task.objects.select_related("vehicle", "leader").filter(pk=task_id).first()
     if task is None:
         return None

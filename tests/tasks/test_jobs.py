@@ -59,8 +59,34 @@ def test_an_unknown_job_has_no_progress():
     assert jobs.coverage_progress("nope") is None
 
 
-def test_the_session_analysis_waits_for_its_code(world):
+def test_the_analysis_of_a_task_that_is_gone_is_nothing(world):
     assert jobs.render_session_analysis(12345) is None
+
+
+def test_a_session_without_telemetry_stores_why_it_has_no_analysis(
+    world, django_capture_on_commit_callbacks
+):
+    task = services.dispatch(
+        vehicle=world.robot,
+        kind="follow_leader",
+        params={"leader_id": world.tractor.id, "mode": "right"},
+    )
+    services.current_directive(world.robot)
+    with django_capture_on_commit_callbacks(execute=True):
+        services.apply_task_status(
+            world.robot,
+            [
+                {
+                    "task_id": task.id,
+                    "revision": task.revision,
+                    "status": "failed",
+                    "progress": 0.1,
+                    "message": "leader lost",
+                }
+            ],
+        )
+    stored = orjson.loads(default_storage.open(jobs.analysis_path(task.id)).read())
+    assert stored["task"] == task.id and stored["error"]
 
 
 def test_a_finished_follow_leader_task_gets_its_analysis_stored(
