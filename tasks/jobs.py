@@ -24,7 +24,6 @@ from tasks.imports import CoverageRequest
 from tasks.models import State, Task
 from vehicles.commands import Command
 
-
 PROGRESS_TTL_S = 24 * 3600
 PROGRESS_STEP = 0.02  # fewer cache writes: a plan reports progress often
 
