@@ -158,7 +158,10 @@ def _behaviour(
     if args.kind == "tractor":
         return TractorBehaviour(name, hardware, frame, m2m, clock.now, scripted=not args.gnss)
     if args.gnss:
-        raise SystemExit("a robot needs a drive: --gnss is for the manned tractor here")
+        raise SystemExit(
+            "a robot needs a drive as well as a pose: --gnss alone is for the manned tractor"
+            " (give a robot a Hardware with NmeaGnss and its own Drive, or use agents.ros)"
+        )
     station = None
     if args.station_lat is not None and args.station_lon is not None:
         address = parse_address(args.station_m2m) if args.station_m2m else None
