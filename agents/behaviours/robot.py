@@ -148,7 +148,6 @@ class RobotBehaviour(StateMachine):
         self.u_cmd = 0.0
         self.r_cmd = 0.0
         self._last_status_at = -math.inf
-        self._last_directive: dict[str, Any] | None = None
 
     # --- from the server ------------------------------------------------------------
 
@@ -157,7 +156,6 @@ class RobotBehaviour(StateMachine):
             self.fence = FarmFence(self.frame, self.config.farm_boundary)
         station = StationInfo.from_params(self.config.extra.get("charging_station") or {})
         self.station = station or self.station
-        self._last_directive = answer.get("directive")
         if answer.get("stop"):
             self._obey_stop()
             return

@@ -135,8 +135,10 @@ class TractorBehaviour(StateMachine):
             return
         if self.drive is None:
             self.drive = TractorDrive(self.frame, pose)
-        if self.pursuit is None or self.pursuit.done:
-            self.laps += 0 if self.pursuit is None else 1
+        if self.pursuit is not None and self.pursuit.done:
+            self.laps += 1  # the field is done: back to the first row and again
+            self.pursuit = None
+        if self.pursuit is None:
             self.pursuit = self.drive.lap((pose.x, pose.y))
         self.go(DRIVING, "the driver sets off")
         u, r = self.pursuit.command(pose)
