@@ -1,8 +1,10 @@
 """The real GNSS input, fed recorded sentences over real local sockets."""
 
+import os
 import socket
 import threading
 import time
+import tty
 
 import pytest
 from pynmeagps import GET, NMEAMessage
@@ -143,3 +145,22 @@ def test_sentences_streamed_over_udp_give_a_fix_and_go_stale_when_they_stop():
     finally:
         sender.close()
         gnss.close()
+
+
+def test_sentences_from_a_serial_device_give_a_fix():
+    master, slave = os.openpty()
+    tty.setraw(slave)  # like a receiver's port after `stty raw`: bytes as they come
+    gnss = NmeaGnss(f"serial://{os.ttyname(slave)}").start()
+    try:
+
+        def send_burst() -> bool:
+            os.write(master, b"".join(RECORDING))
+            time.sleep(0.02)
+            return gnss.fix().usable_for_control
+
+        wait_for(send_burst)
+        assert gnss.fix().lat == pytest.approx(60.8707)
+    finally:
+        gnss.close()
+        os.close(master)
+        os.close(slave)
