@@ -2,8 +2,9 @@
 
 One row per vehicle and condition remembers two things: what was last observed
 (`active`, since `changed_at`) and what the farmer was last told (`announced`).
-A condition that comes on is announced at once; one that clears must stay clear
-for settings.EVENT_SETTLE before it is announced (or re-armed, for conditions
+A condition that comes on is announced at once (or, for a rule with an onset
+delay, once it has held that long); one that clears must stay clear for
+settings.EVENT_SETTLE before it is announced (or re-armed, for conditions
 without an "all clear" event). So a link that flaps ten times in a minute gives
 one "offline" and, once it holds, one "back online", not twenty events.
 
@@ -19,10 +20,19 @@ from django.db.models import Q
 
 
 class ConditionQuerySet(models.QuerySet):
-    def unsettled(self, now):
-        """Cleared conditions still announced whose quiet time is over."""
+    def pending(self, now, onset_delays: dict[str, float]):
+        """Conditions the sweep must look at: cleared ones whose quiet time is over, and
+        ones that come on only after a delay (`onset_delays`, by name) once it passed."""
         cutoff = now - timedelta(seconds=settings.EVENT_SETTLE)
-        return self.filter(active=False, announced=True, changed_at__lte=cutoff)
+        due = Q(active=False, announced=True, changed_at__lte=cutoff)
+        for name, delay_s in onset_delays.items():
+            due |= Q(
+                name=name,
+                active=True,
+                announced=False,
+                changed_at__lte=now - timedelta(seconds=delay_s),
+            )
+        return self.filter(due)
 
 
 class Condition(models.Model):
@@ -56,8 +66,11 @@ class Condition(models.Model):
     def __str__(self) -> str:
         return f"{self.vehicle_id}/{self.name}: {'on' if self.active else 'off'}"
 
-    def observe(self, active: bool, now, subject: str = "") -> bool:
-        """Record an observation; True when the condition has just come on and is news."""
+    def observe(self, active: bool, now, subject: str = "", delay_s: float = 0.0) -> bool:
+        """Record an observation; True when the condition has just come on and is news.
+
+        With `delay_s` an onset is news only once it has held that long (the sweep
+        announces it then, see settle)."""
         if subject != self.subject:
             # A new subject (another task's field) starts from what is seen, unannounced:
             # a robot that starts outside its field has not left it.
@@ -67,17 +80,28 @@ class Condition(models.Model):
             return False
         if active != self.active:
             self.active, self.changed_at = active, now
-        onset = active and not self.announced
+        onset = self._due_on(now, delay_s)
         if onset:
             self.announced, self.announced_at = True, now
         self.save()
         return onset
 
-    def settle(self, now) -> bool:
-        """Clear the announcement once the condition stayed off long enough; True if done."""
-        quiet = now - self.changed_at >= timedelta(seconds=settings.EVENT_SETTLE)
-        if self.active or not self.announced or not quiet:
-            return False
-        self.announced, self.announced_at = False, now
+    def settle(self, now, delay_s: float = 0.0) -> str | None:
+        """What the passing of time decided: "on" (a delayed onset is due), "off" (it
+        stayed clear long enough: announce or re-arm), or None."""
+        if self._due_on(now, delay_s):
+            self.announced, self.announced_at = True, now
+        elif self._due_off(now):
+            self.announced, self.announced_at = False, now
+        else:
+            return None
         self.save(update_fields=["announced", "announced_at"])
-        return True
+        return "on" if self.announced else "off"
+
+    def _due_on(self, now, delay_s: float) -> bool:
+        held = now - self.changed_at >= timedelta(seconds=delay_s)
+        return self.active and not self.announced and held
+
+    def _due_off(self, now) -> bool:
+        quiet = now - self.changed_at >= timedelta(seconds=settings.EVENT_SETTLE)
+        return not self.active and self.announced and quiet

@@ -29,7 +29,11 @@ from vehicles.commands import Kind
 from vehicles.conditions import Condition
 from vehicles.models import Event, EventKind, Vehicle
 
-LEADER_STATE = "holding"
+HOLDING_STATE = "holding"
+FOLLOWING_STATE = "following_leader"
+# A follower waits for its leader's first pose when it starts; only a wait this long
+# is a lost link (the follower itself halts after 1 s without a fresh pose).
+LEADER_LOST_AFTER_S = 3.0
 CHARGING_STATE = "charging"
 WORKING_STATE = "following_waypoints"
 
@@ -55,13 +59,22 @@ class Snapshot:
     battery: float | None
     state: str
     reason: str
+    waiting_for_leader: bool
     lat: float | None
     lon: float | None
 
     @classmethod
     def of(cls, vehicle: Vehicle) -> "Snapshot":
-        reason = str((vehicle.extras or {}).get("reason") or "")
-        return cls(vehicle.online, vehicle.battery, vehicle.state, reason, vehicle.lat, vehicle.lon)
+        extras = vehicle.extras or {}
+        return cls(
+            vehicle.online,
+            vehicle.battery,
+            vehicle.state,
+            str(extras.get("reason") or ""),
+            bool(extras.get("waiting_for_leader")),
+            vehicle.lat,
+            vehicle.lon,
+        )
 
 
 # An observation: (active, subject), or None when the rule has no opinion.
@@ -98,7 +111,10 @@ def _outside_field(vehicle: Vehicle, seen: Snapshot) -> Observation:
 
 
 def _leader_lost(vehicle: Vehicle, seen: Snapshot) -> Observation:
-    return seen.state == LEADER_STATE and "leader" in seen.reason, ""
+    # A follower with no fresh leader pose halts: it says so by holding for a reason that
+    # names the leader, or by waiting for its leader while following.
+    holding = seen.state == HOLDING_STATE and "leader" in seen.reason
+    return holding or (seen.state == FOLLOWING_STATE and seen.waiting_for_leader), ""
 
 
 def _charging(vehicle: Vehicle, seen: Snapshot) -> Observation:
@@ -113,6 +129,8 @@ class Rule:
     # The "all clear" event once the condition has settled, or None to re-arm silently.
     off_kind: str | None = None
     off_text: Callable[[Vehicle], str] = lambda vehicle: ""
+    # Seconds the condition must hold before it is news (the sweep announces it then).
+    on_after_s: float = 0.0
 
 
 def _pct(value: float | None) -> str:
@@ -133,6 +151,7 @@ RULES: dict[str, Rule] = {
         _leader_lost,
         EventKind.LEADER_LOST,
         lambda v: f"{v.name} halted: the link to its leader was lost",
+        on_after_s=LEADER_LOST_AFTER_S,
     ),
     "charging": Rule(
         _charging,
@@ -176,12 +195,11 @@ def went_offline(vehicle: Vehicle, now=None) -> None:
 
 
 def settle(now=None) -> int:
-    """Announce the conditions that cleared and stayed clear ("back online", ...)."""
+    """Announce what time decided: conditions that cleared and stayed clear ("back
+    online", ...), and delayed onsets that held (a lost leader)."""
     now = now or timezone.now()
-    done = 0
-    for vehicle_id in set(Condition.objects.unsettled(now).values_list("vehicle_id", flat=True)):
-        done += _settle_vehicle(vehicle_id, now)
-    return done
+    vehicle_ids = set(_pending(now).values_list("vehicle_id", flat=True))
+    return sum(_settle_vehicle(vehicle_id, now) for vehicle_id in vehicle_ids)
 
 
 def import_failed(*, farm_id: int, file_name: str, problem: str, by=None) -> Event | None:
@@ -203,9 +221,14 @@ def _observe(vehicle: Vehicle, seen: dict[str, tuple[bool, str]], now) -> None:
     rows = {c.name: c for c in Condition.objects.filter(vehicle=vehicle, name__in=list(seen))}
     for name, (active, subject) in seen.items():
         row = rows.get(name) or Condition(vehicle=vehicle, name=name, changed_at=now)
-        if row.observe(active, now, subject):
-            rule = RULES[name]
+        rule = RULES[name]
+        if row.observe(active, now, subject, rule.on_after_s):
             record(rule.on_kind, rule.on_text(vehicle), farm_id=vehicle.farm_id, vehicle=vehicle)
+
+
+def _pending(now):
+    delays = {name: rule.on_after_s for name, rule in RULES.items() if rule.on_after_s}
+    return Condition.objects.pending(now, delays)
 
 
 def _settle_vehicle(vehicle_id: int, now) -> int:
@@ -215,12 +238,17 @@ def _settle_vehicle(vehicle_id: int, now) -> int:
         if vehicle is None:
             return 0
         done = 0
-        for row in Condition.objects.unsettled(now).filter(vehicle=vehicle):
+        for row in _pending(now).filter(vehicle=vehicle):
             rule = RULES.get(row.name)
-            if row.settle(now) and rule is not None and rule.off_kind:
-                record(
-                    rule.off_kind, rule.off_text(vehicle), farm_id=vehicle.farm_id, vehicle=vehicle
-                )
+            if rule is None:
+                continue
+            decided = row.settle(now, rule.on_after_s)
+            kind, text = {
+                "on": (rule.on_kind, rule.on_text),
+                "off": (rule.off_kind, rule.off_text),
+            }.get(decided, (None, None))
+            if kind and text:
+                record(kind, text(vehicle), farm_id=vehicle.farm_id, vehicle=vehicle)
                 done += 1
         return done
 

@@ -191,12 +191,40 @@ def test_a_robot_leaving_the_field_it_works_is_one_event(world, clock):
     assert "field" in Event.objects.get(vehicle=world.robot).message
 
 
+def follow(robot: Agent, clock, seconds: int, waiting: bool) -> None:
+    for _ in range(seconds):
+        clock.shift(1)
+        robot.report(state="following_leader", extras={"waiting_for_leader": waiting})
+        liveness.sweep()
+
+
 def test_a_follower_halted_by_a_lost_leader_link_is_one_event(world, clock):
     robot = Agent(world, world.robot_key)
-    robot.report(state="following_leader")
-    for state in ("holding", "holding", "following_leader", "holding"):
+    follow(robot, clock, 5, waiting=False)
+    follow(robot, clock, 2, waiting=True)
+    assert kinds(world.robot) == []  # not yet: it may be a hiccup
+    follow(robot, clock, 2, waiting=True)
+    assert kinds(world.robot) == [EventKind.LEADER_LOST]
+    for _ in range(3):  # the link comes and goes
+        follow(robot, clock, 1, waiting=False)
+        follow(robot, clock, 4, waiting=True)
+    assert kinds(world.robot) == [EventKind.LEADER_LOST]
+    assert "leader" in Event.objects.get(vehicle=world.robot).message
+
+
+def test_a_follower_waiting_a_moment_for_its_leader_is_no_event(world, clock):
+    robot = Agent(world, world.robot_key)
+    follow(robot, clock, 1, waiting=True)  # the first pose is on its way
+    follow(robot, clock, 10, waiting=False)
+    assert kinds(world.robot) == []
+
+
+def test_a_follower_holding_for_its_leader_is_a_lost_leader(world, clock):
+    robot = Agent(world, world.robot_key)
+    for _ in range(4):
         clock.shift(1)
-        robot.report(state=state, extras={"reason": "leader_lost"})
+        robot.report(state="holding", extras={"reason": "leader_lost"})
+        liveness.sweep()
     assert kinds(world.robot) == [EventKind.LEADER_LOST]
 
 
