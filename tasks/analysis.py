@@ -61,6 +61,7 @@ class Session:
     robot_speed_mps: np.ndarray
     in_turn: np.ndarray  # bool: the tractor is in a headland turn
     saturated: list[bool | None]  # as the robot reported it
+    reported_error_m: np.ndarray  # the robot's own slot_error_m (NaN where it sent none)
 
     @property
     def slot_error_m(self) -> np.ndarray:
@@ -116,10 +117,12 @@ def load_session(task: Task) -> Session:
     if keep.sum() < MIN_SAMPLES:
         raise NotAnalysable("the tractor's and the robot's samples hardly overlap in time")
     robot = {k: v[keep] for k, v in robot.items()}
-    saturated = [_flag(e) for e, k in zip((r[5] for r in robot_rows), keep, strict=True) if k]
+    extras = [r[5] or {} for r, k in zip(robot_rows, keep, strict=True) if k]
+    saturated = [_flag(e) for e in extras]
+    reported = np.array([_number(e.get("slot_error_m")) for e in extras])
     tractor = _leader_at(leader, robot["t"])
     in_field = _in_field(task, leader_rows, leader["t"], robot["t"])
-    return _replay(task, robot, tractor, in_field, saturated)
+    return _replay(task, robot, tractor, in_field, saturated, reported)
 
 
 def _track(rows: list[tuple], origin, frame) -> dict[str, np.ndarray]:
@@ -173,12 +176,16 @@ def _in_field(task: Task, leader_rows, leader_t: np.ndarray, t: np.ndarray) -> n
     return np.asarray(flags)[before]
 
 
-def _flag(extras) -> bool | None:
-    value = (extras or {}).get("saturated")
+def _flag(extras: dict) -> bool | None:
+    value = extras.get("saturated")
     return None if value is None else bool(value)
 
 
-def _replay(task: Task, robot, tractor, in_field, saturated) -> Session:
+def _number(value) -> float:
+    return float(value) if isinstance(value, int | float) else math.nan
+
+
+def _replay(task: Task, robot, tractor, in_field, saturated, reported) -> Session:
     """Run the task's controller on the recorded leader to know where its slot was."""
     params = task.params or {}
     mode, lambda_m = str(params.get("mode") or "right"), float(params.get("lambda_m") or 7.0)
@@ -207,6 +214,7 @@ def _replay(task: Task, robot, tractor, in_field, saturated) -> Session:
         robot_speed_mps=robot["v"],
         in_turn=in_turn,
         saturated=saturated,
+        reported_error_m=reported,
     )
 
 
@@ -272,6 +280,7 @@ def figures_of_merit(session: Session) -> dict[str, float | int | None]:
     worst_s, turns = _reconvergence(session, error)
     distance = session.distance_m
     flags = [f for f in session.saturated if f is not None]
+    reported = session.reported_error_m[straight]
     return {
         "rms_slot_error_straight_m": _rms(err_straight),
         "max_slot_error_straight_m": _max(err_straight),
@@ -281,6 +290,8 @@ def figures_of_merit(session: Session) -> dict[str, float | int | None]:
         "rms_heading_error_deg": rounded(math.degrees(rms(list(session.heading_error_rad))), 2),
         "saturated_fraction": rounded(sum(flags) / len(flags), 3) if flags else None,
         "min_separation_m": rounded(float(distance.min()), 2),
+        # A check on the replay: what the robot itself measured against the slot it tracked.
+        "rms_reported_slot_error_straight_m": _rms(reported[~np.isnan(reported)]),
         "turns": turns,
         "samples": len(session.t_s),
         "duration_s": rounded(float(session.t_s[-1]), 1),

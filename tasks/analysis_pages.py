@@ -22,7 +22,12 @@ METRICS = [
     ("rms_heading_error_deg", "Heading against the tractor's, rms", "°"),
     ("min_separation_m", "Closest to the tractor", "m"),
     ("saturated_fraction", "Share of the time at the speed or steering limit", ""),
-    ("turns", "Headland turns", ""),
+    (
+        "rms_reported_slot_error_straight_m",
+        "Slot error in the rows as the robot measured it, rms",
+        "m",
+    ),
+    ("turns", "Turns followed by a row long enough to judge reconvergence", ""),
     ("duration_s", "Duration analysed", "s"),
     ("samples", "Robot samples analysed", ""),
 ]

@@ -40,7 +40,7 @@ function followerCard(follower, advice) {
   item.dataset.follower = follower.name;
   item.dataset.trouble = String(troubled(follower, advice) || follower.saturated);
   item.append(el("div", "name", follower.name));
-  const error = el("div", "error");
+  const error = el("div", "slot-error");
   if (follower.slot_error_m === null || follower.slot_error_m === undefined) {
     error.textContent = "—";
   } else {
@@ -66,7 +66,10 @@ function showAdvice(state) {
   box.replaceChildren();
   if (advice) {
     box.dataset.kind = "advice";
-    box.append(advice.message[0].toUpperCase() + advice.message.slice(1));
+    // "slow down to 6 km/h": the speed and its unit never split across lines.
+    const [words, speed] = advice.message.split(/ to /);
+    box.append(`${words[0].toUpperCase()}${words.slice(1)} to `);
+    box.append(el("span", "target", speed ?? ""));
     box.append(el("span", "why", `for ${advice.followers.join(", ")}`));
   } else if (state.followers.length) {
     box.dataset.kind = "calm";

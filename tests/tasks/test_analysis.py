@@ -42,7 +42,7 @@ def follow_task(world, state=State.SUCCEEDED, mode="right", lambda_m=7.0, contro
         started_at=START,
         finished_at=None
         if state in (State.RUNNING, State.SENT)
-        else START + timedelta(seconds=DRIVE_S + 1),
+        else START + timedelta(seconds=200),
         expires_at=START + timedelta(hours=1),
     )
 
@@ -110,6 +110,7 @@ def test_a_robot_exactly_at_t_ref_on_a_straight_has_no_slot_error(world, control
     assert merit["rms_heading_error_deg"] < 0.01
     assert merit["max_slot_error_turn_m"] is None and merit["turns"] == 0
     assert merit["saturated_fraction"] == 0.0
+    assert merit["rms_reported_slot_error_straight_m"] == 0.0  # what the robot itself sent
 
 
 def test_a_robot_one_metre_off_its_slot_shows_one_metre(world):
@@ -226,3 +227,59 @@ def test_the_page_says_clearly_why_there_is_no_analysis(world):
     assert "too few samples" in page.content.decode()
     figure = browser_as(world.owner).get(f"/farms/farm-a/tasks/{empty.id}/analysis/figure15.png")
     assert figure.status_code == 404
+
+
+ROW_S, TURN_R_M = 40.0, 8.0
+
+
+def leader_with_a_u_turn(t: float, x0: float, y0: float) -> tuple[float, float, float]:
+    """North for 40 s, a right U-turn of R = 8 m, then south: (x, y, theta)."""
+    turn_s = math.pi * TURN_R_M / SPEED_MPS
+    top = y0 + SPEED_MPS * ROW_S
+    if t < ROW_S:
+        return x0, y0 + SPEED_MPS * t, math.pi / 2
+    if t < ROW_S + turn_s:
+        phi = math.pi - SPEED_MPS / TURN_R_M * (t - ROW_S)
+        return (
+            x0 + TURN_R_M + TURN_R_M * math.cos(phi),
+            top + TURN_R_M * math.sin(phi),
+            phi - math.pi / 2,
+        )
+    return x0 + 2 * TURN_R_M, top - SPEED_MPS * (t - ROW_S - turn_s), -math.pi / 2
+
+
+def u_turn_drive(world, off_until_s: float | None = None) -> float:
+    """The robot on equation (3)'s right point throughout, or 1 m wide of it after the turn
+    until off_until_s seconds after the turn ends. Returns when the turn ends."""
+    from agents.control.reference import LeaderState, reference_point
+
+    frame = world.farm_a.frame()
+    x0, y0 = frame.to_xy(FARM_A_LAT + 0.0022, FARM_A_LON)
+    turn_end_s = ROW_S + math.pi * TURN_R_M / SPEED_MPS
+    times = [i / RATE_HZ for i in range(int((turn_end_s + ROW_S) * RATE_HZ))]
+    tractor, robot = [], []
+    for t in times:
+        x, y, theta = leader_with_a_u_turn(t, x0, y0)
+        tractor.append((t, x, y, theta, SPEED_MPS))
+        wide = off_until_s is not None and turn_end_s <= t < turn_end_s + off_until_s
+        rx, ry = reference_point(LeaderState(x, y, theta), "right", 8.0 if wide else 7.0)
+        robot.append((t, rx, ry, theta, SPEED_MPS))
+    record(world.tractor, frame, tractor, "lead")
+    record(world.robot, frame, robot[:-1], "robot", offset_s=0.0)
+    return turn_end_s
+
+
+def test_a_u_turn_is_found_from_the_leaders_track_and_an_exact_follower_is_back_at_once(world):
+    u_turn_drive(world)
+    session = analysis.load_session(follow_task(world, controller="paper"))
+    merit = analysis.figures_of_merit(session)
+    turning_s = session.in_turn.sum() / RATE_HZ
+    assert math.pi * TURN_R_M / SPEED_MPS - 1 < turning_s < math.pi * TURN_R_M / SPEED_MPS + 4
+    assert merit["turns"] == 1 and merit["reconverge_s"] == 0.0
+    assert merit["max_slot_error_turn_m"] < 0.05 and merit["rms_slot_error_straight_m"] < 0.01
+
+
+def test_reconvergence_counts_from_the_turns_end_until_the_error_stays_small(world):
+    u_turn_drive(world, off_until_s=5.0)
+    merit = analysis.figures_of_merit(analysis.load_session(follow_task(world, controller="paper")))
+    assert 3.0 <= merit["reconverge_s"] <= 5.2
