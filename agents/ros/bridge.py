@@ -9,6 +9,7 @@ initialised with the process's argv.
 from __future__ import annotations
 
 import logging
+import os
 import sys
 from collections.abc import Sequence
 
@@ -28,6 +29,8 @@ class RosBridge:
 
     def __init__(self, config: RosConfig, argv: Sequence[str] | None = None) -> None:
         self.config = config
+        # init_node waits for the master as long as it takes: the robot cannot move without it.
+        log.info("joining the ROS master at %s", os.environ.get("ROS_MASTER_URI", "(unset)"))
         # disable_signals: the agent handles SIGINT/SIGTERM itself and stops cleanly,
         # publishing zero velocity on the way out.
         rospy.init_node(

@@ -3,9 +3,11 @@
 Topics, frames and rates come from the same config file as the adapter's, so
 the two meet without remapping. For tests and demos it can be told to fall
 silent like a crashed driver: SIGUSR1 stops every publication (the node keeps
-listening to cmd_vel), SIGUSR2 resumes them. With `--log FILE` it writes one
-JSON line per Twist received and per mute/unmute, with wall-clock times, so a
-test can measure how soon the adapter sent zero velocity.
+listening to cmd_vel), SIGUSR2 resumes them. SIGHUP toggles a GNSS driver that
+lost its fix: NavSatFix keeps coming, with NaN latitude and longitude and
+STATUS_NO_FIX. With `--log FILE` it writes one JSON line per Twist received and
+per event, with wall-clock times, so a test can measure how soon the adapter
+sent zero velocity.
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ class SimRobotNode:
         self.config = config
         self.model = model
         self.muted = False
+        self.nan_fix = False
         self._log_file = log_file
         self._log_lock = threading.Lock()
         self._model_lock = threading.Lock()
@@ -76,6 +79,11 @@ class SimRobotNode:
         self.muted = muted
         self.record({"event": "muted" if muted else "unmuted"})
         log.warning("publications %s", "stopped" if muted else "resumed")
+
+    def toggle_nan_fix(self) -> None:
+        self.nan_fix = not self.nan_fix
+        self.record({"event": "nan_fix" if self.nan_fix else "good_fix"})
+        log.warning("NavSatFix %s", "lost: NaN" if self.nan_fix else "back")
 
     # --- out ------------------------------------------------------------------------
 
@@ -122,10 +130,15 @@ class SimRobotNode:
 
     def _navsatfix(self) -> NavSatFix:
         msg = self._header(NavSatFix(), self.config.frames.gnss)
-        msg.latitude, msg.longitude = self.model.latlon()
         msg.altitude = 250.0
-        msg.status.status = NavSatStatus.STATUS_GBAS_FIX  # what RTK drivers report
         msg.status.service = NavSatStatus.SERVICE_GPS
+        if self.nan_fix:  # how GNSS drivers say "no fix": NaN position, STATUS_NO_FIX
+            msg.latitude = msg.longitude = msg.altitude = float("nan")
+            msg.status.status = NavSatStatus.STATUS_NO_FIX
+            msg.position_covariance_type = NavSatFix.COVARIANCE_TYPE_UNKNOWN
+            return msg
+        msg.latitude, msg.longitude = self.model.latlon()
+        msg.status.status = NavSatStatus.STATUS_GBAS_FIX  # what RTK drivers report
         sigma2 = RTK_SIGMA_M**2
         msg.position_covariance = [sigma2, 0, 0, 0, sigma2, 0, 0, 0, 4 * sigma2]
         msg.position_covariance_type = NavSatFix.COVARIANCE_TYPE_DIAGONAL_KNOWN
@@ -189,6 +202,7 @@ def run_sim_robot(
     node = SimRobotNode(config, model, log_file)
     signal.signal(signal.SIGUSR1, lambda *_: node.set_muted(True))
     signal.signal(signal.SIGUSR2, lambda *_: node.set_muted(False))
+    signal.signal(signal.SIGHUP, lambda *_: node.toggle_nan_fix())
     signal.signal(signal.SIGTERM, lambda *_: node.stop())
     signal.signal(signal.SIGINT, lambda *_: node.stop())
     log.info("simulated robot at %.6f, %.6f heading %.0f", lat, lon, heading_deg)

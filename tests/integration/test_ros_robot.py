@@ -40,7 +40,7 @@ ROS_DEBS = (
 AGENT_DEBS = "python3-httpx python3-numpy python3-pyproj python3-shapely"
 CONFIG = REPO / "agents" / "ros" / "example.toml"
 START_M = (20.0, 15.0)  # the demo robot's start, heading east
-ROUTE_M = [(30.0, 15.0), (50.0, 15.0), (50.0, 30.0)]
+ROUTE_M = [(30.0, 15.0), (45.0, 15.0), (45.0, 25.0)]  # 35 m
 
 
 def what_is_missing() -> str:
@@ -135,17 +135,20 @@ def sim_log(path: Path) -> list[dict[str, Any]]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
-def zero_velocity_latency_s(entries: list[dict[str, Any]]) -> tuple[float, int]:
-    """Seconds from the mute to the first zero Twist, and how many Twists stayed zero."""
-    muted_at = next(e["t"] for e in entries if e.get("event") == "muted")
-    unmuted_at = next((e["t"] for e in entries if e.get("event") == "unmuted"), float("inf"))
-    before = [e["cmd"] for e in entries if "cmd" in e and e["t"] < muted_at]
-    assert before and before[-1][0] > 0.3, f"the robot was not driving when muted: {before[-3:]}"
-    held = [e for e in entries if "cmd" in e and muted_at <= e["t"] < unmuted_at]
+def zero_velocity_latency_s(
+    entries: list[dict[str, Any]], began: str, ended: str
+) -> tuple[float, int]:
+    """Seconds from event `began` to the first zero Twist, and how many stayed zero
+    until event `ended`."""
+    start = next(e["t"] for e in entries if e.get("event") == began)
+    end = next((e["t"] for e in entries if e.get("event") == ended), float("inf"))
+    before = [e["cmd"] for e in entries if "cmd" in e and e["t"] < start]
+    assert before and before[-1][0] > 0.3, f"the robot was not driving at {began}: {before[-3:]}"
+    held = [e for e in entries if "cmd" in e and start <= e["t"] < end]
     first_zero = next(i for i, e in enumerate(held) if e["cmd"] == [0.0, 0.0])
     after = held[first_zero:]
-    assert all(e["cmd"] == [0.0, 0.0] for e in after), "a non-zero Twist while silent"
-    return held[first_zero]["t"] - muted_at, len(after)
+    assert all(e["cmd"] == [0.0, 0.0] for e in after), f"a non-zero Twist after {began}"
+    return held[first_zero]["t"] - start, len(after)
 
 
 def test_a_ros_robot_follows_waypoints_and_holds_when_its_sensors_fall_silent(
@@ -178,23 +181,31 @@ def test_a_ros_robot_follows_waypoints_and_holds_when_its_sensors_fall_silent(
     route = [demo_farm.latlon(*p) for p in ROUTE_M]
     route_id = import_route(fleet_server, route_file(tmp_path, "ros-lap", route), "ros-lap")
     task = farmer.command(alsvinn, "follow_waypoints", route_id=route_id)
-    wait_until(
-        lambda: vehicle()["state"] == "following_waypoints" and (vehicle()["speed"] or 0) > 1.0,
-        15,
-        f"the robot under way; adapter log:\n{ros.log('adapter')}",
-    )
+
+    def under_way() -> bool:
+        return vehicle()["state"] == "following_waypoints" and (vehicle()["speed"] or 0) > 1.0
+
+    wait_until(under_way, 15, f"the robot under way; adapter log:\n{ros.log('adapter')}")
 
     sim.send_signal(signal.SIGUSR1)  # the robot's drivers fall silent
     muted = time.monotonic()
     wait_until(lambda: vehicle()["state"] == "holding", 5, "the server to show holding", 0.05)
     server_holding_s = time.monotonic() - muted
     time.sleep(1.0)  # silent a while longer: every Twist meanwhile must be zero
-    latency_s, zeros = zero_velocity_latency_s(sim_log(log_path))
+    latency_s, zeros = zero_velocity_latency_s(sim_log(log_path), "muted", "unmuted")
     assert latency_s < 1.0
     assert zeros >= 15  # ~20 Hz for more than a second
     assert vehicle()["extras"].get("reason") == "no_rtk_fix"
-
     sim.send_signal(signal.SIGUSR2)  # the drivers are back: the robot carries on by itself
+    wait_until(under_way, 10, f"the robot under way again; adapter log:\n{ros.log('adapter')}")
+
+    sim.send_signal(signal.SIGHUP)  # the GNSS driver loses its fix: NaN positions
+    wait_until(lambda: vehicle()["state"] == "holding", 5, "holding on NaN fixes", 0.05)
+    time.sleep(1.0)
+    assert vehicle()["extras"]["fix"] == "stale"  # the NaN fixes were dropped, never used
+    sim.send_signal(signal.SIGHUP)  # RTK is back
+    nan_latency_s, _ = zero_velocity_latency_s(sim_log(log_path), "nan_fix", "good_fix")
+    assert nan_latency_s < 1.0
     final = wait_until(
         lambda: (t := farmer.task(task["id"]))["state"] in ("succeeded", "failed") and t,
         40,
@@ -213,9 +224,11 @@ def test_a_ros_robot_follows_waypoints_and_holds_when_its_sensors_fall_silent(
             alsvinn,
         )
     )
-    assert states.get("holding", 0) >= 1 and states.get("following_waypoints", 0) >= 60
+    assert states.get("holding", 0) >= 2 and states.get("following_waypoints", 0) >= 60
+    # No NaN fix was ever used or stored: every stored point is on the farm, near the lap.
+    assert all(distance_m(p["lat"], p["lon"], *route[0]) < 60 for p in track)
     print(
-        f"\nROS robot: zero velocity {latency_s * 1000:.0f} ms after the sensors fell silent, "
-        f"server showed holding after {server_holding_s:.2f} s; track {len(track)} points, "
-        f"samples by state {states}"
+        f"\nROS robot: zero velocity {latency_s * 1000:.0f} ms after the sensors fell silent "
+        f"({nan_latency_s * 1000:.0f} ms after the fix turned NaN), server showed holding "
+        f"after {server_holding_s:.2f} s; track {len(track)} points, samples by state {states}"
     )
