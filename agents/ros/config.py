@@ -65,7 +65,7 @@ class Timeouts:
     fix_s: float = 0.5
     heading_s: float = 0.5
     odometry_s: float = 0.5
-    battery_s: float = 10.0
+    battery_s: float = 10.0  # an older BatteryState keeps its level, no longer "charging"
     command_s: float = 0.5  # the agent's own command: a hung agent loop stops the robot
     stamp_tolerance_s: float = 1.0  # a header stamp older than this on arrival is stale
 

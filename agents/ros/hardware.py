@@ -238,10 +238,13 @@ class RosSensors:
         return motion.yaw_rate_rps if motion is not None and fresh else None
 
     def battery_reading(self) -> tuple[float, bool] | None:
+        """(percent, charging); an old reading keeps its level but no longer says charging."""
         with self._lock:
             if self.battery.value is None:
                 return None
-            return self.battery.value  # type: ignore[no-any-return]
+            pct, charging = self.battery.value
+            fresh = self.battery.age_s(self._now()) <= self.config.timeouts.battery_s
+        return float(pct), bool(charging and fresh)
 
     def camera_jpeg(self) -> bytes | None:
         with self._lock:

@@ -151,6 +151,8 @@ def test_battery_is_read_as_percent_and_charging_counts_as_plugged(clock):
     assert hw.battery.level_pct() == pytest.approx(42.0) and not hw.battery.plugged
     hw.sensors.on_battery(m.battery(0.43, status=1))
     assert hw.battery.plugged
+    clock.advance(11.0)  # a charging flag heard long ago says nothing now
+    assert not hw.battery.plugged and hw.battery.level_pct() == pytest.approx(43.0)
     hw.sensors.on_battery(m.battery(float("nan")))
     assert hw.battery.level_pct() == pytest.approx(43.0)  # a useless message changes nothing
 
