@@ -41,7 +41,8 @@ def main() -> None:
     url = f"http://{HOST}:{PORT}/"
     server = subprocess.Popen([PY, "-m", "daphne", "-b", HOST, "-p", str(PORT),
                                "fleet.asgi:application"], cwd=ROOT)
-    children = [server]
+    # Without Redis there is no Celery beat: run_jobs runs the same schedule in-process.
+    children = [server, subprocess.Popen([PY, "manage.py", "run_jobs"], cwd=ROOT)]
     try:
         wait_for_server(url)
         fleet = subprocess.Popen([PY, "-m", "agents", "fleet", "--server", url.rstrip("/"),

@@ -22,6 +22,7 @@ from tasks.coverage import CoveragePlan, plan_coverage
 from tasks.formats import FileProblem, Limits, ParsedField, ParsedRoute, read_field, read_route
 from tasks.formats.validate import check_inside
 from tasks.models import Purpose, Route
+from vehicles import rules
 
 
 def limits() -> Limits:
@@ -61,7 +62,8 @@ def import_route(
         raise FileProblem(f"purpose must be one of {', '.join(Purpose.values)}", "purpose")
     if field is not None and field.farm_id != farm.id:
         raise FileProblem("no such field on this farm", "field")
-    parsed = parse_route(farm=farm, data=data, filename=filename)
+    with _failure_recorded(farm, filename, by):
+        parsed = parse_route(farm=farm, data=data, filename=filename)
     name = _free_name(Route, farm, name or parsed.name or _stem(filename), name is not None)
     with _name_guard(name), transaction.atomic():
         route = Route.objects.create(
@@ -94,8 +96,10 @@ def import_field(
     filename: str,
     name: str | None = None,
     headland_m: float | None = None,
+    by=None,
 ) -> tuple[Field, ParsedField]:
-    parsed = parse_field(farm=farm, data=data, filename=filename)
+    with _failure_recorded(farm, filename, by):
+        parsed = parse_field(farm=farm, data=data, filename=filename)
     name = _free_name(Field, farm, name or parsed.name or _stem(filename), name is not None)
     field = Field(farm=farm, name=name, boundary=boundary_geojson(parsed))
     if headland_m is not None:
@@ -107,6 +111,17 @@ def import_field(
     with _name_guard(name), transaction.atomic():
         field.save()
     return field, parsed
+
+
+@contextmanager
+def _failure_recorded(farm: Farm, filename: str, by):
+    """A refused file becomes a "file import failed" Event (previews are not recorded)."""
+    try:
+        yield
+    except FileProblem as problem:
+        rules.import_failed(farm_id=farm.id, file_name=PurePath(filename).name,
+                            problem=str(problem), by=by)
+        raise
 
 
 def boundary_geojson(parsed: ParsedField) -> dict:

@@ -193,6 +193,7 @@ class FieldUpload(UploadView):
                 filename=filename,
                 name=form.get("name"),
                 headland_m=form.get("headland_m"),
+                by=request.user,
             )
         except FileProblem as refused:
             return problem(refused.message, refused.where)

@@ -162,3 +162,14 @@ def test_garbage_in_a_known_wrapper_is_a_400_not_a_500(world):
     answer = world.client(world.owner).post(FIELDS, {"file": broken_zip}, format="multipart")
 
     assert answer.status_code == 400
+
+
+def test_a_refused_upload_is_recorded_as_an_event_once(world):
+    from vehicles.models import Event
+
+    url = f"/api/v1/farms/{world.farm_a.slug}/routes/upload"
+    for _ in range(2):  # the farmer tries the same bad file twice
+        bad = SimpleUploadedFile("rows.csv", b"lat,lon\n91.2,10.6\n60.87,10.61\n")
+        assert world.client(world.operator).post(url, {"file": bad}).status_code == 400
+    event = Event.objects.get(farm=world.farm_a, kind="import_failed")
+    assert event.message.startswith("rows.csv: row 2: latitude 91.2 is out of range")
