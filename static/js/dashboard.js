@@ -47,7 +47,7 @@ class Store {
 const store = new Store();
 const map = createMap($("map"), config);
 drawFence(map, config.farm.boundary);
-const farmLayer = new FarmLayer(map);
+const farmLayer = new FarmLayer(map, uncoveredPadding);
 const vehicles = new VehicleLayer(map, config.offline_after, (id) => selectVehicle(id));
 const menu = new VehicleMenu({ sheet: $("vehicle-sheet"), store, farmLayer, config,
   onClose: () => vehicles.select(null) });
@@ -86,6 +86,17 @@ store.listeners.push((what) => {
   $("event-count").textContent = [...store.events.values()].filter((e) => !e.acknowledged).length || "";
   menu.refresh();
 });
+
+// The part of the map the vehicle menu leaves free: beside it on a desk, above it on a phone.
+function uncoveredPadding() {
+  const sheet = $("vehicle-sheet");
+  if (sheet.hidden) return { padding: [40, 40] };
+  if (window.innerWidth <= 700) {
+    return { paddingTopLeft: [30, 30], paddingBottomRight: [30, sheet.offsetHeight + 30] };
+  }
+  return { paddingTopLeft: [sheet.offsetLeft + sheet.offsetWidth + 30, 40],
+    paddingBottomRight: [40, 40] };
+}
 
 // --- live messages ---
 
@@ -143,13 +154,11 @@ const link = new LiveLink(config.live_path, {
 function showLink() {
   $("link-dot").dataset.state = linkState.state;
   $("link-dot").title = { live: "Live", lost: "Connection lost", connecting: "Connecting" }[linkState.state];
-  const lost = linkState.state === "lost" || (linkState.state === "connecting" && linkState.wasLost);
-  $("link-banner").hidden = !(linkState.state === "lost");
+  $("link-banner").hidden = linkState.state !== "lost";
   if (linkState.state === "lost") {
     const seconds = Math.max(0, Math.ceil((linkState.retryAt - Date.now()) / 1000));
     $("link-text").textContent = `Connection lost: the map is not live. Reconnecting in ${seconds} s…`;
   }
-  return lost;
 }
 
 $("link-retry").addEventListener("click", () => link.retryNow());
@@ -167,16 +176,21 @@ async function loadFarm() {
     Object.assign(store, { fields, places, routes });
     farmLayer.showFields(fields);
     farmLayer.showPlaces(places);
+    tasksPanel.shape = ""; // task labels name their routes: draw them again
     store.changed("tasks");
   } catch (problem) {
     toast(`Could not load the fields and routes: ${problem.message}`, true);
   }
 }
 
+// The first view: the whole farm on a desk; on a phone, where the vehicles are
+// (the small screen cannot show a whole farm legibly).
 function fitFarm(vehicleStates) {
   const points = vehicleStates.filter((v) => v.lat != null).map((v) => [v.lat, v.lon]);
-  const bounds = L.latLngBounds(points);
-  if (config.farm.boundary) bounds.extend(L.geoJSON(config.farm.boundary).getBounds());
+  let bounds = L.latLngBounds(points);
+  const phone = window.innerWidth <= 700;
+  if (phone && bounds.isValid()) bounds = bounds.pad(0.4);
+  else if (config.farm.boundary) bounds.extend(L.geoJSON(config.farm.boundary).getBounds());
   if (bounds.isValid()) map.fitBounds(bounds, { padding: [30, 30], maxZoom: 18 });
 }
 

@@ -11,6 +11,8 @@ const LAYER_KEY = "fleet.baseLayer";
 export function createMap(element, config) {
   const map = L.map(element, { zoomControl: true, zoomSnap: 0.25, zoomDelta: 0.5, maxZoom: 21 })
     .setView([config.farm.lat, config.farm.lon], config.zoom);
+  // Field names sit under the vehicles: a label must never hide a robot.
+  map.createPane("fieldLabels").style.zIndex = 450;
   addBaseLayers(map, config.tiles);
   L.control.scale({ imperial: false, position: "topleft" }).addTo(map);
   return map;
@@ -44,7 +46,8 @@ function note(map, show) {
   if (!element) {
     element = document.createElement("div");
     element.className = "notice";
-    element.textContent = "No map pictures (offline): fields and vehicles are still live.";
+    element.textContent = "No map pictures (offline)";
+    element.title = "The map pictures cannot be fetched; fields and vehicles are still live.";
     map.getContainer().parentElement.append(element);
   }
   element.hidden = !show;
@@ -59,8 +62,11 @@ export function drawFence(map, boundary) {
 }
 
 export class FarmLayer {
-  constructor(map) {
+  // `padding()` says how much of the map the open sheets cover, so a preview
+  // is fitted into the part the farmer can still see.
+  constructor(map, padding = () => ({ padding: [40, 40] })) {
     this.map = map;
+    this.padding = padding;
     this.fields = L.layerGroup().addTo(map);
     this.places = L.layerGroup().addTo(map);
     this.preview = L.layerGroup().addTo(map);
@@ -73,7 +79,7 @@ export class FarmLayer {
         style: { color: "#2e7d32", weight: 2, fillColor: "#81c784", fillOpacity: 0.18 },
       });
       shape.bindTooltip(escapeHtml(field.name), { permanent: true, direction: "center",
-        className: "field-label" });
+        className: "field-label", pane: "fieldLabels" });
       shape.addTo(this.fields);
       if (field.entry_lat != null) {
         L.marker([field.entry_lat, field.entry_lon], { icon: pointIcon("entry"),
@@ -107,7 +113,7 @@ export class FarmLayer {
       fillOpacity: 1, weight: 2 }).bindTooltip("Start").addTo(this.preview);
     L.circleMarker(route.points.at(-1), { radius: 7, color: "#fff", fillColor: "#d93025",
       fillOpacity: 1, weight: 2 }).bindTooltip("End").addTo(this.preview);
-    this.map.fitBounds(line.getBounds(), { padding: [40, 40], maxZoom: 18 });
+    this.map.fitBounds(line.getBounds(), { ...this.padding(), maxZoom: 18 });
   }
 
   highlightField(field) {
@@ -116,7 +122,7 @@ export class FarmLayer {
     const shape = L.geoJSON(field.boundary, {
       style: { color: "#6a1b9a", weight: 4, fillOpacity: 0.1 },
     }).addTo(this.preview);
-    this.map.fitBounds(shape.getBounds(), { padding: [40, 40], maxZoom: 18 });
+    this.map.fitBounds(shape.getBounds(), { ...this.padding(), maxZoom: 18 });
   }
 
   clearPreview() {

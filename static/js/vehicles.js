@@ -2,7 +2,7 @@
 // a colour per status, and a trail of the last minutes that fades with age.
 
 import { turnsWithHeading, vehicleSvg } from "./icons.js";
-import { batteryText, escapeHtml, STATUS_COLOURS, statusOf } from "./status.js";
+import { batteryText, clock, escapeHtml, STATUS_COLOURS, statusOf } from "./status.js";
 
 const TRAIL_MINUTES = 5;
 const TRAIL_BANDS = 5; // one polyline per band, older bands fainter
@@ -32,7 +32,7 @@ export class VehicleLayer {
     const moved = !entry.vehicle || entry.vehicle.lat !== vehicle.lat || entry.vehicle.lon !== vehicle.lon;
     entry.vehicle = vehicle;
     entry.marker.setLatLng([vehicle.lat, vehicle.lon]);
-    if (moved) this.addTrailPoint(vehicle.id, Date.now(), vehicle.lat, vehicle.lon);
+    if (moved) this.addTrailPoint(vehicle.id, clock.serverNow(), vehicle.lat, vehicle.lon);
     this.paint(entry);
   }
 
@@ -124,7 +124,7 @@ export class VehicleLayer {
 
   drawTrail(id) {
     const trail = this.trails.get(id);
-    const now = Date.now();
+    const now = clock.serverNow();
     const span = TRAIL_MINUTES * 60_000;
     trail.points = trail.points.filter(([t]) => now - t <= span);
     const bands = trail.lines.map(() => []);

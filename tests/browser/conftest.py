@@ -81,6 +81,7 @@ class Agent:
         self.boot_id = uuid.uuid4().hex[:16]
         self.seq = 0
         self.last: dict = {}
+        self.last_sample: dict = {}
 
     def report(
         self,
@@ -93,6 +94,14 @@ class Agent:
         task_status: list | None = None,
     ) -> dict:
         self.seq += 1
+        self.last_sample = {
+            "lat": lat,
+            "lon": lon,
+            "heading": heading,
+            "speed": speed,
+            "battery": battery,
+            "state": state,
+        }
         sample = {
             "seq": self.seq,
             "t": now_iso(),
@@ -244,6 +253,18 @@ def sessions(live, browser, tmp_path_factory):
         return states[user]
 
     return session
+
+
+def live_and_fresh(page, live) -> None:
+    """Wait for the page's live link, then have every vehicle report again.
+
+    On a busy machine a page can take seconds to open; reports sent before that
+    may already be older than OFFLINE_AFTER when the map first draws them.
+    """
+    from playwright.sync_api import expect
+
+    expect(page.locator("#link-dot")).to_have_attribute("data-state", "live")
+    live.report_all()
 
 
 def log_in(page, url: str, user: str) -> None:

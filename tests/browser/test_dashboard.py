@@ -5,7 +5,7 @@ import time
 import pytest
 from playwright.sync_api import expect
 
-from tests.browser.conftest import DESKTOP, PASSWORDS, YARD, log_in
+from tests.browser.conftest import DESKTOP, PASSWORDS, YARD, live_and_fresh, log_in
 
 pytestmark = pytest.mark.browser
 
@@ -33,8 +33,9 @@ def test_a_farmer_logs_in_and_lands_on_the_farm_map(browser, live):
 
 
 def test_the_demo_vehicles_appear_with_names_and_battery(open_page, live):
-    live.report_all()
+    live.reset()
     page = open_page()
+    live_and_fresh(page, live)
     for name in ("Arvaker", "Alsvinn", "ACS"):
         expect(marker(page, name)).to_be_visible()
     expect(marker(page, "Alsvinn").locator(".battery")).to_have_text("81 %")
@@ -44,9 +45,11 @@ def test_the_demo_vehicles_appear_with_names_and_battery(open_page, live):
 
 
 def test_an_agent_report_moves_a_marker_within_a_second(open_page, live):
-    live.report_all()
+    live.reset()
     page = open_page()
     alsvinn = marker(page, "Alsvinn")
+    expect(alsvinn).to_be_visible()
+    live_and_fresh(page, live)
     expect(alsvinn).to_have_attribute("data-status", "idle")
     lat, lon = YARD[0] + 0.0004, YARD[1] + 0.0012
     started = time.monotonic()

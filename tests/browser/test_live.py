@@ -6,7 +6,7 @@ import time
 import pytest
 from playwright.sync_api import expect
 
-from tests.browser.conftest import YARD
+from tests.browser.conftest import YARD, live_and_fresh
 
 pytestmark = pytest.mark.browser
 
@@ -36,6 +36,7 @@ def test_a_vehicle_that_stops_reporting_turns_grey_within_offline_after(open_pag
     live.reset()
     page = open_page()
     alsvinn = page.locator('.vehicle[data-name="Alsvinn"]')
+    live_and_fresh(page, live)
     expect(alsvinn).to_have_attribute("data-status", "idle")
     last_report = time.monotonic()
     live.agents["Alsvinn"].report(YARD[0] + 0.00018, YARD[1] + 0.0011)

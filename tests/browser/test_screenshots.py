@@ -5,6 +5,8 @@ pictures are for people, not a check).
 """
 
 import os
+import threading
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -22,31 +24,133 @@ pytestmark = [
 FOLDER = Path(__file__).resolve().parents[2] / "docs" / "screenshots"
 
 
-def stage(live):
-    live.agents["Alsvinn"].report(
-        YARD[0] + 0.0001,
-        YARD[1] + 0.0028,
-        heading=92,
+def stage(live) -> None:
+    """A working morning: the robot on its rows, the tractor beside it, the station at the wall."""
+    live.reset()
+    lat, lon = YARD
+    for step in range(12):
+        live.agents["Alsvinn"].report(
+            lat - 0.0001,
+            lon + 0.0012 + step * 0.00012,
+            heading=90,
+            speed=1.6,
+            battery=81,
+            state="following_waypoints",
+        )
+        live.agents["Arvaker"].report(
+            lat + 0.0003 + step * 0.00003,
+            lon + 0.0010 + step * 0.0001,
+            heading=68,
+            speed=2.1,
+            battery=64,
+            state="driving",
+        )
+    live.agents["ACS"].report(lat, lon + 0.00018, heading=0, battery=100, state="at_wall")
+
+
+def running_task(live) -> None:
+    farmer = live.api()
+    robot = live.vehicle("Alsvinn")
+    route = next(
+        r
+        for r in farmer.get("/api/v1/routes/", params={"farm": "apelsvoll"}).json()["results"]
+        if r["name"] == "Row 1"
+    )
+    farmer.post(
+        "/api/v1/tasks/",
+        json={
+            "vehicle": robot["id"],
+            "kind": "follow_waypoints",
+            "params": {"route_id": route["id"]},
+        },
+    )
+    agent = live.agents["Alsvinn"]
+    directive = agent.report(
+        YARD[0] - 0.0001,
+        YARD[1] + 0.0027,
+        heading=90,
         speed=1.6,
-        battery=81,
+        battery=80,
         state="following_waypoints",
+    )["directive"]
+    agent.report(
+        YARD[0] - 0.0001,
+        YARD[1] + 0.0027,
+        heading=90,
+        speed=1.6,
+        battery=80,
+        state="following_waypoints",
+        task_status=[
+            {
+                "task_id": directive["task_id"],
+                "revision": directive["revision"],
+                "status": "running",
+                "progress": 0.42,
+                "message": "row 2 of 5",
+            }
+        ],
     )
-    live.agents["Arvaker"].report(
-        YARD[0] + 0.0005, YARD[1] + 0.0022, heading=60, speed=2.1, battery=64, state="driving"
-    )
-    live.agents["ACS"].report(YARD[0], YARD[1] + 0.00018, heading=0, battery=100, state="at_wall")
 
 
-@pytest.mark.parametrize(
-    "name,viewport", [("dashboard-desktop", DESKTOP), ("dashboard-phone", PHONE)]
-)
-def test_screenshot(open_page, live, name, viewport):
+@contextmanager
+def still_reporting(live):
+    """The vehicles keep reporting while the pictures are taken, so none turns grey."""
+    done = threading.Event()
+
+    def report():
+        while not done.wait(1.0):
+            for name in ("Alsvinn", "Arvaker", "ACS"):
+                last = live.agents[name].last_sample
+                live.agents[name].report(**last)
+
+    thread = threading.Thread(target=report, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        done.set()
+        thread.join()
+
+
+def shoot(page, name: str) -> None:
+    page.wait_for_timeout(400)  # let Leaflet finish its pan and the trail settle
+    page.screenshot(path=str(FOLDER / f"{name}.png"))
+
+
+def test_desktop_screenshots(open_page, live):
     FOLDER.mkdir(parents=True, exist_ok=True)
     stage(live)
-    page = open_page(viewport=viewport)
+    running_task(live)
+    with still_reporting(live):
+        desktop(open_page)
+
+
+def desktop(open_page):
+    page = open_page(viewport=DESKTOP)
     expect(page.locator('.vehicle[data-name="Alsvinn"]')).to_be_visible()
-    page.wait_for_timeout(500)
-    page.screenshot(path=str(FOLDER / f"{name}.png"))
+    page.get_by_role("button", name="Tasks").click()
+    expect(page.locator("#tasks-panel .task.state-running")).to_be_visible()
+    shoot(page, "dashboard-desktop")
     page.locator('.vehicle[data-name="Alsvinn"]').click()
+    page.locator("#vehicle-sheet").get_by_role("button", name="Follow waypoints").click()
+    page.locator("#vehicle-sheet").get_by_role("button", name="Follow waypoints…").click()
+    shoot(page, "dashboard-desktop-menu")
+    fleet = open_page(viewport=DESKTOP, path="/farms/apelsvoll/fleet/")
+    expect(fleet.locator("#vehicles tr[data-vehicle]")).not_to_have_count(0)
+    shoot(fleet, "fleet-desktop")
+
+
+def test_phone_screenshots(open_page, live):
+    FOLDER.mkdir(parents=True, exist_ok=True)
+    stage(live)
+    with still_reporting(live):
+        phone(open_page)
+
+
+def phone(open_page):
+    page = open_page(viewport=PHONE)
+    expect(page.locator('.vehicle[data-name="Alsvinn"]')).to_be_visible()
+    shoot(page, "dashboard-phone")
+    page.locator('.vehicle[data-name="Alsvinn"]').tap()
     expect(page.locator("#vehicle-sheet")).to_be_visible()
-    page.screenshot(path=str(FOLDER / f"{name}-menu.png"))
+    shoot(page, "dashboard-phone-menu")
