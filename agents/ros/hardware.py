@@ -15,6 +15,7 @@ import logging
 import math
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -46,6 +47,7 @@ log = logging.getLogger("agents.ros")
 
 POWER_SUPPLY_CHARGING = 1  # sensor_msgs/BatteryState.POWER_SUPPLY_STATUS_CHARGING
 POWER_SUPPLY_FULL = 4
+SPEED_BASELINE_S = 0.4  # speed from fixes (no odometry) is measured over at least this
 
 
 @dataclass
@@ -100,23 +102,34 @@ class RosSensors:
         self.odometry = Reading()  # Motion
         self.battery = Reading()  # percent and charging flag
         self.camera = Reading()  # JPEG bytes
-        self._previous_position: tuple[float, Position] | None = None
+        self._recent: deque[tuple[float, Position]] = deque()  # earlier fixes, for speed
         self._frames_warned: set[str] = set()
 
     # --- callbacks (rospy's threads) --------------------------------------------------
 
     def on_fix(self, msg: Any) -> None:
         lat, lon = float(msg.latitude), float(msg.longitude)
-        if not valid_latlon(lat, lon) or not self._fresh_stamp(msg, self.position):
-            self._reject(self.position, "fix", f"lat {lat} lon {lon}")
+        if not valid_latlon(lat, lon):
+            self._reject(self.position, "fix", f"no position (lat {lat}, lon {lon})")
+            return
+        if not self._fresh_stamp(msg, "fix"):
             return
         self._check_frame(msg, self.config.frames.gnss)
         sigma = horizontal_sigma_m(list(msg.position_covariance), int(msg.position_covariance_type))
         quality = fix_quality(int(msg.status.status), sigma, self.config.gnss)
         with self._lock:
-            if self.position.value is not None and self.position.at is not None:
-                self._previous_position = (self.position.at, self.position.value)
+            self._keep_speed_baseline()
             self._accept(self.position, Position(lat, lon, quality))
+
+    def _keep_speed_baseline(self) -> None:
+        """Keep the last second or two of fixes: speed is measured over at least
+        SPEED_BASELINE_S, since 2 cm of noise over 0.1 s would read as 0.3 m/s."""
+        current, at = self.position.value, self.position.at
+        if current is None or at is None:
+            return
+        self._recent.append((at, current))
+        while self._recent and at - self._recent[0][0] > 4 * SPEED_BASELINE_S:
+            self._recent.popleft()
 
     def on_imu(self, msg: Any) -> None:
         q = msg.orientation
@@ -133,8 +146,10 @@ class RosSensors:
 
     def on_odometry(self, msg: Any) -> None:
         speed, yaw_rate = float(msg.twist.twist.linear.x), float(msg.twist.twist.angular.z)
-        if not finite(speed, yaw_rate) or not self._fresh_stamp(msg, self.odometry):
+        if not finite(speed, yaw_rate):
             self._reject(self.odometry, "odometry", f"speed {speed} yaw rate {yaw_rate}")
+            return
+        if not self._fresh_stamp(msg, "odometry"):
             return
         self._check_frame(msg, self.config.frames.odom)
         with self._lock:
@@ -157,8 +172,10 @@ class RosSensors:
             self._accept(self.camera, bytes(msg.data))
 
     def _take_heading(self, msg: Any, yaw: float | None, frame: str) -> None:
-        if yaw is None or not self._fresh_stamp(msg, self.heading):
+        if yaw is None:
             self._reject(self.heading, "heading", "no orientation (NaN, zero or unset)")
+            return
+        if not self._fresh_stamp(msg, "heading"):
             return
         self._check_frame(msg, frame)
         frames = self.config.frames
@@ -176,12 +193,15 @@ class RosSensors:
             first = reading.rejected == 1
         (log.warning if first else log.debug)("ROS %s message dropped: %s", what, detail)
 
-    def _fresh_stamp(self, msg: Any, reading: Reading) -> bool:
+    def _fresh_stamp(self, msg: Any, what: str) -> bool:
         """A message stamped long ago (a latched or replayed one) must not look fresh."""
         stamp = stamp_s(getattr(msg, "header", None))
-        if stamp == 0.0:
+        late_s = self._ros_now() - stamp
+        if stamp == 0.0 or late_s <= self.config.timeouts.stamp_tolerance_s:
             return True
-        return self._ros_now() - stamp <= self.config.timeouts.stamp_tolerance_s
+        reading = {"fix": self.position, "heading": self.heading, "odometry": self.odometry}[what]
+        self._reject(reading, what, f"stamped {late_s:.1f} s ago (a latched or replayed message?)")
+        return False
 
     def _check_frame(self, msg: Any, expected: str) -> None:
         frame = str(getattr(getattr(msg, "header", None), "frame_id", "") or "")
@@ -223,13 +243,13 @@ class RosSensors:
         if self.config.topics.odometry:
             motion = self.odometry.value
             return None if motion is None or "odometry" in silent else abs(motion.speed_mps)
-        previous, current = self._previous_position, self.position.value
-        if previous is None or current is None or self.position.at is None:
+        current, at = self.position.value, self.position.at
+        if current is None or at is None:
             return None
-        dt = self.position.at - previous[0]
-        if dt <= 0:
-            return None
-        return distance_m(previous[1].lat, previous[1].lon, current.lat, current.lon) / dt
+        for then, earlier in reversed(self._recent):
+            if at - then >= SPEED_BASELINE_S:
+                return distance_m(earlier.lat, earlier.lon, current.lat, current.lon) / (at - then)
+        return None
 
     def yaw_rate_rps(self) -> float | None:
         with self._lock:

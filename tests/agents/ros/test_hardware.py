@@ -106,10 +106,11 @@ def test_the_heading_can_come_from_odometry_and_speed_from_successive_fixes(cloc
         topics=Topics(heading="/odometry/filtered", heading_type="odometry", odometry="")
     )
     hw = robot(clock, config)
-    hw.sensors.on_heading_odometry(m.odometry(0.0, 0.0, yaw_rad=0.0))
     hw.sensors.on_fix(m.navsatfix(*FARM))
-    clock.advance(0.1)
-    hw.sensors.on_fix(m.navsatfix(FARM[0] + 1e-6, FARM[1]))  # 0.11 m north in 0.1 s
+    for step in range(1, 6):  # 0.11 m north every 0.1 s
+        clock.advance(0.1)
+        hw.sensors.on_heading_odometry(m.odometry(0.0, 0.0, yaw_rad=0.0))
+        hw.sensors.on_fix(m.navsatfix(FARM[0] + step * 1e-6, FARM[1]))
     fix = hw.pose.fix()
     assert fix.heading_deg == pytest.approx(90.0) and fix.usable_for_control
     assert fix.speed_mps == pytest.approx(1.11, abs=0.02)
