@@ -2,7 +2,7 @@ import json
 from pathlib import Path
 
 import pytest
-from django.core.management import call_command, load_command_class
+from django.core.management import call_command
 from django.core.management.base import CommandError
 
 from tasks.models import Route
@@ -60,19 +60,15 @@ def test_a_route_for_going_to_a_field_is_kept_with_its_purpose_and_field(world):
     assert route.field == world.field
 
 
-def test_a_bad_file_exits_non_zero_with_the_place_on_stderr_and_stores_nothing(
-    world, tmp_path, capsys
-):
+def test_a_bad_file_is_refused_with_the_place_and_stores_nothing(world, tmp_path):
     bad = tmp_path / "rows.csv"
     bad.write_bytes(b"lat;lon\r\n60,8701;10,6101\r\n91,2;10,6104\r\n")
-    command = load_command_class("tasks", "import_route")
     before = Route.objects.count()
 
-    with pytest.raises(SystemExit) as exit_:
-        command.run_from_argv(["manage.py", "import_route", str(bad), "--farm", "farm-a"])
-
-    assert exit_.value.code != 0
-    assert "rows.csv: row 3: latitude 91.2 is out of range (-90..90)" in capsys.readouterr().err
+    # CommandError is what manage.py turns into exit status 1 and the message on stderr.
+    # (run_from_argv would close the test's database connection, so it is not used here.)
+    with pytest.raises(CommandError, match=r"rows.csv: row 3: latitude 91.2 is out of range"):
+        run(bad, "--farm", "farm-a")
     assert Route.objects.count() == before
 
 
