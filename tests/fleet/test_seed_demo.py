@@ -44,3 +44,12 @@ def test_the_demo_login_reaches_the_dashboard(client, db):
     response = client.get("/", follow=True)
     assert response.status_code == 200
     assert response.redirect_chain[-1][0] == "/farms/apelsvoll/"
+
+
+def test_the_demo_farmer_hears_about_trouble_by_email(db):
+    from fleet.models import Membership
+    from fleet.notifications import email_kinds
+
+    call_command("seed_demo")
+    membership = Membership.objects.get(user__username="farmer")
+    assert {"offline", "battery_low", "task_failed"} <= set(email_kinds(membership))

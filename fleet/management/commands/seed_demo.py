@@ -13,6 +13,7 @@ from django.db import transaction
 
 from agents import demo_farm
 from fleet.models import Farm, Field, Membership, Place, PlaceKind, Role
+from fleet.notifications import choose_email_kinds
 from vehicles.models import Vehicle, VehicleKey, hash_key
 
 DEMO_USER, DEMO_PASSWORD = "farmer", "apelsvoll"
@@ -81,7 +82,13 @@ class Command(BaseCommand):
             user.set_password(DEMO_PASSWORD)
             user.is_staff = user.is_superuser = True  # the demo's farmer also sees the admin
             user.save()
-        Membership.objects.get_or_create(user=user, farm=farm, defaults={"role": Role.OWNER})
+        membership, created = Membership.objects.get_or_create(
+            user=user, farm=farm, defaults={"role": Role.OWNER})
+        if created:
+            # What a farmer wants to hear about without watching the map (the console
+            # e-mail backend prints them in the demo).
+            choose_email_kinds(membership, ["offline", "battery_low", "left_boundary",
+                                            "leader_lost", "task_failed"])
 
     def _keys(self, vehicles: dict[str, Vehicle], keys_file: Path | None) -> dict[str, str]:
         old = {}
