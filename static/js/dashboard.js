@@ -148,8 +148,26 @@ const link = new LiveLink(config.live_path, {
   onState: (state) => {
     linkState = state;
     showLink();
+    if (state.state === "lost" && state.attempt === 2) checkStillLoggedIn();
   },
 });
+
+// A socket refused because the session ended looks like any lost link from the
+// browser's side; ask the API once, and offer the login instead of retrying forever.
+async function checkStillLoggedIn() {
+  try {
+    await api(`/api/v1/farms/${encodeURIComponent(config.farm.slug)}/`);
+  } catch (problem) {
+    if (problem.status === 401 || problem.status === 403 || problem.status === 404) {
+      link.stop();
+      linkState = { state: "logged-out" };
+      $("link-dot").dataset.state = "lost";
+      $("link-retry").hidden = true;
+      $("link-banner").hidden = false;
+      $("link-text").innerHTML = `You are logged out. <a href="/login/?next=${encodeURIComponent(location.pathname)}" style="color:#fff">Log in again</a>`;
+    }
+  }
+}
 
 function showLink() {
   $("link-dot").dataset.state = linkState.state;

@@ -49,7 +49,7 @@ export class LiveLink {
   }
 
   scheduleRetry() {
-    if (this.retryTimer) return;
+    if (this.retryTimer || !this.wanted) return;
     // 1, 2, 4, 8, 15 s with a little jitter, so a yard full of phones does not
     // hammer the server in step after it restarts.
     const base = Math.min(MAX_BACKOFF_MS, 1000 * 2 ** this.attempt);
@@ -59,7 +59,18 @@ export class LiveLink {
     this.retryTimer = setTimeout(() => this.open(), delay);
   }
 
+  // No more retries (the session is over): a login is needed, not another try.
+  stop() {
+    this.wanted = false;
+    clearTimeout(this.retryTimer);
+    this.retryTimer = null;
+    const socket = this.socket;
+    this.socket = null;
+    if (socket) socket.close();
+  }
+
   retryNow() {
+    if (!this.wanted) return;
     if (this.socket && this.socket.readyState <= WebSocket.OPEN) return;
     this.open();
   }

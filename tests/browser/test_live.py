@@ -64,3 +64,15 @@ def test_a_lost_link_shows_a_banner_and_reconnects_by_itself(open_page, live):
     expect(page.locator('.vehicle[data-name="Alsvinn"]')).to_have_attribute(
         "data-lat", str(YARD[0] + 0.0003), timeout=1000
     )
+
+
+def test_a_page_whose_session_ended_offers_the_login_instead_of_retrying(open_page, live):
+    page = open_page()
+    expect(page.locator("#link-dot")).to_have_attribute("data-state", "live")
+    page.context.clear_cookies()  # as if the session expired or was logged out elsewhere
+    page.evaluate("window.fleet.link.socket.close()")
+    banner = page.locator("#link-banner")
+    expect(banner).to_contain_text("You are logged out", timeout=8000)
+    expect(banner.get_by_role("link", name="Log in again")).to_have_attribute(
+        "href", "/login/?next=%2Ffarms%2Fapelsvoll%2F"
+    )
