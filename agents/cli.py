@@ -101,7 +101,9 @@ def build_agent(args: argparse.Namespace) -> Agent:
     )
     hardware, gnss = _hardware(args, name)
     behaviour = _behaviour(args, name, hardware, m2m, link, clock)
-    tick_s = 0.05 if args.speedup <= 5 else 0.1  # fewer, larger steps when racing
+    # 50 Hz at real time keeps a stale leader's halt near its 1 s timeout (a pose is
+    # seen at most one step late); fewer, larger steps when racing through virtual time.
+    tick_s = 0.02 if args.speedup <= 2 else 0.05 if args.speedup <= 5 else 0.1
     camera_every_s = CAMERA_EVERY_S * max(1.0, args.speedup / 2) if args.kind == "tractor" else None
     runner = AgentRunner(
         behaviour,

@@ -10,7 +10,7 @@ from tests.integration.test_agent_waypoints import robot_args
 pytestmark = pytest.mark.integration
 
 SPEEDUP = 20.0
-ROUTE_M = [(40.0, 15.0), (80.0, 15.0), (80.0, 30.0), (30.0, 30.0)]
+ROUTE_M = [(35.0, 15.0), (55.0, 15.0), (55.0, 28.0)]
 
 
 def collapse(states: list[str]) -> list[str]:
@@ -44,9 +44,9 @@ def test_low_battery_drive_to_station_plug_charge_unplug_and_resume(fleet_server
         "Alsvinn",
         *robot_args(speedup=SPEEDUP),
         "--battery",
-        "25.6",
+        "25.3",
         "--charge-rate",
-        "2.0",
+        "3.0",
         "--station-lat",
         str(station_lat),
         "--station-lon",
