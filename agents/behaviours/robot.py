@@ -453,7 +453,8 @@ class RobotBehaviour(StateMachine):
         if visit is None:
             return
         if visit.client is not None and visit.client.tick(self._now()) == "timeout":
-            self._charging_error(f"{visit.station.name} did not answer the {visit.phase}")
+            request = "unplug request" if visit.phase == "asking_unplug" else "plug request"
+            self._charging_error(f"{visit.station.name} did not answer the {request}")
             return
         level = self.hw.battery.level_pct()
         if visit.phase == "plugged" and level >= self.config.battery_target_pct:
@@ -521,6 +522,11 @@ class RobotBehaviour(StateMachine):
         self.reason = "charging_failed"
         if visit is not None and visit.task is not None:
             self._fail(visit.task.directive, message)
+        if visit is not None and visit.client is not None:
+            # Best effort, not retried: a station that hears it puts the cable back
+            # instead of serving a robot that has given up.
+            visit.client.request("unplug_request", self._now())
+            visit.client.pending = None
         self.hw.battery.set_plugged(False)
         self.visit = None
         self.go(ERROR, message)

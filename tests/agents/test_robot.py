@@ -87,7 +87,7 @@ class Rig:
 
     def close(self) -> None:
         self.sock.close()
-        if self.charger is not None:
+        if hasattr(self, "charger_sock"):
             self.charger_sock.close()
 
 
@@ -386,5 +386,20 @@ def test_a_stop_while_charging_keeps_the_cable_and_resumes_charging():
         assert rig.robot.state == CHARGING
         rig.run(60.0, until=lambda: rig.robot.state == IDLE)
         assert rig.vehicle.battery.level_pct() >= 89.0
+    finally:
+        rig.close()
+
+
+def test_a_station_that_never_answers_puts_the_robot_in_error_with_the_reason():
+    rig = Rig(battery=BatteryModel(level=24.0), station=True)
+    rig.charger = None  # the station's agent is down: its socket hears, nobody answers
+    try:
+        rig.robot.on_answer(answer(None))
+        rig.run(120.0, until=lambda: rig.robot.state == "error")
+        assert rig.robot.state == "error"
+        assert rig.robot.sample()["extras"]["reason"] == "charging_failed"
+        assert rig.robot.history[-1].reason == "ACS did not answer the plug request"
+        requests = [m.type for m in rig.charger_sock.poll()]
+        assert requests.count("plug_request") >= 15 and requests[-1] == "unplug_request"
     finally:
         rig.close()
