@@ -19,11 +19,10 @@ from agents.behaviours.common import StationInfo
 from agents.behaviours.robot import HOLDING, IDLE, RobotBehaviour
 from agents.behaviours.runner import AgentRunner
 from agents.clock import VirtualClock
-from agents.control.kinematics import Limits
 from agents.geo import UtmFrame
 from agents.link import Link, SampleBuffer
 from agents.m2m import M2MSocket, Message, parse_address
-from agents.ros.config import RosConfig
+from agents.ros.config import RosConfig, kinematic_limits
 from agents.ros.hardware import RosHardware
 
 log = logging.getLogger("agents.ros")
@@ -74,16 +73,6 @@ class RosEdgeBehaviour:
         return sample
 
 
-def behaviour_limits(config: RosConfig) -> Limits:
-    limits = config.limits
-    return Limits(
-        max_speed_mps=limits.max_speed_mps,
-        max_accel_mps2=limits.max_accel_mps2,
-        max_yaw_rate_rps=limits.max_yaw_rate_rps,
-        lag_s=limits.lag_s,
-    )
-
-
 def wait_for_position(hardware: RosHardware, timeout_s: float) -> tuple[float, float] | None:
     """The first position from the robot: it picks the UTM zone the controllers work in."""
     deadline = time.monotonic() + timeout_s
@@ -120,7 +109,7 @@ def build_robot(
         m2m,
         link,
         clock.now,
-        limits=behaviour_limits(config),
+        limits=kinematic_limits(config),
         station=station,
     )
     camera_every_s = args.camera_every if config.topics.camera else None

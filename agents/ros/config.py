@@ -15,6 +15,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from agents.control import kinematics
+
 HEADING_TYPES = ("imu", "odometry")
 YAW_CONVENTIONS = ("enu", "ned")
 
@@ -192,3 +194,14 @@ def _check(config: RosConfig) -> None:
         raise ConfigError("gnss.max_sigma_m must be positive")
     if not 0.0 <= config.battery.unknown_pct <= 100.0:
         raise ConfigError("battery.unknown_pct must be between 0 and 100")
+
+
+def kinematic_limits(config: RosConfig) -> kinematics.Limits:
+    """The robot's limits as the controllers (and the simulated robot's body) take them."""
+    limits = config.limits
+    return kinematics.Limits(
+        max_speed_mps=limits.max_speed_mps,
+        max_accel_mps2=limits.max_accel_mps2,
+        max_yaw_rate_rps=limits.max_yaw_rate_rps,
+        lag_s=limits.lag_s,
+    )

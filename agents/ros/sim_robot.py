@@ -25,9 +25,8 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import BatteryState, Imu, NavSatFix, NavSatStatus
 
-from agents.control.kinematics import Limits
 from agents.geo import compass_to_theta
-from agents.ros.config import RosConfig
+from agents.ros.config import RosConfig, kinematic_limits
 from agents.ros.convert import quaternion_from_yaw
 from agents.ros.sim_model import SimRobotModel
 
@@ -194,11 +193,10 @@ def run_sim_robot(
 ) -> None:
     """Run the node until SIGINT/SIGTERM."""
     rospy.init_node("sim_robot", argv=argv, disable_signals=True)
-    limits = Limits(
-        max_speed_mps=config.limits.max_speed_mps, max_yaw_rate_rps=config.limits.max_yaw_rate_rps
+    model = SimRobotModel(
+        lat, lon, heading_deg, kinematic_limits(config), battery_pct, noise_m=noise_m
     )
-    model = SimRobotModel(lat, lon, heading_deg, limits, battery_pct, noise_m=noise_m)
-    log_file = open(log_path, "a", encoding="utf-8") if log_path else None  # noqa: SIM115
+    log_file = open(log_path, "a", encoding="utf-8") if log_path else None
     node = SimRobotNode(config, model, log_file)
     signal.signal(signal.SIGUSR1, lambda *_: node.set_muted(True))
     signal.signal(signal.SIGUSR2, lambda *_: node.set_muted(False))

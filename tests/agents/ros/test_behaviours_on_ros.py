@@ -21,8 +21,8 @@ from agents.behaviours.robot import (
 )
 from agents.clock import ManualClock
 from agents.m2m import M2MSocket
-from agents.ros.adapter import RosEdgeBehaviour, behaviour_limits
-from agents.ros.config import RosConfig
+from agents.ros.adapter import RosEdgeBehaviour
+from agents.ros.config import RosConfig, kinematic_limits
 from agents.ros.hardware import RosHardware
 from agents.ros.sim_model import SimRobotModel
 from tests.agents.helpers import StatusRecorder, answer, directive
@@ -65,7 +65,7 @@ class RosRig:
             self.sock,
             self.status,
             self.clock.now,
-            limits=behaviour_limits(self.config),
+            limits=kinematic_limits(self.config),
             station=info,
         )
         self.edge = RosEdgeBehaviour(self.robot, self.hw)
