@@ -58,3 +58,30 @@ def test_an_agent_report_moves_a_marker_within_a_second(open_page, live):
     print(f"report to marker: {(time.monotonic() - started) * 1000:.0f} ms")
     expect(alsvinn).to_have_attribute("data-status", "moving")
     assert "rotate(135deg)" in alsvinn.locator(".vehicle-body").get_attribute("style")
+
+
+def test_a_robot_reporting_at_10_hz_reaches_the_browser_a_few_times_a_second(open_page, live):
+    live.reset()
+    page = open_page()
+    expect(marker(page, "Alsvinn")).to_be_visible()
+    page.evaluate("""() => {
+        const link = window.fleet.link, original = link.onMessage;
+        window.alsvinnMessages = 0;
+        link.onMessage = (m) => {
+            if (m.type === "vehicle" && m.name === "Alsvinn") window.alsvinnMessages += 1;
+            original(m);
+        };
+    }""")
+    robot, sent, started = live.agents["Alsvinn"], 0, time.monotonic()
+    while time.monotonic() - started < 2.0:
+        sent += 1
+        robot.report(YARD[0] + 0.0001, YARD[1] + 0.0011 + sent * 0.00002, speed=1.5)
+        time.sleep(0.1)
+    elapsed = time.monotonic() - started
+    last_lon = YARD[1] + 0.0011 + sent * 0.00002
+    # Newest wins: the last position always arrives, however many were skipped.
+    expect(marker(page, "Alsvinn")).to_have_attribute("data-lon", str(last_lon), timeout=1000)
+    received = page.evaluate("window.alsvinnMessages")
+    print(f"{sent} reports in {elapsed:.1f} s, {received} reached the browser")
+    assert received < sent
+    assert received <= elapsed / 0.25 + 2, "at most one message per LIVE_MIN_INTERVAL"
