@@ -8,16 +8,20 @@ reports of one vehicle cannot interleave.
 from datetime import timedelta
 
 from django.conf import settings
+from django.core.cache import cache
 from django.db import transaction
 from django.utils import timezone
 
 from fleet.live import send_to_farm
+from tasks.plans import station_position
 from tasks.services import apply_task_status, current_directive
 from vehicles import rules
+from vehicles.commands import Kind
 from vehicles.models import TelemetrySample, Vehicle, VehicleKey, hash_key, iso_ms
 from vehicles.report import Report
 
 KEY_TOUCH_INTERVAL = timedelta(minutes=1)
+STATION_CACHE_S = 5
 
 
 def vehicle_for_key(secret: str) -> Vehicle | None:
@@ -110,4 +114,24 @@ def agent_config(vehicle: Vehicle) -> dict:
         "battery_target_pct": settings.BATTERY_TARGET,
         "max_speed_mps": vehicle.max_speed_mps,
         "farm_boundary": vehicle.farm.boundary_ring(),
+        "charging_station": charging_station(vehicle) if vehicle.kind == Kind.ROBOT_TRACTOR
+        else None,
     }
+
+
+def charging_station(robot: Vehicle) -> dict | None:
+    """The farm's station, for the robot's automatic charging.
+
+    Cached for a few seconds per farm: it changes when the station moves or restarts,
+    and a query on every 5 Hz report of every robot would cost more than the insert.
+    """
+    key = f"charging-station:{robot.farm_id}"
+    found = cache.get(key)
+    if found is None:
+        station = (Vehicle.objects.filter(farm_id=robot.farm_id, kind=Kind.CHARGING_STATION)
+                   .order_by("id").first())
+        at = station_position(station) if station else None
+        found = {"name": station.name, "lat": at[0], "lon": at[1], "m2m": station.m2m()} \
+            if at else {}
+        cache.set(key, found, STATION_CACHE_S)
+    return found or None

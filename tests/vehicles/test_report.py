@@ -186,3 +186,17 @@ def test_an_older_backlog_does_not_move_the_vehicle_back(world):
     world.robot.refresh_from_db()
     assert world.robot.lat == 60.9
     assert TelemetrySample.objects.filter(vehicle=world.robot).count() == 2
+
+
+def test_a_robot_is_told_where_its_charging_station_is(world):
+    from django.core.cache import cache
+
+    cache.clear()
+    world.charger.m2m_host, world.charger.m2m_port = "127.0.0.1", 47010
+    world.charger.save()
+    config = post(world, world.robot_key, {"boot_id": "boot-0001"}).json()["config"]
+    assert config["charging_station"] == {"name": "ACS", "lat": world.charger.lat,
+                                          "lon": world.charger.lon,
+                                          "m2m": {"host": "127.0.0.1", "port": 47010}}
+    tractor = post(world, world.tractor_key, {"boot_id": "boot-0001"}).json()["config"]
+    assert tractor["charging_station"] is None
