@@ -27,7 +27,7 @@ from agents.ros.hardware import RosHardware
 
 log = logging.getLogger("agents.ros")
 
-TICK_S = 0.05  # 20 Hz control, as the simulated robots run at speedup 1
+TICK_S = 0.02  # 50 Hz, as agents.cli at real time: a stale leader halts near its 1 s timeout
 
 
 class RosEdgeBehaviour:
