@@ -258,26 +258,23 @@ def _row_after_s(t_s, in_turn, end: int) -> float:
     return float(t_s[last] - t_s[end])
 
 
-def _reconvergence(session: Session, error_m: np.ndarray) -> tuple[float | None, int]:
-    """The worst turn's reconvergence (None: some turn never got there) and how many turns."""
-    worst, turns = 0.0, 0
+def reconvergence_per_turn(session: Session, error_m: np.ndarray) -> list[float | None]:
+    """Each judged turn's reconvergence in seconds, None where it never got back in time."""
+    judged = []
     for end in turn_ends(session.in_turn):
         took = reconverge_s(session.t_s, error_m, session.in_turn, end)
         if took is None and _row_after_s(session.t_s, session.in_turn, end) < SETTLE_WINDOW_S:
             continue  # the session ended (or the next turn came) within the budget: unknown
-        turns += 1
-        if took is None:
-            return None, turns
-        worst = max(worst, took)
-    return worst, turns
+        judged.append(None if took is None else rounded(took, 1))
+    return judged
 
 
-def figures_of_merit(session: Session) -> dict[str, float | int | None]:
+def figures_of_merit(session: Session) -> dict:
     """The scenario's metrics (agents.scenarios.paper_field.metrics) from recorded samples."""
     error = session.slot_error_m
     straight = straight_mask(session.t_s, session.in_turn)
     err_straight, err_turn = error[straight], error[session.in_turn]
-    worst_s, turns = _reconvergence(session, error)
+    per_turn = reconvergence_per_turn(session, error)
     distance = session.distance_m
     flags = [f for f in session.saturated if f is not None]
     reported = session.reported_error_m[straight]
@@ -285,14 +282,16 @@ def figures_of_merit(session: Session) -> dict[str, float | int | None]:
         "rms_slot_error_straight_m": _rms(err_straight),
         "max_slot_error_straight_m": _max(err_straight),
         "max_slot_error_turn_m": _max(err_turn),
-        "reconverge_s": None if worst_s is None else rounded(worst_s, 1),
+        # The worst turn, as the scenario reports it: None ("never") if any turn never got back.
+        "reconverge_s": None if None in per_turn else max(per_turn, default=None),  # type: ignore[type-var]
+        "reconverge_per_turn_s": per_turn,
         "mean_leader_distance_m": rounded(float(distance.mean()), 2),
         "rms_heading_error_deg": rounded(math.degrees(rms(list(session.heading_error_rad))), 2),
         "saturated_fraction": rounded(sum(flags) / len(flags), 3) if flags else None,
         "min_separation_m": rounded(float(distance.min()), 2),
         # A check on the replay: what the robot itself measured against the slot it tracked.
         "rms_reported_slot_error_straight_m": _rms(reported[~np.isnan(reported)]),
-        "turns": turns,
+        "turns": len(per_turn),
         "samples": len(session.t_s),
         "duration_s": rounded(float(session.t_s[-1]), 1),
     }
@@ -321,7 +320,9 @@ def analyse_session(task: Task) -> dict:
 
 def figure_13_png(session: Session) -> bytes:
     """Both paths in UTM metres, the slot dotted."""
-    fig, ax = plt.subplots(figsize=(7, 7))
+    fig, ax = plt.subplots(
+        figsize=_map_size(np.vstack([session.tractor[:, :2], session.robot[:, :2]]))
+    )
     ax.plot(session.tractor[:, 0], session.tractor[:, 1], "k-", lw=1.2, label="tractor")
     ax.plot(
         session.robot[:, 0],
@@ -342,6 +343,12 @@ def figure_13_png(session: Session) -> bytes:
     ax.grid(True, lw=0.3)
     ax.legend(loc="best", fontsize=8)
     return _png(fig)
+
+
+def _map_size(xy: np.ndarray, width_in: float = 10.0) -> tuple[float, float]:
+    """A figure shaped like the drive, so equal axes do not leave half of it blank."""
+    dx, dy = np.ptp(xy, axis=0)
+    return width_in, float(np.clip(width_in * dy / max(dx, 1.0), 4.0, 10.0)) + 1.0
 
 
 def figure_15_png(session: Session) -> bytes:

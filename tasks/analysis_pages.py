@@ -27,6 +27,7 @@ METRICS = [
         "Slot error in the rows as the robot measured it, rms",
         "m",
     ),
+    ("reconverge_per_turn_s", "Back in the slot, turn by turn", "s"),
     ("turns", "Turns followed by a row long enough to judge reconvergence", ""),
     ("duration_s", "Duration analysed", "s"),
     ("samples", "Robot samples analysed", ""),
@@ -39,6 +40,17 @@ def _farm_task(request, slug: str, task_id: int):
         Task.objects.select_related("vehicle__farm", "leader"), pk=task_id, vehicle__farm=farm
     )
     return farm, task
+
+
+def shown(key: str, merit: dict, unit: str) -> str:
+    """One figure-of-merit as the farmer reads it."""
+    value = merit.get(key)
+    if key == "reconverge_per_turn_s":
+        words = ["never" if v is None else f"{v:g} {unit}" for v in value or []]
+        return ", ".join(words) or "no turn to judge"
+    if value is None:
+        return "never" if key == "reconverge_s" and merit.get("turns") else "—"
+    return f"{value:g} {unit}".strip()
 
 
 @login_required
@@ -66,7 +78,7 @@ def session_detail(request, slug: str, task_id: int):
     except analysis.NotAnalysable as problem:
         context["problem"] = str(problem)
     else:
-        context["metrics"] = [(label, merit.get(key), unit, key) for key, label, unit in METRICS]
+        context["metrics"] = [(label, shown(key, merit, unit), key) for key, label, unit in METRICS]
         context["figures"] = analysis.FIGURES
     return render(request, "tasks/analysis.html", context)
 

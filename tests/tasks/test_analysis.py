@@ -186,7 +186,7 @@ def test_a_viewer_reads_the_list_the_page_and_the_figures(world):
     assert f"/tasks/{running.id}/analysis/" not in listing.content.decode()
     page = client.get(f"/farms/farm-a/tasks/{task.id}/analysis/")
     assert page.status_code == 200
-    assert page.context["metrics"][0][:2] == ("Slot error in the rows, rms", 1.0)
+    assert page.context["metrics"][0][:2] == ("Slot error in the rows, rms", "1 m")
     for name in ("figure13", "figure15"):
         png = client.get(f"/farms/farm-a/tasks/{task.id}/analysis/{name}.png")
         assert png.status_code == 200 and png["Content-Type"] == "image/png"
@@ -276,6 +276,7 @@ def test_a_u_turn_is_found_from_the_leaders_track_and_an_exact_follower_is_back_
     turning_s = session.in_turn.sum() / RATE_HZ
     assert math.pi * TURN_R_M / SPEED_MPS - 1 < turning_s < math.pi * TURN_R_M / SPEED_MPS + 4
     assert merit["turns"] == 1 and merit["reconverge_s"] == 0.0
+    assert merit["reconverge_per_turn_s"] == [0.0]
     assert merit["max_slot_error_turn_m"] < 0.05 and merit["rms_slot_error_straight_m"] < 0.01
 
 
