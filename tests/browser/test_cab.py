@@ -61,3 +61,31 @@ def test_the_driver_is_told_to_slow_down_when_the_follower_is_saturated(live, op
         assert width <= viewport["width"], "the cab page must not scroll sideways"
     finally:
         live.reset()
+
+
+HOLD = """async () => {
+  const { holdAdvice } = await import("/static/js/cab.js");
+  const slow = (kmh) => ({ message: `slow down to ${kmh} km/h`, target_speed_kmh: kmh,
+                           followers: ["Alsvinn"] });
+  const shown = (held) => held.advice && held.advice.target_speed_kmh;
+  const held = holdAdvice({ advice: null, until: 0 }, slow(5), 0, 3000);
+  return {
+    cleared_after_1s: shown(holdAdvice(held, null, 1000, 3000)),
+    cleared_after_3s: shown(holdAdvice(held, null, 3000, 3000)),
+    lower_at_once: shown(holdAdvice(held, slow(4), 500, 3000)),
+    higher_after_1s: shown(holdAdvice(held, slow(5.5), 1000, 3000)),
+    higher_after_3s: shown(holdAdvice(held, slow(5.5), 3000, 3000)),
+  };
+}"""
+
+
+def test_an_advice_is_held_three_seconds_but_a_lower_speed_shows_at_once(live, open_page):
+    tractor = live.vehicle("Arvaker")
+    page = open_page("farmer", TABLET, f"/cab/{tractor['id']}/")
+    assert page.evaluate(HOLD) == {
+        "cleared_after_1s": 5,
+        "cleared_after_3s": None,
+        "lower_at_once": 4,
+        "higher_after_1s": 5,
+        "higher_after_3s": 5.5,
+    }
