@@ -17,6 +17,7 @@ import time
 from datetime import UTC, datetime, timedelta
 
 import httpx
+import numpy as np
 from django.db import connection, transaction
 
 from bench.common import LIMITS, print_table
@@ -83,7 +84,7 @@ def _write_day(vehicle: Vehicle, day: datetime) -> float:
     return time.monotonic() - started
 
 
-def _time_api(ctx, vehicle: Vehicle, start: datetime, end: datetime, runs: int = 3) -> dict:
+def _time_api(ctx, vehicle: Vehicle, start: datetime, end: datetime, runs: int = 2) -> dict:
     """What the map waits for: the farmer's GET of the track, through the real server."""
     url = f"{ctx.server.url}/api/v1/vehicles/{vehicle.id}/track/"
     params = {"start": start.isoformat(), "end": end.isoformat(), "max_points": MAX_POINTS}
@@ -99,25 +100,26 @@ def _time_api(ctx, vehicle: Vehicle, start: datetime, end: datetime, runs: int =
             "min_ms": _ms(min(times)), "points": points}
 
 
-def _time_in_process(vehicle: Vehicle, start: datetime, end: datetime, runs: int = 3) -> dict:
+def _time_in_process(vehicle: Vehicle, start: datetime, end: datetime, runs: int = 1) -> dict:
     """tracks.track() and its parts, so a miss names what costs the time."""
     totals, points = [], 0
     for _ in range(runs):
         began = time.monotonic()
         points = len(tracks.track(vehicle, start, end, MAX_POINTS))
         totals.append(time.monotonic() - began)
+    # The parts, as tracks.track() does them: positions in, simplification, the rest.
     began = time.monotonic()
-    rows = list(TelemetrySample.objects.for_track(vehicle, start, end)
-                .values_list("t", "lat", "lon"))
+    rows = np.array(TelemetrySample.objects.for_track(vehicle, start, end)
+                    .values_list("id", "lon", "lat"), dtype=np.float64).reshape(-1, 3)
     queried = time.monotonic()
-    import numpy as np
-
-    keep = tracks._simplified_indexes(np.array([[lon, lat] for _, lat, lon in rows]),
-                                      MAX_POINTS)
+    keep = tracks._simplified_indexes(rows[:, 1:], MAX_POINTS)
     simplified = time.monotonic()
-    return {"runs": runs, "median_ms": _ms(statistics.median(totals)), "points": points,
-            "parts_ms": {"query_and_rows": _ms(queried - began),
-                         "simplify": _ms(simplified - queried), "kept": len(keep)}}
+    median = statistics.median(totals)
+    return {"runs": runs, "median_ms": _ms(median), "points": points,
+            "parts_ms": {"positions_query": _ms(queried - began),
+                         "simplify": _ms(simplified - queried),
+                         "times_and_answer": _ms(max(0.0, median - (simplified - began))),
+                         "kept": len(keep)}}
 
 
 def _time_gpx(vehicle: Vehicle, start: datetime, end: datetime) -> dict:

@@ -1,21 +1,53 @@
 """The agent protocol's endpoints (docs/protocol.md): report in, directive out; camera."""
 
+import asyncio
 import json
+from concurrent.futures import ThreadPoolExecutor
 
 import orjson
 from asgiref.sync import sync_to_async
 from django.conf import settings
+from django.db import DatabaseError, connection
 from django.http import HttpRequest, HttpResponse
 from django.utils import timezone
 from django.views.decorators.csrf import csrf_exempt
 from django.views.decorators.http import require_POST
 
+from fleet import live
 from fleet.live import send_to_farm
 from vehicles.ingest import ingest, vehicle_for_key
 from vehicles.models import CameraFrame, Vehicle
 from vehicles.report import Limits, read_report
 
 JPEG_MAGIC = b"\xff\xd8\xff"
+
+# Agent reports do their database work on one thread per server process. Under
+# ASGI each request would otherwise get a new thread with a new connection: with
+# SQLite's single writer 64 agents then queue in the busy handler's growing
+# sleeps (bench/: 85 reports/s, p99 8 s), and with PostgreSQL 64 agents on two
+# processes open more connections than the server allows ("too many clients").
+# One thread keeps one connection and gives the database one report at a time;
+# the two server processes still write side by side. The test client calls the
+# view from the test's own thread and transaction, so tests keep that thread.
+_REPORTS = ThreadPoolExecutor(max_workers=1, thread_name_prefix="agent-reports")
+
+
+async def _on_report_thread(work, *args):
+    if not settings.AGENT_DB_THREAD:
+        return await sync_to_async(work)(*args)
+    loop = asyncio.get_running_loop()
+
+    def run():
+        # This thread is the bottleneck: it hands live messages to the event loop
+        # without waiting for them to be sent (they are at most once anyway).
+        live.send_from_thread_to(loop)
+        try:
+            return work(*args)
+        except DatabaseError:
+            connection.close()  # never reuse a connection that failed; the next opens anew
+            raise
+
+    return await sync_to_async(run, thread_sensitive=False, executor=_REPORTS)()
 
 
 def _json(body: dict, status: int = 200) -> HttpResponse:
@@ -30,7 +62,7 @@ def _bearer(request: HttpRequest) -> str | None:
 
 async def _vehicle(request: HttpRequest) -> Vehicle | None:
     secret = _bearer(request)
-    return await sync_to_async(vehicle_for_key)(secret) if secret else None
+    return await _on_report_thread(vehicle_for_key, secret) if secret else None
 
 
 def _parse(raw: bytes):
@@ -65,7 +97,7 @@ async def report(request: HttpRequest) -> HttpResponse:
     if parsed.problems:
         return _json({"error": "invalid report",
                       "problems": [p.as_dict() for p in parsed.problems]}, 400)
-    answer = await sync_to_async(ingest)(vehicle.id, parsed)
+    answer = await _on_report_thread(ingest, vehicle.id, parsed)
     return _json(answer)
 
 
