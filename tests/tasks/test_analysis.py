@@ -4,12 +4,14 @@ import math
 from datetime import UTC, datetime, timedelta
 
 import numpy as np
+import orjson
 import pytest
 from django.core.cache import cache
+from django.core.files.storage import default_storage
 from django.test import Client
 
 from agents.geo import theta_to_compass
-from tasks import analysis
+from tasks import analysis, jobs
 from tasks.models import State, Task
 from tests.conftest import FARM_A_LAT, FARM_A_LON
 from vehicles.models import TelemetrySample
@@ -159,11 +161,13 @@ def test_too_few_samples_says_how_many(world):
     assert analysis.analyse_session(task)["error"].startswith("too few samples")
 
 
-def test_the_job_gets_the_figures_of_merit(world):
-    straight_north(world, robot_right_m=7.0)
+def test_the_job_shell_stores_the_figures_of_merit(world, settings, tmp_path):
+    settings.MEDIA_ROOT = tmp_path
+    straight_north(world, robot_right_m=8.0)
     task = follow_task(world)
-    result = analysis.analyse_session(task)
-    assert result["task"] == task.id and result["metrics"]["rms_slot_error_straight_m"] < 0.01
+    stored = orjson.loads(default_storage.open(jobs.render_session_analysis(task.id)).read())
+    assert stored["task"] == task.id
+    assert stored["metrics"]["rms_slot_error_straight_m"] == pytest.approx(1.0, abs=0.01)
 
 
 # --- pages --------------------------------------------------------------------------------
