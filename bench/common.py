@@ -90,11 +90,15 @@ def print_table(title: str, rows: list[tuple]) -> None:
 
 
 def write_result(name: str, config: str, figures: dict, load_before: list[float]) -> Path:
+    """bench/results/NAME.CONFIG.json; with BENCH_TAG set (an A/B run), NAME.CONFIG.TAG.json."""
     RESULTS_DIR.mkdir(parents=True, exist_ok=True)
-    path = RESULTS_DIR / f"{name}.{config}.json"
+    tag = os.environ.get("BENCH_TAG", "")
+    path = RESULTS_DIR / f"{name}.{config}{'.' + tag if tag else ''}.json"
     document = {
         "benchmark": name,
         "configuration": config,
+        "tag": tag,
+        "server_environment": {k: os.environ[k] for k in ("AGENT_DB_THREAD",) if k in os.environ},
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
         "machine": machine(),
         "load_average_before": load_before,

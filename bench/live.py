@@ -26,7 +26,7 @@ VEHICLES, DASHBOARDS, RATE_HZ = 100, 20, 5.0
 DRAIN_S = 1.5  # after the last report, for the last messages to arrive
 
 
-def run(ctx, seconds: float = 20.0) -> dict:
+def run(ctx, seconds: float = 15.0) -> dict:
     agents = bench_vehicles("Live", VEHICLES)
     seconds = max(5.0, seconds * ctx.scale)
     figures = {"vehicles": VEHICLES, "dashboards": DASHBOARDS, "rate_hz": RATE_HZ,
@@ -47,8 +47,10 @@ def _measure(ctx, server: Server, agents, seconds: float) -> dict:
     runs = [AgentRun(agent) for agent in agents]
     meter = ProcessMeter(server.processes())
     dashboards = asyncio.run(_drive(server, ctx.farmer, runs, sent, seconds, meter))
-    return _account(runs, sent, dashboards) | {"server": meter.result(),
-                                               "reports": spread(runs)}
+    return _account(runs, sent, dashboards) | {
+        "server": meter.result(), "reports": spread(runs),
+        # Offered: 500 a second. Fewer means the server answered too slowly for 5 Hz.
+        "reports_per_s": round(len(sent) / seconds, 1)}
 
 
 async def _drive(server, farmer, runs, sent, seconds, meter) -> list[dict]:
@@ -127,15 +129,15 @@ def _account(runs: list[AgentRun], sent: dict, dashboards: list[dict]) -> dict:
 
 
 def _show(config: str, f: dict) -> None:
-    rows = [("live map", "workers", "p50 ms", "p99 ms", "max ms", "delivered", "coalesced",
-             "dropped", "server CPU %", "RSS MB", "limit")]
+    rows = [("live map", "workers", "reports/s", "p50 ms", "p99 ms", "max ms", "delivered",
+             "coalesced", "dropped", "server CPU %", "RSS MB", "limit")]
     for label, part, workers in (("as deployed", f, f["server_workers"]),
                                  ("one worker", f.get("one_worker"), 1)):
         if part is None:
             continue
         lat, server = part["latency"], part["server"]
-        rows.append((label, workers, lat["p50_ms"], lat["p99_ms"], lat["max_ms"],
-                     part["delivered"], part["coalesced"], part["dropped"],
+        rows.append((label, workers, part["reports_per_s"], lat["p50_ms"], lat["p99_ms"],
+                     lat["max_ms"], part["delivered"], part["coalesced"], part["dropped"],
                      server["cpu_pct_of_one_core"], server["rss_max_mb"],
                      f"p99 {LIMITS['live_p99_ms']}"))
     print_table(f"Live latency ({config}): {f['vehicles']} vehicles x {f['rate_hz']:g} Hz, "

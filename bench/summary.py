@@ -35,6 +35,8 @@ def _load() -> dict:
     found = {}
     for path in RESULTS_DIR.glob("*.json"):
         document = json.loads(path.read_text())
+        if document.get("tag"):
+            continue  # an A/B run beside the headline figures
         found[(document["benchmark"], document["configuration"])] = document
     return found
 
