@@ -242,12 +242,10 @@ def reconverge_s(t_s, error_m, in_turn, end: int) -> float | None:
     None when the next turn or the end of the session comes first.
     """
     for i in range(end, len(t_s)):
-        if in_turn[i]:
+        if in_turn[i] or t_s[-1] < t_s[i] + RECONVERGED_HOLD_S:
             return None
-        window = (t_s >= t_s[i]) & (t_s <= t_s[i] + RECONVERGED_HOLD_S)
-        if t_s[-1] < t_s[i] + RECONVERGED_HOLD_S:
-            return None
-        if np.all(error_m[window] < RECONVERGED_M):
+        stop = int(np.searchsorted(t_s, t_s[i] + RECONVERGED_HOLD_S, side="right"))
+        if np.all(error_m[i:stop] < RECONVERGED_M):
             return float(t_s[i] - t_s[end])
     return None
 
