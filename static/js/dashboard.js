@@ -120,6 +120,9 @@ const handlers = {
   },
   vehicle(message) {
     clock.sync(message.server_time);
+    // A message queued while the snapshot was read can be older than it: keep the newer.
+    const known = store.vehicles.get(message.id);
+    if (known && known.last_seen && message.last_seen && message.last_seen < known.last_seen) return;
     store.vehicles.set(message.id, message);
     vehicles.upsert(message);
     store.changed("vehicles");

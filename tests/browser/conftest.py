@@ -63,7 +63,18 @@ Route.objects.create(farm=apelsvoll, name="Row 1", points=json.loads(sys.argv[-1
                      length_m=300.0)
 Route.objects.create(farm=apelsvoll, name="Old headland", points=json.loads(sys.argv[-1]),
                      length_m=300.0)
-print(json.dumps({"Robbie": VehicleKey.issue(robbie)[1]}))
+# Sessions made here, not by logging in: password hashing is slow on purpose and
+# would cost seconds per user; the login page itself has its own test.
+from django.contrib.auth import BACKEND_SESSION_KEY, HASH_SESSION_KEY, SESSION_KEY
+from django.contrib.sessions.backends.db import SessionStore
+sessions = {}
+for user in (users.get(username="farmer"), viewer, outsider):
+    session = SessionStore()
+    session.update({SESSION_KEY: str(user.pk), HASH_SESSION_KEY: user.get_session_auth_hash(),
+                    BACKEND_SESSION_KEY: "django.contrib.auth.backends.ModelBackend"})
+    session.create()
+    sessions[user.username] = session.session_key
+print(json.dumps({"keys": {"Robbie": VehicleKey.issue(robbie)[1]}, "sessions": sessions}))
 """
 
 
@@ -122,8 +133,9 @@ class Agent:
 
 
 class BrowserServer:
-    def __init__(self, server: FleetServer, keys: dict[str, str]) -> None:
+    def __init__(self, server: FleetServer, keys: dict[str, str], sessions: dict[str, str]) -> None:
         self.server = server
+        self.sessions = sessions
         self.url = server.url
         self.keys = keys
         self.agents = {name: Agent(server.url, key) for name, key in keys.items()}
@@ -158,27 +170,20 @@ class BrowserServer:
         return next(v for v in vehicles["results"] if v["name"] == name)
 
     def share_session(self, user: str, cookies: list[dict]) -> None:
-        """The API client takes the browser's session: one login per user, not two."""
+        """An API client on the browser's session, with the CSRF header the API wants."""
         if user in self.clients:
             return
         client = httpx.Client(base_url=self.url, timeout=10.0)
         for cookie in cookies:
             client.cookies.set(cookie["name"], cookie["value"])
+        client.get("/login/")  # any page with a form hands out the CSRF cookie
         client.headers["X-CSRFToken"] = client.cookies.get("csrftoken", "")
         self.clients[user] = client
 
     def api(self, user: str = "farmer") -> httpx.Client:
-        """The farmer API as `user` (logged in once: password hashing is slow on purpose)."""
+        """The farmer API as `user`, on the session made at set-up."""
         if user not in self.clients:
-            client = httpx.Client(base_url=self.url, timeout=10.0)
-            client.get("/login/")
-            token = client.cookies["csrftoken"]
-            client.post(
-                "/login/",
-                data={"username": user, "password": PASSWORDS[user], "csrfmiddlewaretoken": token},
-            )
-            client.headers["X-CSRFToken"] = client.cookies["csrftoken"]
-            self.clients[user] = client
+            self.share_session(user, [{"name": "sessionid", "value": self.sessions[user]}])
         return self.clients[user]
 
 
@@ -211,7 +216,8 @@ def live(chromium_path, seeded_template, tmp_path_factory) -> Iterator[BrowserSe
         out = manage(
             db_path, "shell", "-c", EXTRAS.replace("sys.argv[-1]", repr(json.dumps(ROUTE)))
         )
-        keys = {**keys, **json.loads(out.strip().splitlines()[-1])}
+        made = json.loads(out.strip().splitlines()[-1])
+        keys = {**keys, **made["keys"]}
         server = FleetServer(db_path=db_path, keys=keys, workdir=workdir)
         server.start()
     finally:
@@ -220,7 +226,7 @@ def live(chromium_path, seeded_template, tmp_path_factory) -> Iterator[BrowserSe
                 os.environ.pop(name, None)
             else:
                 os.environ[name] = value
-    live = BrowserServer(server, keys)
+    live = BrowserServer(server, keys, made["sessions"])
     live.report_all()
     yield live
     server.stop()
@@ -237,20 +243,22 @@ def browser(chromium_path):
 
 
 @pytest.fixture(scope="session")
-def sessions(live, browser, tmp_path_factory):
-    """session(user): a logged-in browser state, made once per user through the login page."""
-    folder = tmp_path_factory.mktemp("browser-states")
-    states: dict[str, Path] = {}
+def sessions(live):
+    """session(user): a logged-in browser state (the session cookie made at set-up)."""
 
-    def session(user: str) -> Path:
-        if user not in states:
-            context = browser.new_context(viewport=DESKTOP)
-            log_in(context.new_page(), live.url, user)
-            states[user] = folder / f"{user}.json"
-            context.storage_state(path=str(states[user]))
-            live.share_session(user, context.cookies())
-            context.close()
-        return states[user]
+    def session(user: str) -> dict:
+        cookie = {
+            "name": "sessionid",
+            "value": live.sessions[user],
+            "domain": "127.0.0.1",
+            "path": "/",
+            "expires": -1,
+            "httpOnly": True,
+            "secure": False,
+            "sameSite": "Lax",
+        }
+        live.share_session(user, [cookie])
+        return {"cookies": [cookie], "origins": []}
 
     return session
 
@@ -291,7 +299,7 @@ def open_page(request, browser, sessions, live):
     def opener(user: str = "farmer", viewport: dict | None = None, path: str | None = None):
         context = browser.new_context(
             viewport=viewport or DESKTOP,
-            storage_state=str(sessions(user)),
+            storage_state=sessions(user),
             has_touch=viewport == PHONE,
             is_mobile=viewport == PHONE,
         )
