@@ -103,9 +103,15 @@ export class FarmLayer {
     }
   }
 
+  // The view before a preview zoomed in, to go back to when the farmer is done.
+  remember() {
+    if (!this.before) this.before = { center: this.map.getCenter(), zoom: this.map.getZoom() };
+  }
+
   // A route drawn before the farmer confirms sending a robot along it.
   previewRoute(route) {
     this.preview.clearLayers();
+    this.remember();
     if (!route || !route.points.length) return;
     const line = L.polyline(route.points, { color: "#6a1b9a", weight: 4, dashArray: "8 6",
       className: "route-preview" }).addTo(this.preview);
@@ -118,6 +124,7 @@ export class FarmLayer {
 
   highlightField(field) {
     this.preview.clearLayers();
+    this.remember();
     if (!field) return;
     const shape = L.geoJSON(field.boundary, {
       style: { color: "#6a1b9a", weight: 4, fillOpacity: 0.1 },
@@ -127,5 +134,7 @@ export class FarmLayer {
 
   clearPreview() {
     this.preview.clearLayers();
+    if (this.before) this.map.setView(this.before.center, this.before.zoom);
+    this.before = null;
   }
 }

@@ -74,10 +74,14 @@ export class TaskPanel {
       <div class="message">${escapeHtml(task.message || "")}</div></article>`;
   }
 
+  // What and where: the route, field, leader or station, when the page knows it.
   label(task) {
     const what = COMMAND_LABELS[task.kind] || words(task.kind);
-    const route = task.route && this.store.routes.find((r) => r.id === task.route);
-    return route ? `${what} · ${route.name}` : what;
+    const named = (items, id) => id && items.find((item) => item.id === id)?.name;
+    const vehicles = [...this.store.vehicles.values()];
+    const target = named(this.store.routes, task.route) || named(this.store.fields, task.field)
+      || named(vehicles, task.leader) || named(vehicles, task.station);
+    return target ? `${what} · ${target}` : what;
   }
 
   update(task) {

@@ -77,6 +77,7 @@ export class VehicleLayer {
     root.querySelector(".vehicle-body").style.transform = `rotate(${heading}deg)`;
     const battery = root.querySelector(".battery");
     battery.textContent = batteryText(vehicle.battery);
+    battery.hidden = vehicle.battery == null; // a station with no battery shows none
     battery.classList.toggle("low", vehicle.battery != null && vehicle.battery < BATTERY_LOW);
     for (const band of this.trails.get(vehicle.id)?.lines || []) {
       band.setStyle({ color: STATUS_COLOURS[status] });
