@@ -11,7 +11,7 @@ from django.http import JsonResponse
 from django.shortcuts import get_object_or_404, render
 from django.utils import timezone
 
-from agents.control.advice import FollowerReport, driver_advice
+from agents.control.advice import TROUBLE_SLOT_ERROR_M, FollowerReport, driver_advice
 from fleet.permissions import farms_of
 from tasks.models import Task
 from vehicles.commands import Command
@@ -28,7 +28,12 @@ def _vehicle(request, vehicle_id: int) -> Vehicle:
 @login_required
 def cab(request, vehicle_id: int):
     vehicle = _vehicle(request, vehicle_id)
-    config = {"state_url": f"/cab/{vehicle.id}/state.json", "poll_ms": 1000, "hold_ms": 3000}
+    config = {
+        "state_url": f"/cab/{vehicle.id}/state.json",
+        "poll_ms": 1000,
+        "hold_ms": 3000,
+        "in_slot_m": TROUBLE_SLOT_ERROR_M,  # nearer than this a follower is in its slot
+    }
     return render(
         request, "fleet/cab.html", {"vehicle": vehicle, "farm": vehicle.farm, "config": config}
     )

@@ -53,7 +53,8 @@ function followerCard(follower, advice) {
   if (follower.saturated) flags.append(el("span", "flag", "At its limit"));
   if (follower.waiting_for_leader) flags.append(el("span", "flag", "Waiting for your position"));
   if (follower.online && !follower.saturated && !troubled(follower, advice)) {
-    flags.append(el("span", "flag ok", "Keeping up"));
+    const inSlot = (follower.slot_error_m ?? Infinity) <= config.in_slot_m;
+    flags.append(el("span", "flag ok", inSlot ? "In its slot" : "Behind its slot"));
   }
   flags.append(el("span", "flag ok", `${follower.mode ?? "?"}, ${follower.lambda_m ?? "?"} m`));
   item.append(flags);
@@ -73,7 +74,8 @@ function showAdvice(state) {
     box.append(el("span", "why", `for ${advice.followers.join(", ")}`));
   } else if (state.followers.length) {
     box.dataset.kind = "calm";
-    box.textContent = "Followers are keeping up";
+    const allInSlot = state.followers.every((f) => (f.slot_error_m ?? Infinity) <= config.in_slot_m);
+    box.textContent = allInSlot ? "Followers are in their slots" : "No need to slow down";
   } else {
     box.dataset.kind = "calm";
     box.textContent = "No followers";
