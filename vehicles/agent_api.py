@@ -26,10 +26,14 @@ JPEG_MAGIC = b"\xff\xd8\xff"
 # SQLite's single writer 64 agents then queue in the busy handler's growing
 # sleeps (bench/: 85 reports/s, p99 8 s), and with PostgreSQL 64 agents on two
 # processes open more connections than the server allows ("too many clients").
-# One thread keeps one connection and gives the database one report at a time;
-# the two server processes still write side by side. The test client calls the
-# view from the test's own thread and transaction, so tests keep that thread.
-_REPORTS = ThreadPoolExecutor(max_workers=1, thread_name_prefix="agent-reports")
+# For SQLite one thread keeps one connection and gives the database one report
+# at a time (the two server processes still write side by side); PostgreSQL
+# takes concurrent writers, so a few threads there, each with its connection.
+# The test client calls the view from the test's own thread and transaction,
+# so tests keep that thread.
+_SQLITE = settings.DATABASES["default"]["ENGINE"].endswith("sqlite3")
+_REPORTS = ThreadPoolExecutor(max_workers=1 if _SQLITE else settings.AGENT_DB_THREADS_PG,
+                              thread_name_prefix="agent-reports")
 
 
 async def _on_report_thread(work, *args):

@@ -40,7 +40,11 @@ def vehicle_for_key(secret: str) -> Vehicle | None:
 def ingest(vehicle_id: int, report: Report, now=None) -> dict:
     now = now or timezone.now()
     with transaction.atomic():
-        vehicle = Vehicle.objects.select_for_update().select_related("farm").get(pk=vehicle_id)
+        # Lock the vehicle's row only: a plain FOR UPDATE would lock the joined
+        # farm row too, and every report of the farm would queue behind it
+        # (PostgreSQL; bench/ found it). SQLite locks the whole file anyway.
+        vehicle = (Vehicle.objects.select_for_update(of=("self",)).select_related("farm")
+                   .get(pk=vehicle_id))
         before = rules.Snapshot.of(vehicle)
         was_online = before.online
         _store_samples(vehicle, report)
