@@ -74,7 +74,9 @@ function showAdvice(state) {
     box.append(el("span", "why", `for ${advice.followers.join(", ")}`));
   } else if (state.followers.length) {
     box.dataset.kind = "calm";
-    const allInSlot = state.followers.every((f) => (f.slot_error_m ?? Infinity) <= config.in_slot_m);
+    const allInSlot = state.followers.every(
+      (f) => !f.saturated && (f.slot_error_m ?? Infinity) <= config.in_slot_m,
+    );
     box.textContent = allInSlot ? "Followers are in their slots" : "No need to slow down";
   } else {
     box.dataset.kind = "calm";
