@@ -54,9 +54,9 @@ function followerCard(follower, advice) {
   if (follower.waiting_for_leader) flags.append(el("span", "flag", "Waiting for your position"));
   if (follower.online && !follower.saturated && !troubled(follower, advice)) {
     const inSlot = (follower.slot_error_m ?? Infinity) <= config.in_slot_m;
-    flags.append(el("span", "flag ok", inSlot ? "In its slot" : "Behind its slot"));
+    flags.append(el("span", "flag plain", inSlot ? "In its slot" : "Behind its slot"));
   }
-  flags.append(el("span", "flag ok", `${follower.mode ?? "?"}, ${follower.lambda_m ?? "?"} m`));
+  flags.append(el("span", "flag plain", `${follower.mode ?? "?"}, ${follower.lambda_m ?? "?"} m`));
   item.append(flags);
   return item;
 }
