@@ -46,11 +46,13 @@ def shown(key: str, merit: dict, unit: str) -> str:
     """One figure-of-merit as the farmer reads it."""
     value = merit.get(key)
     if key == "reconverge_per_turn_s":
-        words = ["never" if v is None else f"{v:g} {unit}" for v in value or []]
+        words = ["never" if v is None else f"{v:.3g} {unit}" for v in value or []]
         return ", ".join(words) or "no turn to judge"
     if value is None:
         return "never" if key == "reconverge_s" and merit.get("turns") else "—"
-    return f"{value:g} {unit}".strip()
+    # Three significant digits: centimetres in the slot, tenths of a metre when far off.
+    number = f"{value:.3g}" if isinstance(value, float) and abs(value) < 1000 else f"{value:g}"
+    return f"{number} {unit}".strip()
 
 
 @login_required
