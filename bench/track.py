@@ -107,19 +107,16 @@ def _time_in_process(vehicle: Vehicle, start: datetime, end: datetime, runs: int
         began = time.monotonic()
         points = len(tracks.track(vehicle, start, end, MAX_POINTS))
         totals.append(time.monotonic() - began)
-    # The parts, as tracks.track() does them: positions in, simplification, the rest.
+    # The two big parts, as tracks.track() does them: positions in, simplification.
     began = time.monotonic()
     rows = np.array(TelemetrySample.objects.for_track(vehicle, start, end)
                     .values_list("id", "lon", "lat"), dtype=np.float64).reshape(-1, 3)
     queried = time.monotonic()
     keep = tracks._simplified_indexes(rows[:, 1:], MAX_POINTS)
     simplified = time.monotonic()
-    median = statistics.median(totals)
-    return {"runs": runs, "median_ms": _ms(median), "points": points,
+    return {"runs": runs, "median_ms": _ms(statistics.median(totals)), "points": points,
             "parts_ms": {"positions_query": _ms(queried - began),
-                         "simplify": _ms(simplified - queried),
-                         "times_and_answer": _ms(max(0.0, median - (simplified - began))),
-                         "kept": len(keep)}}
+                         "simplify": _ms(simplified - queried), "kept": len(keep)}}
 
 
 def _time_gpx(vehicle: Vehicle, start: datetime, end: datetime) -> dict:
