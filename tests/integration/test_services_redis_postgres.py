@@ -13,6 +13,7 @@ Skips when PostgreSQL or Redis is not answering, unless FLEET_REQUIRE_SERVICES=1
 from __future__ import annotations
 
 import asyncio
+import concurrent.futures
 import json
 import os
 import secrets
@@ -321,6 +322,13 @@ async def live_messages(
     return seen
 
 
+def run_in_own_loop(coroutine):
+    """asyncio.run in a thread of its own: the browser tests' Playwright keeps an event
+    loop running in the main thread for the whole session."""
+    with concurrent.futures.ThreadPoolExecutor(max_workers=1) as pool:
+        return pool.submit(asyncio.run, coroutine).result()
+
+
 def vehicle_id(stack: Stack, name: str) -> int:
     return stack.sql("SELECT id FROM vehicles_vehicle WHERE name = %s", name)[0][0]
 
@@ -341,7 +349,7 @@ def test_a_report_to_one_daphne_reaches_a_browser_on_the_other(stack):
             and message.get("lat") == lat
         )
 
-    seen = asyncio.run(
+    seen = run_in_own_loop(
         live_messages(
             second,
             cookie,
@@ -406,7 +414,7 @@ def test_beat_drives_the_liveness_sweep_so_a_silent_vehicle_is_offline_once(stac
         return {"offline", "shown offline"} <= heard
 
     # One report to the first process, then silence; the browser is on the second.
-    asyncio.run(
+    run_in_own_loop(
         live_messages(
             second,
             session_cookie(second),
