@@ -28,15 +28,18 @@ WARMUP_S = 2.0
 
 
 def run(ctx, seconds: float = 12.0) -> dict:
+    seconds = max(3.0, seconds * ctx.scale)
     agents = bench_vehicles("Ingest", SINGLE_AGENTS)
     trivial = _phase(ctx, agents, batch=1, seconds=seconds * 0.6, path="/bench/noop")
     single = _phase(ctx, agents, batch=1, seconds=seconds)
     batched = _phase(ctx, agents[:BATCH_AGENTS], batch=BATCH, seconds=seconds)
     raw_single = _raw_inserts(agents[0].vehicle_id, rows_per_commit=1, seconds=seconds / 3)
     raw_batched = _raw_inserts(agents[0].vehicle_id, rows_per_commit=BATCH, seconds=seconds / 3)
+    parts = _cpu_per_report(agents[1])
     figures = {
         "trivial_view": trivial, "single": single, "batch_50": batched,
         "raw_inserts_1_per_commit": raw_single, "raw_inserts_50_per_commit": raw_batched,
+        "cpu_ms_per_single_report_in_process": parts,
         "ratios": {
             "single_reports_vs_trivial_view": _ratio(single["requests_per_s"],
                                                      trivial["requests_per_s"]),
@@ -130,6 +133,42 @@ def _raw_inserts(vehicle_id: int, rows_per_commit: int, seconds: float) -> dict:
             "rows_per_s": round(seq / wall, 1), "connections": 1}
 
 
+def _cpu_per_report(agent, reports: int = 300) -> dict:
+    """CPU of the report path's own parts, called in this process without HTTP: the profile.
+
+    The live message is left out (fleet.live._send patched to nothing): from a
+    plain thread it would start an event loop per call, which the server does not.
+    """
+    from unittest import mock
+
+    import orjson
+    from django.conf import settings
+    from django.utils import timezone
+
+    from bench.load import report_body
+    from vehicles.ingest import ingest, vehicle_for_key
+    from vehicles.report import Limits, read_report
+
+    limits = Limits(settings.MAX_SAMPLES_PER_REPORT, settings.MAX_SAMPLE_AGE_DAYS,
+                    settings.MAX_SAMPLE_FUTURE_S)
+    boot_id, vehicle_id = secrets.token_hex(8), vehicle_for_key(agent.key).id
+    bodies = [report_body(boot_id, seq, 1) for seq in range(reports)]
+    parts = {}
+    with mock.patch("fleet.live._send"):
+        began = time.process_time()
+        for _ in bodies:
+            vehicle_for_key(agent.key)
+        parts["key_lookup"] = time.process_time() - began
+        began = time.process_time()
+        parsed = [read_report(orjson.loads(body), limits, timezone.now()) for body in bodies]
+        parts["parse_and_validate"] = time.process_time() - began
+        began = time.process_time()
+        for report in parsed:
+            ingest(vehicle_id, report)
+        parts["ingest_transaction"] = time.process_time() - began
+    return {name: round(1000 * cpu / reports, 3) for name, cpu in parts.items()}
+
+
 def _show(config: str, f: dict) -> None:
     def row(name, phase, per_s_key, limit=""):
         lat = phase["latency"]
@@ -146,6 +185,9 @@ def _show(config: str, f: dict) -> None:
              "", "", "", ""),
             ("raw inserts, 50 rows/commit",
              f"{f['raw_inserts_50_per_commit']['rows_per_s']:,.0f}", "", "", "", "")]
+    for name, ms in f["cpu_ms_per_single_report_in_process"].items():
+        rows.append((f"CPU ms per report: {name.replace('_', ' ')}", f"{ms}", "", "", "",
+                     "in process"))
     for name, value in f["ratios"].items():
         rows.append((name.replace("_", " "), f"{value}", "", "", "", "ratio"))
     for phase in ("single", "batch_50"):

@@ -1,6 +1,5 @@
 """The agent protocol's endpoints (docs/protocol.md): report in, directive out; camera."""
 
-import asyncio
 import json
 from concurrent.futures import ThreadPoolExecutor
 
@@ -13,7 +12,6 @@ from django.utils import timezone
 from django.views.decorators.csrf import csrf_exempt
 from django.views.decorators.http import require_POST
 
-from fleet import live
 from fleet.live import send_to_farm
 from vehicles.ingest import ingest, vehicle_for_key
 from vehicles.models import CameraFrame, Vehicle
@@ -21,16 +19,15 @@ from vehicles.report import Limits, read_report
 
 JPEG_MAGIC = b"\xff\xd8\xff"
 
-# Agent reports do their database work on one thread per server process. Under
-# ASGI each request would otherwise get a new thread with a new connection: with
-# SQLite's single writer 64 agents then queue in the busy handler's growing
-# sleeps (bench/: 85 reports/s, p99 8 s), and with PostgreSQL 64 agents on two
-# processes open more connections than the server allows ("too many clients").
-# For SQLite one thread keeps one connection and gives the database one report
-# at a time (the two server processes still write side by side); PostgreSQL
-# takes concurrent writers, so a few threads there, each with its connection.
-# The test client calls the view from the test's own thread and transaction,
-# so tests keep that thread.
+# Agent reports do their database work on threads of their own, each keeping its
+# connection. Under ASGI each request would otherwise get a new thread with a new
+# connection: with SQLite's single writer 64 agents then queue in the busy
+# handler's growing sleeps (bench/: 85 reports/s, p99 8 s), and with PostgreSQL
+# 64 agents on two processes open more connections than the server allows ("too
+# many clients"). SQLite gets one thread, so one report at a time per process
+# (the two processes still write side by side); PostgreSQL takes concurrent
+# writers, so a few threads there. The test client calls the view from the
+# test's own thread and transaction, so tests keep that thread.
 _SQLITE = settings.DATABASES["default"]["ENGINE"].endswith("sqlite3")
 _REPORTS = ThreadPoolExecutor(max_workers=1 if _SQLITE else settings.AGENT_DB_THREADS_PG,
                               thread_name_prefix="agent-reports")
@@ -39,12 +36,8 @@ _REPORTS = ThreadPoolExecutor(max_workers=1 if _SQLITE else settings.AGENT_DB_TH
 async def _on_report_thread(work, *args):
     if not settings.AGENT_DB_THREAD:
         return await sync_to_async(work)(*args)
-    loop = asyncio.get_running_loop()
 
     def run():
-        # This thread is the bottleneck: it hands live messages to the event loop
-        # without waiting for them to be sent (they are at most once anyway).
-        live.send_from_thread_to(loop)
         try:
             return work(*args)
         except DatabaseError:
