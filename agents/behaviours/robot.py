@@ -43,6 +43,8 @@ log = logging.getLogger("agents.behaviours.robot")
 IDLE = "idle"
 GOING_TO_FIELD = "going_to_field"
 FOLLOWING_LEADER = "following_leader"
+MIN_SEPARATION_M = 3.0  # closer than this to the tractor, the follower only backs off
+CLEAR_SEPARATION_M = 4.0
 FOLLOWING_WAYPOINTS = "following_waypoints"
 GOING_TO_CHARGING_STATION = "going_to_charging_station"
 CHARGING = "charging"
@@ -145,6 +147,7 @@ class RobotBehaviour(StateMachine):
         self.held_state = IDLE
         self.stop_flag = False
         self.waiting_for_leader = False
+        self.too_close = False
         self.u_cmd = 0.0
         self.r_cmd = 0.0
         self._last_status_at = -math.inf
@@ -387,7 +390,22 @@ class RobotBehaviour(StateMachine):
         mode = field_mode(str(task.directive.params.get("mode") or "back"), leader.in_field)
         lambda_m = float(task.directive.params.get("lambda_m") or 5.0)
         u, r = self.follower.command(self.pose, state, mode, lambda_m, dt_s)
+        u = self._keep_clear_of(lx, ly, u)
         return min(u, self.max_speed_mps), r
+
+    def _keep_clear_of(self, leader_x: float, leader_y: float, u: float) -> float:
+        """Protective stop: inside MIN_SEPARATION_M of the tractor the robot may only
+        move away from it (a robot joining from far behind can cut across its path).
+        It clears again only past CLEAR_SEPARATION_M, so it does not chatter at the edge."""
+        assert self.pose is not None
+        dx, dy = self.pose.x - leader_x, self.pose.y - leader_y
+        distance = math.hypot(dx, dy)
+        limit = CLEAR_SEPARATION_M if self.too_close else MIN_SEPARATION_M
+        self.too_close = distance < limit
+        if not self.too_close:
+            return u
+        heading_away = dx * math.cos(self.pose.theta) + dy * math.sin(self.pose.theta)
+        return u if u * heading_away > 0 else 0.0
 
     # --- charging ---------------------------------------------------------------------
 
@@ -579,6 +597,7 @@ class RobotBehaviour(StateMachine):
                 extras["cross_track_m"] = round(task.pursuit.cross_track_error_m, 3)
         if self.state == FOLLOWING_LEADER:
             extras["waiting_for_leader"] = self.waiting_for_leader
+            extras["too_close_to_leader"] = self.too_close
             extras["slot_error_m"] = round(float(self.follower.slot_error_m), 3)
             # For the cab page's driver advice (agents.control.advice).
             extras["saturated"] = bool(self.follower.saturated)

@@ -29,7 +29,8 @@ from agents.m2m import M2MSocket, Message, PoseStreamer
 IDLE = "idle"
 DRIVING = "driving"
 ROAD_SPEED_MPS = 2.5
-ROW_SPACING_M = 8.0
+# Two 7 m strips a pass: the tractor's and that of a follower at the paper's λ = 7 m.
+ROW_SPACING_M = 14.0
 MOVING_MPS = 0.3  # a real tractor slower than this counts as standing
 NEAR_DEMO_FARM_M = 2000.0
 

@@ -289,6 +289,29 @@ def test_a_follower_halts_when_the_leader_stream_is_stale_and_resumes_by_itself(
         leader.close()
 
 
+def test_a_follower_never_drives_into_its_leader(rig):
+    """Its slot is on the far side of the tractor: the straight way there is through it."""
+    leader = M2MSocket("Arvaker")
+    try:
+        params = {"leader_id": 1, "leader_name": "Arvaker", "leader_m2m": leader.endpoint,
+                  "mode": "back", "lambda_m": 5.0, "controller": "default"}
+        rig.robot.on_answer(answer(directive(8, "follow_leader", params)))
+        closest, halted = math.inf, False
+        # A standing tractor 8 m ahead facing the robot: its back slot is 13 m ahead.
+        lat, lon = rig.latlon(8.0, 0.0)
+        for _ in range(150):
+            leader.send(rig.sock.address, "pose", lat=lat, lon=lon, heading=270.0, speed=0.0,
+                        yaw_rate=0.0, in_field=False)
+            time.sleep(0.001)
+            rig.run(0.1)
+            east, north = rig.offset_m()
+            closest = min(closest, math.hypot(east - 8.0, north))
+            halted = halted or rig.robot.sample()["extras"]["too_close_to_leader"]
+        assert halted and closest > 2.0
+    finally:
+        leader.close()
+
+
 def test_follow_leader_without_a_leader_endpoint_fails_clearly(rig):
     params = {"leader_name": "Arvaker", "leader_m2m": None, "mode": "left", "lambda_m": 5}
     rig.robot.on_answer(answer(directive(6, "follow_leader", params)))
