@@ -84,7 +84,8 @@ async def run_agent(run: AgentRun, url: str, *, batch: int, until: float, measur
             done = time.monotonic()
             _count(run, status, answer, batch, path)
             run.next_seq += batch
-            if sent_at >= measure_from:
+            # Only answers that accepted the report count towards rates and latencies.
+            if sent_at >= measure_from and status == 200:
                 run.latencies.append(done - sent_at)
             if interval_s:
                 await asyncio.sleep(max(0.0, sent_at + interval_s - time.monotonic()))
