@@ -21,7 +21,7 @@ from fleet.models import Field
 from tasks import imports
 from tasks.formats import FileProblem
 from tasks.imports import CoverageRequest
-from tasks.models import State, Task
+from tasks.models import FINISHED_STATES, State, Task
 from vehicles.commands import Command
 
 PROGRESS_TTL_S = 24 * 3600
@@ -106,8 +106,10 @@ def _set_progress(job_id: str, **state) -> None:
 
 
 def after_task_finished(task: Task) -> None:
-    """Called by tasks.services when a task succeeded or failed."""
-    if task.kind == Command.FOLLOW_LEADER and task.state in (State.SUCCEEDED, State.FAILED):
+    """Called by tasks.services when a task ends. A Follow leader session usually ends
+    with Stop or a new command, so any ended session that had started is analysed."""
+    ran = task.state in (State.SUCCEEDED, State.FAILED) or task.started_at is not None
+    if task.kind == Command.FOLLOW_LEADER and ran and task.state in FINISHED_STATES:
         send_on_commit(render_session_analysis, task.id)
 
 

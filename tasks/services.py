@@ -59,8 +59,7 @@ def stop(*, vehicle: Vehicle, by=None, reason: str = "Stop") -> None:
     with transaction.atomic():
         vehicle = Vehicle.objects.select_for_update().get(pk=vehicle.pk)
         for task in vehicle.tasks.open():
-            task.advance(State.CANCELLED, by=by, reason=reason)
-            send_to_farm(vehicle.farm_id, "task", task.as_message())
+            _end(task, State.CANCELLED, by=by, reason=reason)
         vehicle.revision += 1
         vehicle.stop_requested = True
         vehicle.save(update_fields=["revision", "stop_requested"])
@@ -84,15 +83,20 @@ def cancel(*, task: Task, by=None) -> Task:
     with transaction.atomic():
         Vehicle.objects.select_for_update().get(pk=task.vehicle_id)
         task.refresh_from_db()
-        task.advance(State.CANCELLED, by=by, reason="cancelled by the farmer")
-        send_to_farm(task.vehicle.farm_id, "task", task.as_message())
+        _end(task, State.CANCELLED, by=by, reason="cancelled by the farmer")
     return task
 
 
 def _supersede_open(vehicle: Vehicle, by) -> None:
     for task in vehicle.tasks.filter(state__in=OPEN_STATES):
-        task.advance(State.SUPERSEDED, by=by, reason="a newer command replaced it")
-        send_to_farm(vehicle.farm_id, "task", task.as_message())
+        _end(task, State.SUPERSEDED, by=by, reason="a newer command replaced it")
+
+
+def _end(task: Task, state: str, *, by, reason: str) -> None:
+    """The farmer ended the task: record it, show it, and analyse a finished session."""
+    task.advance(state, by=by, reason=reason)
+    send_to_farm(task.vehicle.farm_id, "task", task.as_message())
+    jobs.after_task_finished(task)
 
 
 def _build(vehicle: Vehicle, kind: str, params: dict) -> Task:

@@ -146,3 +146,21 @@ def test_the_api_keeps_plans_to_the_farm_and_its_operators(world):
         f"/api/v1/fields/{world.field.id}/coverage/jobs", {"working_width_m": -1}, format="json"
     )
     assert bad.status_code == 400
+
+
+def test_a_follow_leader_session_ended_by_stop_is_analysed_too(
+    world, monkeypatch, django_capture_on_commit_callbacks
+):
+    analysed = []
+    analysis = types.ModuleType("tasks.analysis")
+    analysis.analyse_session = lambda task: analysed.append(task.id) or {"task": task.id}
+    monkeypatch.setitem(sys.modules, "tasks.analysis", analysis)
+    task = services.dispatch(vehicle=world.robot, kind="follow_leader",
+                             params={"leader_id": world.tractor.id, "mode": "right"})
+    services.current_directive(world.robot)
+    services.apply_task_status(world.robot, [{"task_id": task.id, "revision": task.revision,
+                                              "status": "running", "progress": 0.0,
+                                              "message": ""}])
+    with django_capture_on_commit_callbacks(execute=True):
+        services.stop(vehicle=world.robot)
+    assert analysed == [task.id]
