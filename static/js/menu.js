@@ -189,7 +189,8 @@ function cameraView(vehicle) {
     <h3>Roof camera</h3>
     <img class="camera" alt="Latest picture from ${escapeHtml(vehicle.name)}'s roof camera" hidden>
     <p class="camera-missing" hidden>No camera picture yet.</p>
-    <p class="camera-time menu-note"></p>`;
+    <p class="camera-time menu-note"></p>
+    <p><a class="button-link" href="/cab/${vehicle.id}/">Cab screen for the tractor's tablet</a></p>`;
 }
 
 export function currentTask(store, vehicleId) {
