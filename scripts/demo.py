@@ -39,7 +39,10 @@ def main() -> None:
     manage("migrate", "--noinput", "-v0")
     manage("seed_demo", "--keys-file", str(KEYS))
     url = f"http://{HOST}:{PORT}/"
+    # The access log (several lines a second per vehicle) goes to a file, so the
+    # console keeps what a person needs to read.
     server = subprocess.Popen([PY, "-m", "daphne", "-b", HOST, "-p", str(PORT),
+                               "--access-log", str(VAR / "access.log"),
                                "fleet.asgi:application"], cwd=ROOT)
     # Without Redis there is no Celery beat: run_jobs runs the same schedule in-process.
     children = [server, subprocess.Popen([PY, "manage.py", "run_jobs"], cwd=ROOT)]
