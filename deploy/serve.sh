@@ -18,7 +18,6 @@ FIRST_PORT=${FIRST_PORT:-8001}
 export DATABASE_URL=${DATABASE_URL:-postgres://postgres@127.0.0.1:5432/fleet}
 export REDIS_URL=${REDIS_URL:-redis://127.0.0.1:6379/0}
 export FLEET_PROFILE=${FLEET_PROFILE:-dev}
-export DB_CONN_MAX_AGE=${DB_CONN_MAX_AGE:-0}  # see docs/deployment.md: connections under ASGI
 export FLEET_VAR_DIR=${FLEET_VAR_DIR:-$PWD/var}
 QUEUE=${CELERY_QUEUE:-fleet}
 mkdir -p "$FLEET_VAR_DIR"

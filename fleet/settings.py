@@ -87,7 +87,13 @@ def _database() -> dict:
     if url is None:
         VAR_DIR.mkdir(parents=True, exist_ok=True)
         url = f"sqlite:///{VAR_DIR / 'fleet.sqlite3'}"
-    config = dj_database_url.parse(url, conn_max_age=env_int("DB_CONN_MAX_AGE", 60, 0))
+    # Under ASGI every request runs its sync code in a thread of its own, so persistent
+    # connections (CONN_MAX_AGE) would pile up, one per dead thread; PostgreSQL gets a
+    # connection pool shared by all threads instead.
+    config = dj_database_url.parse(url, conn_max_age=0)
+    if config["ENGINE"].endswith("postgresql"):
+        config.setdefault("OPTIONS", {})["pool"] = {
+            "min_size": 1, "max_size": env_int("DB_POOL_SIZE", 8, 1), "timeout": 10}
     if config["ENGINE"].endswith("sqlite3"):
         # WAL lets the map read while reports write; IMMEDIATE avoids the
         # lock-upgrade deadlock two concurrent writers hit in DEFERRED mode.

@@ -205,7 +205,6 @@ def stack(postgres, redis_url, tmp_path_factory) -> Iterator[Stack]:
         "CELERY_QUEUE": queue,
         "OFFLINE_AFTER": str(OFFLINE_AFTER_S),
         "LIVENESS_SWEEP_INTERVAL": "0.5",
-        "DB_CONN_MAX_AGE": "0",
         "LOG_LEVEL": "WARNING",
         "PYTHONUNBUFFERED": "1",
     }
