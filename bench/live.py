@@ -23,6 +23,7 @@ from bench.provision import FARM_SLUG, bench_vehicles
 from bench.stack import ProcessMeter, Server
 
 VEHICLES, DASHBOARDS, RATE_HZ = 100, 20, 5.0
+LIGHT_VEHICLES = 20
 DRAIN_S = 1.5  # after the last report, for the last messages to arrive
 
 
@@ -38,8 +39,17 @@ def run(ctx, seconds: float = 15.0) -> dict:
         # embedded stack that can serve the live map whole; measure it too.
         with Server(workers=1) as single:
             figures["one_worker"] = _measure(ctx, single, agents, seconds)
+            figures["twenty_vehicles"] = _light(ctx, single, agents, seconds)
+    else:
+        figures["twenty_vehicles"] = _light(ctx, ctx.server, agents, seconds)
     _show(ctx.config_name, figures)
     return figures
+
+
+def _light(ctx, server: Server, agents, seconds: float) -> dict:
+    """The same 20 dashboards with a fifth of the vehicles, a rate the report path
+    keeps up with here: the live path's own latency, apart from ingest queueing."""
+    return _measure(ctx, server, agents[:LIGHT_VEHICLES], seconds) | {"workers": server.workers}
 
 
 def _measure(ctx, server: Server, agents, seconds: float) -> dict:
@@ -129,14 +139,17 @@ def _account(runs: list[AgentRun], sent: dict, dashboards: list[dict]) -> dict:
 
 
 def _show(config: str, f: dict) -> None:
-    rows = [("live map", "workers", "reports/s", "p50 ms", "p99 ms", "max ms", "delivered",
-             "coalesced", "dropped", "server CPU %", "RSS MB", "limit")]
-    for label, part, workers in (("as deployed", f, f["server_workers"]),
-                                 ("one worker", f.get("one_worker"), 1)):
-        if part is None:
+    rows = [("live map", "workers", "reports/s", "report p50 ms", "p50 ms", "p99 ms", "max ms",
+             "delivered", "coalesced", "dropped", "server CPU %", "RSS MB", "limit")]
+    light = f.get("twenty_vehicles", {})
+    for label, part, workers in (("100 vehicles", f, f["server_workers"]),
+                                 ("100 vehicles", f.get("one_worker"), 1),
+                                 ("20 vehicles", light, light.get("workers"))):
+        if not part:
             continue
         lat, server = part["latency"], part["server"]
-        rows.append((label, workers, part["reports_per_s"], lat["p50_ms"], lat["p99_ms"],
+        rows.append((label, workers, part["reports_per_s"], part["report_latency"]["p50_ms"],
+                     lat["p50_ms"], lat["p99_ms"],
                      lat["max_ms"], part["delivered"], part["coalesced"], part["dropped"],
                      server["cpu_pct_of_one_core"], server["rss_max_mb"],
                      f"p99 {LIMITS['live_p99_ms']}"))

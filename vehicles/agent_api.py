@@ -15,7 +15,7 @@ from django.views.decorators.http import require_POST
 from fleet.live import send_to_farm
 from vehicles.ingest import ingest, vehicle_for_key
 from vehicles.models import CameraFrame, Vehicle
-from vehicles.report import Limits, read_report
+from vehicles.report import Limits, Report, read_report
 
 JPEG_MAGIC = b"\xff\xd8\xff"
 
@@ -80,22 +80,39 @@ def _unauthorised() -> HttpResponse:
 @csrf_exempt
 @require_POST
 async def report(request: HttpRequest) -> HttpResponse:
-    vehicle = await _vehicle(request)
-    if vehicle is None:
+    # The body is read before the key is checked so that both the key lookup and
+    # the ingest take one trip to the database thread, not two (a trip costs
+    # about a millisecond under load, bench/). The answers keep their order:
+    # 401 for a bad key whatever the body, then 400 for a bad body.
+    refusal, parsed = _read(request.body)
+    answer = await _on_report_thread(_ingest_for_key, _bearer(request), parsed)
+    if answer is None:
         return _unauthorised()
+    return refusal or _json(answer)
+
+
+def _read(raw: bytes) -> tuple[HttpResponse | None, Report | None]:
+    """The checked report, or the 400 that names what is wrong with it."""
     try:
-        body = _parse(request.body)
+        body = _parse(raw)
     except ValueError as problem:
         return _json({"error": "invalid report", "problems": [
-            {"sample": None, "field": "body", "message": f"not JSON: {problem}"}]}, 400)
+            {"sample": None, "field": "body", "message": f"not JSON: {problem}"}]}, 400), None
     limits = Limits(settings.MAX_SAMPLES_PER_REPORT, settings.MAX_SAMPLE_AGE_DAYS,
                     settings.MAX_SAMPLE_FUTURE_S)
     parsed = read_report(body, limits, timezone.now())
     if parsed.problems:
         return _json({"error": "invalid report",
-                      "problems": [p.as_dict() for p in parsed.problems]}, 400)
-    answer = await _on_report_thread(ingest, vehicle.id, parsed)
-    return _json(answer)
+                      "problems": [p.as_dict() for p in parsed.problems]}, 400), None
+    return None, parsed
+
+
+def _ingest_for_key(secret: str | None, report: Report | None) -> dict | None:
+    """None for an unknown key; the answer when there is a report to store; else {}."""
+    vehicle = vehicle_for_key(secret) if secret else None
+    if vehicle is None:
+        return None
+    return ingest(vehicle.id, report) if report is not None else {}
 
 
 @csrf_exempt
