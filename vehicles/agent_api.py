@@ -19,15 +19,15 @@ from vehicles.report import Limits, Report, read_report
 
 JPEG_MAGIC = b"\xff\xd8\xff"
 
-# Agent reports do their database work on threads of their own, each keeping its
-# connection. Under ASGI each request would otherwise get a new thread with a new
-# connection: with SQLite's single writer 64 agents then queue in the busy
-# handler's growing sleeps (bench/: 85 reports/s, p99 8 s), and with PostgreSQL
-# 64 agents on two processes open more connections than the server allows ("too
-# many clients"). SQLite gets one thread, so one report at a time per process
-# (the two processes still write side by side); PostgreSQL takes concurrent
-# writers, so a few threads there. The test client calls the view from the
-# test's own thread and transaction, so tests keep that thread.
+# Agent reports do their database work on threads of their own. Under ASGI each
+# request would otherwise run it in a new thread with a new connection: with
+# SQLite's single writer 64 agents then queue in the busy handler's growing
+# sleeps (bench/: 85 reports/s, p99 8 s); with PostgreSQL, before the pool, they
+# ran out of connections ("too many clients"). SQLite gets one thread that keeps
+# its connection: one report at a time per process (the two processes still
+# write side by side). PostgreSQL takes concurrent writers: a few threads, each
+# taking a connection from the process's pool per report. The test client calls
+# the view from the test's own thread and transaction, so tests keep that thread.
 _SQLITE = settings.DATABASES["default"]["ENGINE"].endswith("sqlite3")
 _REPORTS = ThreadPoolExecutor(max_workers=1 if _SQLITE else settings.AGENT_DB_THREADS_PG,
                               thread_name_prefix="agent-reports")
@@ -43,6 +43,9 @@ async def _on_report_thread(work, *args):
         except DatabaseError:
             connection.close()  # never reuse a connection that failed; the next opens anew
             raise
+        finally:
+            if not _SQLITE:
+                connection.close()  # back to the process's pool, for the other requests
 
     return await sync_to_async(run, thread_sensitive=False, executor=_REPORTS)()
 
