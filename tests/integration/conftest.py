@@ -32,6 +32,8 @@ from typing import Any
 import httpx
 import pytest
 
+from agents import demo_farm
+
 REPO = Path(__file__).resolve().parents[2]
 SERVER_ROOT = Path(os.environ.get("FLEET_SERVER_ROOT") or REPO)
 PYTHON = sys.executable
@@ -297,6 +299,35 @@ def agents(tmp_path: Path) -> Iterator[list[AgentProcess]]:
     yield started
     for agent in started:
         agent.stop()
+
+
+ROBOT_START_M = (20.0, 15.0)  # east, north of the demo farm's yard
+
+
+def robot_args(start_m: tuple[float, float] = ROBOT_START_M, speedup: float = 10.0) -> list[str]:
+    lat, lon = demo_farm.latlon(*start_m)
+    return ["--lat", str(lat), "--lon", str(lon), "--heading", "90", "--speedup", str(speedup)]
+
+
+def start_robot(
+    server: FleetServer,
+    agents: list[AgentProcess],
+    tmp_path: Path,
+    *extra: str,
+    speedup: float = 10.0,
+) -> AgentProcess:
+    """The demo's robot tractor Alsvinn as an agent process against `server`."""
+    robot = AgentProcess(
+        tmp_path,
+        server.url,
+        server.keys["Alsvinn"],
+        "robot",
+        "Alsvinn",
+        *robot_args(speedup=speedup),
+        *extra,
+    )
+    agents.append(robot)
+    return robot
 
 
 def wait_until(predicate: Any, timeout_s: float, message: str, every_s: float = 0.2) -> Any:

@@ -4,8 +4,13 @@ import pytest
 
 from agents import demo_farm
 from agents.fleet import free_udp_port
-from tests.integration.conftest import AgentProcess, import_route, route_file, wait_until
-from tests.integration.test_agent_waypoints import robot_args
+from tests.integration.conftest import (
+    AgentProcess,
+    import_route,
+    route_file,
+    start_robot,
+    wait_until,
+)
 
 pytestmark = pytest.mark.integration
 
@@ -36,13 +41,10 @@ def test_low_battery_drive_to_station_plug_charge_unplug_and_resume(fleet_server
         "--m2m-port",
         str(station_port),
     )
-    robot = AgentProcess(
+    robot = start_robot(
+        fleet_server,
+        agents,
         tmp_path,
-        fleet_server.url,
-        fleet_server.keys["Alsvinn"],
-        "robot",
-        "Alsvinn",
-        *robot_args(speedup=SPEEDUP),
         "--battery",
         "25.3",
         "--charge-rate",
@@ -54,7 +56,7 @@ def test_low_battery_drive_to_station_plug_charge_unplug_and_resume(fleet_server
         "--station-m2m",
         f"127.0.0.1:{station_port}",
     )
-    agents.extend([charger, robot])
+    agents.append(charger)
     alsvinn, acs = fleet_server.vehicle_id("Alsvinn"), fleet_server.vehicle_id("ACS")
     wait_until(lambda: robot.stats().get("posts_ok"), 15, "the robot's first report")
     route = [demo_farm.latlon(*p) for p in ROUTE_M]

@@ -14,8 +14,8 @@ import pytest
 from agents import demo_farm
 from agents.clock import iso_utc
 from agents.m2m import M2MSocket
-from tests.integration.conftest import AgentProcess, wait_until
-from tests.integration.test_agent_waypoints import robot_args, unix
+from tests.integration.conftest import start_robot, wait_until
+from tests.integration.test_agent_waypoints import unix
 
 pytestmark = pytest.mark.integration
 
@@ -102,15 +102,7 @@ def test_a_follower_halts_within_1_2_s_of_a_silent_leader_and_resumes(
     leader.thread.start()
     try:
         announce(fleet_server, leader)
-        robot = AgentProcess(
-            tmp_path,
-            fleet_server.url,
-            fleet_server.keys["Alsvinn"],
-            "robot",
-            "Alsvinn",
-            *robot_args(speedup=1.0),
-        )
-        agents.append(robot)
+        robot = start_robot(fleet_server, agents, tmp_path, speedup=1.0)
         wait_until(lambda: robot.stats().get("posts_ok"), 15, "the robot's first report")
         farmer = fleet_server.farmer()
         farmer.command(
@@ -123,7 +115,8 @@ def test_a_follower_halts_within_1_2_s_of_a_silent_leader_and_resumes(
         wait_until(lambda: leader.subscribers, 10, "the follower's subscription")
         time.sleep(6.0)
         last_pose_at = leader.pause()
-        time.sleep(3.5)
+        # Long enough to brake from the robot's top speed (2.5 m/s at 0.8 m/s²) after the 1 s.
+        time.sleep(4.5)
         resumed_at = time.time()
         leader.streaming.set()
         time.sleep(3.0)

@@ -6,8 +6,12 @@ import time
 import pytest
 
 from agents import demo_farm
-from tests.integration.conftest import AgentProcess, import_route, route_file, wait_until
-from tests.integration.test_agent_waypoints import robot_args
+from tests.integration.conftest import (
+    import_route,
+    route_file,
+    start_robot,
+    wait_until,
+)
 
 pytestmark = pytest.mark.integration
 
@@ -24,15 +28,7 @@ def stored(server, vehicle_id: int, boot_id: str) -> list[tuple]:
 
 
 def test_a_server_killed_mid_mission_loses_no_sample(fleet_server, agents, tmp_path):
-    robot = AgentProcess(
-        tmp_path,
-        fleet_server.url,
-        fleet_server.keys["Alsvinn"],
-        "robot",
-        "Alsvinn",
-        *robot_args(speedup=10.0),
-    )
-    agents.append(robot)
+    robot = start_robot(fleet_server, agents, tmp_path)
     alsvinn = fleet_server.vehicle_id("Alsvinn")
     boot_id = wait_until(lambda: robot.stats().get("boot_id"), 15, "the agent's stats")
     route = [demo_farm.latlon(*p) for p in ROUTE_M]

@@ -7,26 +7,17 @@ import pytest
 
 from agents import demo_farm
 from agents.geo import distance_m
-from tests.integration.conftest import AgentProcess, import_route, route_file, wait_until
+from tests.integration.conftest import import_route, route_file, start_robot, wait_until
 
 pytestmark = pytest.mark.integration
 
-START_M = (20.0, 15.0)
 ROUTE_M = [(30.0, 15.0), (60.0, 15.0), (60.0, 40.0)]
-
-
-def robot_args(start_m=START_M, speedup: float = 10.0) -> list[str]:
-    lat, lon = demo_farm.latlon(*start_m)
-    return ["--lat", str(lat), "--lon", str(lon), "--heading", "90", "--speedup", str(speedup)]
 
 
 def test_a_robot_completes_a_waypoint_task_and_the_whole_track_is_stored(
     fleet_server, agents, tmp_path
 ):
-    robot = AgentProcess(
-        tmp_path, fleet_server.url, fleet_server.keys["Alsvinn"], "robot", "Alsvinn", *robot_args()
-    )
-    agents.append(robot)
+    robot = start_robot(fleet_server, agents, tmp_path)
     alsvinn = fleet_server.vehicle_id("Alsvinn")
     wait_until(
         lambda: fleet_server.query(
@@ -68,15 +59,7 @@ def test_a_robot_completes_a_waypoint_task_and_the_whole_track_is_stored(
 
 
 def test_a_farmers_stop_is_obeyed_at_once(fleet_server, agents, tmp_path):
-    robot = AgentProcess(
-        tmp_path,
-        fleet_server.url,
-        fleet_server.keys["Alsvinn"],
-        "robot",
-        "Alsvinn",
-        *robot_args(speedup=1.0),
-    )
-    agents.append(robot)
+    robot = start_robot(fleet_server, agents, tmp_path, speedup=1.0)
     alsvinn = fleet_server.vehicle_id("Alsvinn")
     wait_until(lambda: robot.stats().get("posts_ok"), 15, "the robot's first report")
     route = [demo_farm.latlon(*p) for p in ROUTE_M]
