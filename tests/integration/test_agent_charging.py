@@ -66,7 +66,7 @@ def test_low_battery_drive_to_station_plug_charge_unplug_and_resume(fleet_server
 
     final = wait_until(
         lambda: (t := farmer.task(task["id"]))["state"] in ("succeeded", "failed") and t,
-        28,
+        60,  # a guard against hanging, not a speed claim: a loaded machine runs 20x slower
         f"task end; robot log:\n{robot.log_tail()}",
     )
     assert final["state"] == "succeeded", final
