@@ -60,7 +60,13 @@ class LiveConsumer(AsyncJsonWebsocketConsumer):
     async def receive_json(self, content, **kwargs):
         # The browser pings to notice a dead link (phones drop sockets silently)
         # and to keep its clock offset fresh for judging who is offline.
+        # Each ping also re-checks the membership, so a member removed from the farm
+        # loses the live view within one ping (5 s) instead of at the next reconnect.
         if isinstance(content, dict) and content.get("type") == "ping":
+            slug = self.scope["url_route"]["kwargs"]["slug"]
+            if await self._member_farm(self.scope.get("user"), slug) != self.farm_id:
+                await self.close(code=CLOSE_FORBIDDEN)
+                return
             await self.send_json({"type": "pong", "server_time": iso_ms(timezone.now())})
 
     async def farm_message(self, message):

@@ -204,6 +204,18 @@ async def test_a_ping_is_answered_with_the_server_clock(world, cookies, sockets)
     assert pong["type"] == "pong" and pong["server_time"].endswith("Z")
 
 
+async def test_a_member_removed_from_the_farm_loses_the_live_view_at_the_next_ping(
+    world, cookies, sockets
+):
+    from fleet.models import Membership
+
+    socket, _ = await connected_with_snapshot(sockets, "farm-a", cookies["viewer"])
+    await sync_to_async(Membership.objects.filter(user=world.viewer).delete)()
+    await socket.send_json_to({"type": "ping"})
+    closed = await socket.receive_output(timeout=2)
+    assert closed == {"type": "websocket.close", "code": 4403}
+
+
 async def test_a_command_reaches_the_farm_as_task_and_vehicle_messages(world, cookies, sockets):
     from tasks.services import dispatch
 
