@@ -222,11 +222,10 @@ BATTERY_TARGET = env_float("BATTERY_TARGET", 90.0, 0.0)
 MAX_SAMPLES_PER_REPORT = env_int("MAX_SAMPLES_PER_REPORT", 500, 1)
 MAX_SAMPLE_AGE_DAYS = env_float("MAX_SAMPLE_AGE_DAYS", 30.0, 0.0)
 MAX_SAMPLE_FUTURE_S = env_float("MAX_SAMPLE_FUTURE_S", 300.0, 0.0)
-# Agent reports use database threads of their own, each keeping its connection
-# (vehicles/agent_api.py): one with SQLite, AGENT_DB_THREADS_PG with PostgreSQL.
-# The test client needs them on its own thread, inside the test's transaction.
+# With SQLite, agent reports use one database thread per process that keeps its
+# connection (vehicles/agent_api.py). The test client needs them on its own
+# thread, inside the test's transaction.
 AGENT_DB_THREAD = env_bool("AGENT_DB_THREAD", PROFILE != "test")
-AGENT_DB_THREADS_PG = env_int("AGENT_DB_THREADS_PG", 4, 1)
 LIVE_MIN_INTERVAL = env_float("LIVE_MIN_INTERVAL", 0.25, 0.0)
 TELEMETRY_RAW_DAYS = env_float("TELEMETRY_RAW_DAYS", 14.0, 0.0)
 # Events: a condition that clears must stay clear this long before it is announced

@@ -19,22 +19,21 @@ from vehicles.report import Limits, Report, read_report
 
 JPEG_MAGIC = b"\xff\xd8\xff"
 
-# Agent reports do their database work on threads of their own. Under ASGI each
-# request would otherwise run it in a new thread with a new connection: with
-# SQLite's single writer 64 agents then queue in the busy handler's growing
-# sleeps (bench/: 85 reports/s, p99 8 s); with PostgreSQL, before the pool, they
-# ran out of connections ("too many clients"). SQLite gets one thread that keeps
-# its connection: one report at a time per process (the two processes still
-# write side by side). PostgreSQL takes concurrent writers: a few threads, each
-# taking a connection from the process's pool per report. The test client calls
-# the view from the test's own thread and transaction, so tests keep that thread.
+# With SQLite, agent reports do their database work on one thread per server
+# process that keeps its connection. Under ASGI each request would otherwise run
+# it in a new thread with a new connection, and 64 agents then hold 64 write
+# attempts that queue in SQLite's busy handler, whose sleeps grow to 100 ms
+# (bench/: p99 7.1 s -> 1.1 s, 90 -> 100 reports/s). One report at a time per
+# process; the two processes still write side by side. PostgreSQL takes
+# concurrent writers from its pool and measured the same either way, so it keeps
+# Django's path. The test client calls the view from the test's own thread and
+# transaction, so tests keep that thread too (AGENT_DB_THREAD is off there).
 _SQLITE = settings.DATABASES["default"]["ENGINE"].endswith("sqlite3")
-_REPORTS = ThreadPoolExecutor(max_workers=1 if _SQLITE else settings.AGENT_DB_THREADS_PG,
-                              thread_name_prefix="agent-reports")
+_REPORTS = ThreadPoolExecutor(max_workers=1, thread_name_prefix="agent-reports")
 
 
 async def _on_report_thread(work, *args):
-    if not settings.AGENT_DB_THREAD:
+    if not (_SQLITE and settings.AGENT_DB_THREAD):
         return await sync_to_async(work)(*args)
 
     def run():
@@ -43,9 +42,6 @@ async def _on_report_thread(work, *args):
         except DatabaseError:
             connection.close()  # never reuse a connection that failed; the next opens anew
             raise
-        finally:
-            if not _SQLITE:
-                connection.close()  # back to the process's pool, for the other requests
 
     return await sync_to_async(run, thread_sensitive=False, executor=_REPORTS)()
 
