@@ -19,21 +19,22 @@ from vehicles.report import Limits, Report, read_report
 
 JPEG_MAGIC = b"\xff\xd8\xff"
 
-# With SQLite, agent reports do their database work on one thread per server
-# process that keeps its connection. Under ASGI each request would otherwise run
-# it in a new thread with a new connection, and 64 agents then hold 64 write
-# attempts that queue in SQLite's busy handler, whose sleeps grow to 100 ms
-# (bench/: p99 7.1 s -> 1.1 s, 90 -> 100 reports/s). One report at a time per
-# process; the two processes still write side by side. PostgreSQL takes
-# concurrent writers from its pool and measured the same either way, so it keeps
-# Django's path. The test client calls the view from the test's own thread and
-# transaction, so tests keep that thread too (AGENT_DB_THREAD is off there).
+# Agent reports do their database work on threads of their own that the server
+# process keeps. Under ASGI each request would otherwise run it in a new thread
+# with a new connection: with SQLite 64 agents then hold 64 write attempts that
+# queue in SQLite's busy handler, whose sleeps grow to 100 ms (bench/: p99 7.1 s
+# -> 1.1 s, 90 -> 100 reports/s). SQLite gets one thread that keeps its
+# connection: one report at a time per process (the two processes still write side
+# by side). PostgreSQL takes concurrent writers: a few threads, each giving its
+# connection back to the process's pool after every report, so a broken one is
+# never kept. The test client calls the view from the test's own thread and
+# transaction, so tests keep that thread (AGENT_DB_THREAD is off there).
 _SQLITE = settings.DATABASES["default"]["ENGINE"].endswith("sqlite3")
-_REPORTS = ThreadPoolExecutor(max_workers=1, thread_name_prefix="agent-reports")
+_REPORTS = ThreadPoolExecutor(max_workers=1 if _SQLITE else 4, thread_name_prefix="agent-reports")
 
 
 async def _on_report_thread(work, *args):
-    if not (_SQLITE and settings.AGENT_DB_THREAD):
+    if not settings.AGENT_DB_THREAD:
         return await sync_to_async(work)(*args)
 
     def run():
@@ -42,6 +43,9 @@ async def _on_report_thread(work, *args):
         except DatabaseError:
             connection.close()  # never reuse a connection that failed; the next opens anew
             raise
+        finally:
+            if not _SQLITE:
+                connection.close()  # back to the pool
 
     return await sync_to_async(run, thread_sensitive=False, executor=_REPORTS)()
 
@@ -70,8 +74,11 @@ def _parse(raw: bytes):
         return json.loads(raw)
 
 
+UNAUTHORISED = {"error": "a valid vehicle key is required (Authorization: Bearer ...)"}
+
+
 def _unauthorised() -> HttpResponse:
-    response = _json({"error": "a valid vehicle key is required (Authorization: Bearer ...)"}, 401)
+    response = _json(UNAUTHORISED, 401)
     response["WWW-Authenticate"] = "Bearer"
     return response
 
@@ -79,30 +86,38 @@ def _unauthorised() -> HttpResponse:
 @csrf_exempt
 @require_POST
 async def report(request: HttpRequest) -> HttpResponse:
-    # The body is read before the key is checked so that both the key lookup and
-    # the ingest take one trip to the database thread, not two (a trip costs
-    # about a millisecond under load, bench/). The answers keep their order:
-    # 401 for a bad key whatever the body, then 400 for a bad body.
-    refusal, parsed = _read(request.body)
-    answer = await _on_report_thread(_ingest_for_key, _bearer(request), parsed)
+    status, answer = await answer_report(_bearer(request), request.body)
+    return _unauthorised() if status == 401 else _json(answer, status)
+
+
+async def answer_report(secret: str | None, raw: bytes) -> tuple[int, dict]:
+    """(status, JSON body) for a report: shared by the Django view and the lean
+    ASGI route (vehicles/agent_asgi.py) so both check and answer alike.
+
+    The body is read before the key is checked so that both the key lookup and
+    the ingest take one trip to the database thread, not two (a trip costs
+    about a millisecond under load, bench/). The answers keep their order:
+    401 for a bad key whatever the body, then 400 for a bad body."""
+    refusal, parsed = _read(raw)
+    answer = await _on_report_thread(_ingest_for_key, secret, parsed)
     if answer is None:
-        return _unauthorised()
-    return refusal or _json(answer)
+        return 401, UNAUTHORISED
+    return refusal or (200, answer)
 
 
-def _read(raw: bytes) -> tuple[HttpResponse | None, Report | None]:
+def _read(raw: bytes) -> tuple[tuple[int, dict] | None, Report | None]:
     """The checked report, or the 400 that names what is wrong with it."""
     try:
         body = _parse(raw)
     except ValueError as problem:
-        return _json({"error": "invalid report", "problems": [
-            {"sample": None, "field": "body", "message": f"not JSON: {problem}"}]}, 400), None
+        return (400, {"error": "invalid report", "problems": [
+            {"sample": None, "field": "body", "message": f"not JSON: {problem}"}]}), None
     limits = Limits(settings.MAX_SAMPLES_PER_REPORT, settings.MAX_SAMPLE_AGE_DAYS,
                     settings.MAX_SAMPLE_FUTURE_S)
     parsed = read_report(body, limits, timezone.now())
     if parsed.problems:
-        return _json({"error": "invalid report",
-                      "problems": [p.as_dict() for p in parsed.problems]}, 400), None
+        return (400, {"error": "invalid report",
+                      "problems": [p.as_dict() for p in parsed.problems]}), None
     return None, parsed
 
 
