@@ -55,6 +55,7 @@ def test_low_battery_drive_to_station_plug_charge_unplug_and_resume(fleet_server
         str(station_lon),
         "--station-m2m",
         f"127.0.0.1:{station_port}",
+        speedup=SPEEDUP,
     )
     agents.append(charger)
     alsvinn, acs = fleet_server.vehicle_id("Alsvinn"), fleet_server.vehicle_id("ACS")
