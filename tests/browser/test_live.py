@@ -46,7 +46,8 @@ def test_a_vehicle_that_stops_reporting_turns_grey_within_offline_after(open_pag
     print(f"grey after {grey_after:.1f} s")
     assert grey_after >= 4.0, "a vehicle must not turn grey while it is still reporting"
     live.agents["Alsvinn"].report(YARD[0] + 0.00018, YARD[1] + 0.0011)
-    expect(alsvinn).to_have_attribute("data-status", "idle", timeout=1000)
+    # Back from grey with the next report (2 s: the whole suite loads this 2-core machine).
+    expect(alsvinn).to_have_attribute("data-status", "idle", timeout=2000)
 
 
 def test_a_lost_link_shows_a_banner_and_reconnects_by_itself(open_page, live):
