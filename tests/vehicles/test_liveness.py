@@ -1,39 +1,22 @@
 """The liveness sweep: silent vehicles go offline once, and a fresh report always wins."""
 
-from datetime import UTC, datetime, timedelta
+from datetime import timedelta
 
 import pytest
-import time_machine
 from asgiref.sync import async_to_sync
-from channels.layers import get_channel_layer
 from django.core.management import call_command
 
 from fleet.celery import beat_schedule
 from fleet.live import farm_group
+from tests.vehicles.conftest import START
 from vehicles import liveness
 from vehicles.jobs import sweep_liveness
 from vehicles.models import Event, EventKind, Vehicle
-
-START = datetime(2026, 12, 13, 11, 0, 0, tzinfo=UTC)
 
 
 @pytest.fixture(autouse=True)
 def offline_after(settings):
     settings.OFFLINE_AFTER = 5.0
-
-
-@pytest.fixture
-def layer(settings):
-    """The in-memory channel layer, whatever the suite runs on: these tests are about what
-    the rules send; the real Redis path is the service tests' (tests/integration)."""
-    settings.CHANNEL_LAYERS = {"default": {"BACKEND": "channels.layers.InMemoryChannelLayer"}}
-    return get_channel_layer()
-
-
-@pytest.fixture
-def clock():
-    with time_machine.travel(START, tick=False) as traveller:
-        yield traveller
 
 
 def seen(vehicle: Vehicle, seconds_ago: float) -> None:

@@ -4,9 +4,7 @@ from datetime import UTC, datetime, timedelta
 
 import orjson
 import pytest
-import time_machine
 from asgiref.sync import async_to_sync
-from channels.layers import get_channel_layer
 from django.contrib.auth import get_user_model
 
 from fleet.live import farm_group
@@ -16,7 +14,6 @@ from vehicles import liveness, rules
 from vehicles.models import Event, EventKind
 
 URL = "/api/agent/v1/report"
-START = datetime(2026, 12, 13, 11, 0, 0, tzinfo=UTC)
 SETTLE_S = 30
 
 
@@ -26,20 +23,6 @@ def settings_for_rules(settings):
     settings.EVENT_SETTLE = SETTLE_S
     settings.BATTERY_LOW = 25.0
     settings.BATTERY_LOW_BAND = 5.0
-
-
-@pytest.fixture
-def layer(settings):
-    """The in-memory channel layer, whatever the suite runs on: these tests are about what
-    the rules send; the real Redis path is the service tests' (tests/integration)."""
-    settings.CHANNEL_LAYERS = {"default": {"BACKEND": "channels.layers.InMemoryChannelLayer"}}
-    return get_channel_layer()
-
-
-@pytest.fixture
-def clock():
-    with time_machine.travel(START, tick=False) as traveller:
-        yield traveller
 
 
 def stamp(seq: int) -> str:
