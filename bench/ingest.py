@@ -10,6 +10,7 @@ lost, nothing stored twice.
 from __future__ import annotations
 
 import asyncio
+import os
 import secrets
 import time
 from datetime import UTC, datetime, timedelta
@@ -23,7 +24,8 @@ from bench.provision import bench_vehicles
 from bench.stack import ProcessMeter
 from vehicles.models import TelemetrySample
 
-SINGLE_AGENTS, BATCH_AGENTS, BATCH = 64, 16, 50
+SINGLE_AGENTS, BATCH = 64, 50
+BATCH_AGENTS = int(os.environ.get("BENCH_BATCH_AGENTS", "16"))
 WARMUP_S = 2.0
 
 
@@ -146,26 +148,22 @@ def _cpu_per_report(agent, reports: int = 300) -> dict:
     from django.utils import timezone
 
     from bench.load import report_body
-    from vehicles.ingest import ingest, vehicle_for_key
+    from vehicles.ingest import ingest_for_key
     from vehicles.report import Limits, read_report
 
     limits = Limits(settings.MAX_SAMPLES_PER_REPORT, settings.MAX_SAMPLE_AGE_DAYS,
                     settings.MAX_SAMPLE_FUTURE_S)
-    boot_id, vehicle_id = secrets.token_hex(8), vehicle_for_key(agent.key).id
+    boot_id = secrets.token_hex(8)
     bodies = [report_body(boot_id, seq, 1) for seq in range(reports)]
     parts = {}
     with mock.patch("fleet.live._send"):
-        began = time.process_time()
-        for _ in bodies:
-            vehicle_for_key(agent.key)
-        parts["key_lookup"] = time.process_time() - began
         began = time.process_time()
         parsed = [read_report(orjson.loads(body), limits, timezone.now()) for body in bodies]
         parts["parse_and_validate"] = time.process_time() - began
         began = time.process_time()
         for report in parsed:
-            ingest(vehicle_id, report)
-        parts["ingest_transaction"] = time.process_time() - began
+            ingest_for_key(agent.key, report)
+        parts["key_lookup_and_ingest"] = time.process_time() - began
     return {name: round(1000 * cpu / reports, 3) for name, cpu in parts.items()}
 
 

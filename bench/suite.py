@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
 
     tmp = Path(os.environ["FLEET_VAR_DIR"])
     demo = provision.demo_farm(tmp)
-    with Server(workers=2) as server:
+    with Server(workers=int(os.environ.get("BENCH_WORKERS", "2"))) as server:
         ctx = Context(args.config, tmp, server, demo, provision.farmer(), args.scale)
         for name in args.only.split(","):
             _one(name.strip(), ctx)

@@ -5,9 +5,14 @@ work that must happen. Messages go out on commit, so a browser never sees a
 row that was rolled back.
 """
 
+import threading
+from contextlib import contextmanager
+
 from asgiref.sync import async_to_sync
 from channels.layers import get_channel_layer
 from django.db import transaction
+
+_held = threading.local()
 
 
 def farm_group(farm_id: int) -> str:
@@ -20,7 +25,32 @@ def send_to_farm(farm_id: int, kind: str, payload: dict) -> None:
     transaction.on_commit(lambda: _send(farm_group(farm_id), message))
 
 
+@contextmanager
+def held_messages():
+    """Keep this thread's committed messages in a list instead of sending them.
+
+    For the agents' report thread: sending from it would hop to the server's
+    event loop and back while the thread (and, with SQLite, the process's only
+    writer) waits; the report's coroutine sends them itself with send_held."""
+    _held.messages = []
+    try:
+        yield _held.messages
+    finally:
+        del _held.messages
+
+
+async def send_held(messages: list[tuple[str, dict]]) -> None:
+    layer = get_channel_layer()
+    if layer is not None:
+        for group, message in messages:
+            await layer.group_send(group, message)
+
+
 def _send(group: str, message: dict) -> None:
+    held = getattr(_held, "messages", None)
+    if held is not None:
+        held.append((group, message))
+        return
     layer = get_channel_layer()
     if layer is not None:
         async_to_sync(layer.group_send)(group, message)

@@ -9,6 +9,7 @@ from django.utils import timezone
 
 from fleet.live import send_to_farm
 from fleet.models import Field
+from fleet.rows import Rows
 from tasks import jobs, plans
 from tasks.models import OPEN_STATES, Route, State, Task
 from vehicles import rules
@@ -197,9 +198,23 @@ BUILDERS = {
 # --- what the vehicle hears -------------------------------------------------
 
 
+TASK_ROWS = Rows(Task)
+FIRST_OPEN_TASK = (
+    f"SELECT {TASK_ROWS.columns('t')} FROM {TASK_ROWS.table} t WHERE t.vehicle_id = %s"
+    f" AND t.state IN ({', '.join(['%s'] * len(OPEN_STATES))}) ORDER BY t.id LIMIT 1"
+)
+
+
 def current_directive(vehicle: Vehicle, now=None) -> dict | None:
     """The directive for the vehicle's next report; stale directives expire unsent."""
     now = now or timezone.now()
+    # Every report asks, so the usual answers (nothing to do; the task it is on)
+    # come from one hand-written query (fleet/rows.py says why).
+    first = TASK_ROWS.first(FIRST_OPEN_TASK, [vehicle.id, *OPEN_STATES])
+    if first is None:
+        return None
+    if first.state == State.RUNNING or (first.state == State.SENT and not first.is_expired(now)):
+        return first.directive()
     for task in vehicle.tasks.open().order_by("id"):
         if task.state != State.RUNNING and task.is_expired(now):
             task.advance(State.EXPIRED, reason="not started before it expired")

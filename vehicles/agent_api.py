@@ -1,53 +1,45 @@
 """The agent protocol's endpoints (docs/protocol.md): report in, directive out; camera."""
 
 import json
-from concurrent.futures import ThreadPoolExecutor
+import logging
 
 import orjson
 from asgiref.sync import sync_to_async
 from django.conf import settings
-from django.db import DatabaseError, connection
+from django.db import DatabaseError
 from django.http import HttpRequest, HttpResponse
 from django.utils import timezone
 from django.views.decorators.csrf import csrf_exempt
 from django.views.decorators.http import require_POST
 
-from fleet.live import send_to_farm
-from vehicles.ingest import ingest, vehicle_for_key
+from fleet.live import held_messages, send_held, send_to_farm
+from vehicles.ingest import ingest_for_key, vehicle_for_key
 from vehicles.models import CameraFrame, Vehicle
 from vehicles.report import Limits, Report, read_report
+from vehicles.report_writer import ReportWriter
 
 JPEG_MAGIC = b"\xff\xd8\xff"
+logger = logging.getLogger(__name__)
 
-# Agent reports do their database work on threads of their own that the server
-# process keeps. Under ASGI each request would otherwise run it in a new thread
-# with a new connection: with SQLite 64 agents then hold 64 write attempts that
-# queue in SQLite's busy handler, whose sleeps grow to 100 ms (bench/: p99 7.1 s
-# -> 1.1 s, 90 -> 100 reports/s). SQLite gets one thread that keeps its
-# connection: one report at a time per process (the two processes still write side
-# by side). PostgreSQL takes concurrent writers: a few threads, each giving its
-# connection back to the process's pool after every report, so a broken one is
-# never kept. The test client calls the view from the test's own thread and
-# transaction, so tests keep that thread (AGENT_DB_THREAD is off there).
 _SQLITE = settings.DATABASES["default"]["ENGINE"].endswith("sqlite3")
-_REPORTS = ThreadPoolExecutor(max_workers=1 if _SQLITE else 4, thread_name_prefix="agent-reports")
+# SQLite: one writer per process (the file takes one writer at a time anyway);
+# PostgreSQL takes concurrent writers, and a second hides the network round trips.
+_WRITER = ReportWriter(threads=1 if _SQLITE else 2, sqlite=_SQLITE)
 
 
-async def _on_report_thread(work, *args):
-    if not settings.AGENT_DB_THREAD:
-        return await sync_to_async(work)(*args)
+async def _on_report_thread(work, *args, samples: int = 0):
+    """work(*args) on a report writer; the test client calls the view from the
+    test's own thread and transaction, so tests keep it (AGENT_DB_THREAD off)."""
+    if settings.AGENT_DB_THREAD:
+        return await _WRITER.run(work, *args, samples=samples)
 
     def run():
-        try:
-            return work(*args)
-        except DatabaseError:
-            connection.close()  # never reuse a connection that failed; the next opens anew
-            raise
-        finally:
-            if not _SQLITE:
-                connection.close()  # back to the pool
+        with held_messages() as messages:
+            return work(*args), messages
 
-    return await sync_to_async(run, thread_sensitive=False, executor=_REPORTS)()
+    result, messages = await sync_to_async(run)()
+    await send_held(messages)
+    return result
 
 
 def _json(body: dict, status: int = 200) -> HttpResponse:
@@ -62,7 +54,7 @@ def _bearer(request: HttpRequest) -> str | None:
 
 async def _vehicle(request: HttpRequest) -> Vehicle | None:
     secret = _bearer(request)
-    return await _on_report_thread(vehicle_for_key, secret) if secret else None
+    return await sync_to_async(vehicle_for_key)(secret) if secret else None
 
 
 def _parse(raw: bytes):
@@ -74,6 +66,7 @@ def _parse(raw: bytes):
         return json.loads(raw)
 
 
+STORE_FAILED = {"error": "the report could not be stored just now; send it again"}
 UNAUTHORISED = {"error": "a valid vehicle key is required (Authorization: Bearer ...)"}
 
 
@@ -99,7 +92,14 @@ async def answer_report(secret: str | None, raw: bytes) -> tuple[int, dict]:
     about a millisecond under load, bench/). The answers keep their order:
     401 for a bad key whatever the body, then 400 for a bad body."""
     refusal, parsed = _read(raw)
-    answer = await _on_report_thread(_ingest_for_key, secret, parsed)
+    samples = len(parsed.samples) if parsed else 0
+    try:
+        answer = await _on_report_thread(ingest_for_key, secret, parsed, samples=samples) \
+            if secret else None
+    except DatabaseError:
+        # Nothing of the report was stored; the agent keeps it and sends it again.
+        logger.exception("a report could not be stored")
+        return 503, STORE_FAILED
     if answer is None:
         return 401, UNAUTHORISED
     return refusal or (200, answer)
@@ -119,14 +119,6 @@ def _read(raw: bytes) -> tuple[tuple[int, dict] | None, Report | None]:
         return (400, {"error": "invalid report",
                       "problems": [p.as_dict() for p in parsed.problems]}), None
     return None, parsed
-
-
-def _ingest_for_key(secret: str | None, report: Report | None) -> dict | None:
-    """None for an unknown key; the answer when there is a report to store; else {}."""
-    vehicle = vehicle_for_key(secret) if secret else None
-    if vehicle is None:
-        return None
-    return ingest(vehicle.id, report) if report is not None else {}
 
 
 @csrf_exempt

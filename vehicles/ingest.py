@@ -5,14 +5,15 @@ statuses commit together or not at all, and the vehicle row is locked so two
 reports of one vehicle cannot interleave.
 """
 
-from datetime import timedelta
+import time
 
 from django.conf import settings
-from django.core.cache import cache
-from django.db import transaction
+from django.db import connection, transaction
 from django.utils import timezone
 
 from fleet.live import send_to_farm
+from fleet.models import Farm
+from fleet.rows import Rows, prepared
 from tasks.plans import station_position
 from tasks.services import apply_task_status, current_directive
 from vehicles import rules
@@ -20,61 +21,130 @@ from vehicles.commands import Kind
 from vehicles.models import TelemetrySample, Vehicle, VehicleKey, hash_key, iso_ms
 from vehicles.report import Report
 
-KEY_TOUCH_INTERVAL = timedelta(minutes=1)
-STATION_CACHE_S = 5
+KEY_TOUCH_INTERVAL_S = 60.0
+STATION_CACHE_S = 5.0
+
+# The report path in hand-written SQL (fleet/rows.py says why). The key, its
+# vehicle and the vehicle's farm come in one statement, which also locks the
+# vehicle's row (and only that row: locking the farm's too would queue every
+# report of the farm behind the one before it in PostgreSQL, bench/ found it;
+# SQLite locks the whole file anyway, at BEGIN IMMEDIATE).
+VEHICLE_ROWS, FARM_ROWS = Rows(Vehicle), Rows(Farm)
+VEHICLE_FOR_KEY = (
+    f"SELECT {VEHICLE_ROWS.columns('v')}, {FARM_ROWS.columns('f')}, k.id"
+    f" FROM {VehicleKey._meta.db_table} k"
+    f" JOIN {VEHICLE_ROWS.table} v ON v.id = k.vehicle_id"
+    f" JOIN {FARM_ROWS.table} f ON f.id = v.farm_id"
+    " WHERE k.hashed = %s AND k.revoked_at IS NULL"
+)
+SAMPLE_COLUMNS = ("vehicle_id", "boot_id", "seq", "t", "lat", "lon", "heading", "speed",
+                  "battery", "state", "extras")
+# What a report changes in the vehicle's row; everything else (stop, revision)
+# belongs to the farmer's commands and is never written back from here.
+REPORTED = ("lat", "lon", "heading", "speed", "battery", "state", "extras", "last_seen",
+            "sample_time", "online", "boot_id", "acked_seq", "m2m_host", "m2m_port")
+# A re-sent sample hits the unique (vehicle, boot_id, seq) and is skipped.
+INSERT_SAMPLE = (f"INSERT INTO {TelemetrySample._meta.db_table} ({', '.join(SAMPLE_COLUMNS)})"
+                 f" VALUES ({', '.join(['%s'] * len(SAMPLE_COLUMNS))}) ON CONFLICT DO NOTHING")
+UPDATE_REPORTED = (f"UPDATE {VEHICLE_ROWS.table} SET "
+                   + ", ".join(f"{name} = %s" for name in REPORTED) + " WHERE id = %s")
+
+_key_touched: dict[str, float] = {}  # by the key's hash, never reused
+_stations: dict[int, tuple[float, dict]] = {}
+
+
+def ingest_for_key(secret: str, report: Report | None, now=None) -> dict | None:
+    """Store a report and answer it: None for an unknown or revoked key, {} when
+    there is only a key to check (the report was refused), else the answer."""
+    now = now or timezone.now()
+    # With SQLite every report of every process waits for the write lock taken at
+    # BEGIN, so whatever needs no lock is done before it or after the commit.
+    samples = _sample_rows(report) if report is not None else []
+    # savepoint=False: inside a report writer's group, the writer's savepoint is this report's.
+    with transaction.atomic(savepoint=False):
+        vehicle = _locked_vehicle_for_key(secret)
+        if vehicle is None:
+            return None
+        if report is None:
+            return {}
+        answer = _ingest(vehicle, report, samples, now)
+    answer["config"] = agent_config(vehicle)
+    return answer
 
 
 def vehicle_for_key(secret: str) -> Vehicle | None:
-    """The vehicle a bearer key belongs to, or None for an unknown or revoked key."""
-    key = (VehicleKey.objects.usable().select_related("vehicle__farm")
-           .filter(hashed=hash_key(secret)).first())
-    if key is None:
+    """The vehicle a bearer key belongs to (its farm loaded), or None."""
+    return _vehicle_for_key(secret, lock=False)
+
+
+def _locked_vehicle_for_key(secret: str) -> Vehicle | None:
+    return _vehicle_for_key(secret, lock=connection.features.has_select_for_update_of)
+
+
+def _vehicle_for_key(secret: str, *, lock: bool) -> Vehicle | None:
+    hashed = hash_key(secret)
+    with connection.cursor() as cursor:
+        cursor.execute(VEHICLE_FOR_KEY + (" FOR UPDATE OF v" if lock else ""), [hashed])
+        row = cursor.fetchone()
+    if row is None:
         return None
-    now = timezone.now()
-    # Touch at most once a minute: a write per report would double the cost of the hot path.
-    if key.last_used_at is None or now - key.last_used_at > KEY_TOUCH_INTERVAL:
-        VehicleKey.objects.filter(pk=key.pk).update(last_used_at=now)
-    return key.vehicle
+    split = len(VEHICLE_ROWS.fields)
+    vehicle = VEHICLE_ROWS.instance(row[:split])
+    vehicle.farm = FARM_ROWS.instance(row[split:-1])
+    _touch_key(row[-1], hashed)
+    return vehicle
 
 
-def ingest(vehicle_id: int, report: Report, now=None) -> dict:
-    now = now or timezone.now()
-    with transaction.atomic():
-        # Lock the vehicle's row only: a plain FOR UPDATE would lock the joined
-        # farm row too, and every report of the farm would queue behind it
-        # (PostgreSQL; bench/ found it). SQLite locks the whole file anyway.
-        vehicle = (Vehicle.objects.select_for_update(of=("self",)).select_related("farm")
-                   .get(pk=vehicle_id))
-        before = rules.Snapshot.of(vehicle)
-        was_online = before.online
-        _store_samples(vehicle, report)
-        acked = _acked_seq(vehicle, report)
-        moved = _apply_newest(vehicle, report.samples)
-        vehicle.last_seen, vehicle.online = now, True
-        if report.m2m:
-            vehicle.m2m_host, vehicle.m2m_port = report.m2m["host"], report.m2m["port"]
-        vehicle.save()
-        rules.after_report(vehicle, before, now)
-        apply_task_status(vehicle, report.task_status)
-        directive = None if vehicle.stop_requested else current_directive(vehicle, now)
-        if moved or not was_online:
-            send_to_farm(vehicle.farm_id, "vehicle", vehicle.live_state())
+def _touch_key(key_id: int, hashed: str) -> None:
+    # At most once a minute per process: a write per report would double the
+    # cost of the hot path, and "last used" is for the farmer's key list.
+    if time.monotonic() - _key_touched.get(hashed, -1e9) > KEY_TOUCH_INTERVAL_S:
+        VehicleKey.objects.filter(pk=key_id).update(last_used_at=timezone.now())
+        _key_touched[hashed] = time.monotonic()
+
+
+def _ingest(vehicle: Vehicle, report: Report, samples: list[list], now) -> dict:
+    before = rules.Snapshot.of(vehicle)
+    _store_samples(vehicle.id, samples)
+    acked = _acked_seq(vehicle, report)
+    moved = _apply_newest(vehicle, report.samples)
+    vehicle.last_seen, vehicle.online = now, True
+    if report.m2m:
+        vehicle.m2m_host, vehicle.m2m_port = report.m2m["host"], report.m2m["port"]
+    _save_reported(vehicle)
+    rules.after_report(vehicle, before, now)
+    apply_task_status(vehicle, report.task_status)
+    directive = None if vehicle.stop_requested else current_directive(vehicle, now)
+    if moved or not before.online:
+        send_to_farm(vehicle.farm_id, "vehicle", vehicle.live_state())
     return {
         "acked_seq": acked,
         "directive": directive,
         "stop": vehicle.stop_requested,
         "server_time": iso_ms(timezone.now()),
-        "config": agent_config(vehicle),
     }
 
 
-def _store_samples(vehicle: Vehicle, report: Report) -> None:
-    if not report.samples:
-        return
-    rows = [TelemetrySample(vehicle_id=vehicle.id, boot_id=report.boot_id, **sample)
-            for sample in report.samples]
-    # A re-sent sample hits the unique (vehicle, boot_id, seq) and is skipped.
-    TelemetrySample.objects.bulk_create(rows, ignore_conflicts=True)
+def _save_reported(vehicle: Vehicle) -> None:
+    values = [prepared(Vehicle, name, getattr(vehicle, name)) for name in REPORTED]
+    with connection.cursor() as cursor:
+        cursor.execute(UPDATE_REPORTED, [*values, vehicle.id])
+
+
+def _sample_rows(report: Report) -> list[list]:
+    """The samples' columns after vehicle_id, adapted as the ORM would (times, JSON)."""
+    ops = connection.ops
+    adapt_time, adapt_json = ops.adapt_datetimefield_value, ops.adapt_json_value
+    return [[report.boot_id, s["seq"], adapt_time(s["t"]), s["lat"], s["lon"], s["heading"],
+             s["speed"], s["battery"], s["state"],
+             None if s["extras"] is None else adapt_json(s["extras"], None)]
+            for s in report.samples]
+
+
+def _store_samples(vehicle_id: int, samples: list[list]) -> None:
+    if samples:
+        with connection.cursor() as cursor:
+            cursor.executemany(INSERT_SAMPLE, [[vehicle_id, *row] for row in samples])
 
 
 def _acked_seq(vehicle: Vehicle, report: Report) -> int | None:
@@ -123,19 +193,24 @@ def agent_config(vehicle: Vehicle) -> dict:
     }
 
 
+def forget_charging_stations() -> None:
+    _stations.clear()
+
+
 def charging_station(robot: Vehicle) -> dict | None:
     """The farm's station, for the robot's automatic charging.
 
-    Cached for a few seconds per farm: it changes when the station moves or restarts,
-    and a query on every 5 Hz report of every robot would cost more than the insert.
+    Kept a few seconds per farm in the process: it changes when the station moves
+    or restarts, and a query (or a Redis round trip) on every 5 Hz report of every
+    robot would cost more than the insert.
     """
-    key = f"charging-station:{robot.farm_id}"
-    found = cache.get(key)
-    if found is None:
-        station = (Vehicle.objects.filter(farm_id=robot.farm_id, kind=Kind.CHARGING_STATION)
-                   .order_by("id").first())
-        at = station_position(station) if station else None
-        found = {"name": station.name, "lat": at[0], "lon": at[1], "m2m": station.m2m()} \
-            if at else {}
-        cache.set(key, found, STATION_CACHE_S)
+    kept = _stations.get(robot.farm_id)
+    if kept is not None and time.monotonic() - kept[0] < STATION_CACHE_S:
+        return kept[1] or None
+    station = (Vehicle.objects.filter(farm_id=robot.farm_id, kind=Kind.CHARGING_STATION)
+               .order_by("id").first())
+    at = station_position(station) if station else None
+    found = {"name": station.name, "lat": at[0], "lon": at[1], "m2m": station.m2m()} \
+        if station and at else {}
+    _stations[robot.farm_id] = (time.monotonic(), found)
     return found or None

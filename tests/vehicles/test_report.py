@@ -189,9 +189,9 @@ def test_an_older_backlog_does_not_move_the_vehicle_back(world):
 
 
 def test_a_robot_is_told_where_its_charging_station_is(world):
-    from django.core.cache import cache
+    from vehicles import ingest
 
-    cache.clear()
+    ingest.forget_charging_stations()  # kept a few seconds per process, by farm id
     world.charger.m2m_host, world.charger.m2m_port = "127.0.0.1", 47010
     world.charger.save()
     config = post(world, world.robot_key, {"boot_id": "boot-0001"}).json()["config"]

@@ -1,0 +1,56 @@
+"""Model instances from hand-written SQL, for the agents' report path only.
+
+A report costs a few cheap statements, but building them through the ORM cost
+several times more than running them (bench/: 2.1 ms of 3 ms per report was
+query compilation). Here the SQL is written once per model and the rows turn into
+ordinary instances with the ORM's own converters, so the code that follows
+(rules, directives, live state) sees the same objects as everywhere else.
+"""
+
+from django.db import connection
+from django.db.models import Model
+from django.db.models.expressions import Col
+
+
+class Rows:
+    """Every concrete column of a model: to select them, and to build instances from them."""
+
+    def __init__(self, model: type[Model]) -> None:
+        self.model = model
+        self.table = model._meta.db_table
+        self.fields = list(model._meta.concrete_fields)
+        self.attnames = [f.attname for f in self.fields]
+        self._converters: list | None = None
+
+    def columns(self, alias: str) -> str:
+        return ", ".join(f"{alias}.{connection.ops.quote_name(f.column)}" for f in self.fields)
+
+    def instance(self, values) -> Model:
+        """An instance as the ORM would have loaded it (JSON parsed, times aware, booleans)."""
+        converted = []
+        for (expression, converters), value in zip(self._converters_now(), values, strict=True):
+            for convert in converters:
+                value = convert(value, expression, connection)
+            converted.append(value)
+        return self.model.from_db(connection.alias, self.attnames, converted)
+
+    def _converters_now(self) -> list:
+        if self._converters is None:
+            pairs = []
+            for field in self.fields:
+                expression = Col(self.table, field)
+                pairs.append((expression, connection.ops.get_db_converters(expression)
+                              + expression.get_db_converters(connection)))
+            self._converters = pairs
+        return self._converters
+
+    def first(self, sql: str, params) -> Model | None:
+        with connection.cursor() as cursor:
+            cursor.execute(sql, params)
+            row = cursor.fetchone()
+        return None if row is None else self.instance(row)
+
+
+def prepared(model: type[Model], name: str, value):
+    """A value as the ORM would send it to the database (times adapted, JSON dumped)."""
+    return model._meta.get_field(name).get_db_prep_save(value, connection)

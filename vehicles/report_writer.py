@@ -1,0 +1,143 @@
+"""The agents' reports are written by threads the server process keeps, in groups.
+
+Why a thread: under ASGI each request would run its database work in a thread
+made for it, with a connection made for it; with SQLite 64 agents then held 64
+write attempts queued in SQLite's busy handler (bench/: p99 7.1 s).
+
+Why groups: every report waiting when the writer is free goes into one
+transaction, each report in a savepoint of its own, so one that fails is rolled
+back alone and the others still commit. A commit is the expensive part of a
+small write (PostgreSQL flushes its log; with SQLite the write lock is taken per
+transaction), so under load the cost is shared, and with one agent nothing waits.
+
+Why a turn: with SQLite the writers of all server processes take turns through a
+lock file, queued by the kernel. SQLite's busy handler polls with sleeps of 1, 2,
+5 ... 100 ms, so with two processes the waiting one slept while the lock was
+free and the other went again (bench/: one core of two busy, p99 0.9 s).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import fcntl
+import os
+import queue
+import threading
+from dataclasses import dataclass
+
+from django.db import DatabaseError, connection, transaction
+
+from fleet.live import held_messages, send_held
+
+# A group is at most this many reports or samples, so one process's group never
+# keeps the other process from writing for long (a batch of 50 takes ~1 ms).
+GROUP_REPORTS, GROUP_SAMPLES = 32, 1000
+
+
+@dataclass
+class _Job:
+    work: object
+    args: tuple
+    samples: int
+    future: asyncio.Future
+    loop: asyncio.AbstractEventLoop
+
+
+class ReportWriter:
+    def __init__(self, threads: int, sqlite: bool) -> None:
+        self.jobs: queue.SimpleQueue[_Job] = queue.SimpleQueue()
+        self.threads, self.sqlite = threads, sqlite
+        self.turn = _SqliteTurn() if sqlite else contextlib.nullcontext()
+        self.started = False
+        self.lock = threading.Lock()
+
+    async def run(self, work, *args, samples: int = 0):
+        """work(*args) on a writer thread, inside the group's transaction."""
+        self._start()
+        loop = asyncio.get_running_loop()
+        future = loop.create_future()
+        self.jobs.put(_Job(work, args, samples, future, loop))
+        return await future
+
+    def _start(self) -> None:
+        with self.lock:
+            if not self.started:
+                for n in range(self.threads):
+                    threading.Thread(target=self._serve, name=f"agent-reports-{n}",
+                                     daemon=True).start()
+                self.started = True
+
+    def _serve(self) -> None:
+        while True:
+            group = self._next_group()
+            outcomes, messages = self._write(group)
+            for job, outcome in zip(group, outcomes, strict=True):
+                job.loop.call_soon_threadsafe(_settle, job.future, outcome)
+            if messages:
+                asyncio.run_coroutine_threadsafe(send_held(messages), group[0].loop)
+
+    def _next_group(self) -> list[_Job]:
+        group = [self.jobs.get()]
+        samples = group[0].samples
+        while len(group) < GROUP_REPORTS and samples < GROUP_SAMPLES:
+            try:
+                job = self.jobs.get_nowait()
+            except queue.Empty:
+                break
+            group.append(job)
+            samples += job.samples
+        return group
+
+    def _write(self, group: list[_Job]) -> tuple[list, list]:
+        with held_messages() as messages, self.turn:
+            try:
+                with transaction.atomic():
+                    outcomes = [_one(job) for job in group]
+            except DatabaseError as problem:  # the commit itself: none of the group is stored
+                connection.close()  # never reuse a connection that failed
+                outcomes, messages[:] = [problem] * len(group), []
+            finally:
+                if not self.sqlite:
+                    connection.close()  # back to the process's pool
+        return outcomes, list(messages)
+
+
+def _one(job: _Job):
+    try:
+        with transaction.atomic():  # a savepoint: a failing report is rolled back alone
+            return job.work(*job.args)
+    except Exception as problem:  # noqa: BLE001 - handed to the request that sent it
+        return problem
+
+
+def _settle(future: asyncio.Future, outcome) -> None:
+    if future.cancelled():
+        return
+    if isinstance(outcome, BaseException):
+        future.set_exception(outcome)
+    else:
+        future.set_result(outcome)
+
+
+class _SqliteTurn:
+    def __init__(self) -> None:
+        self.fd: int | None = None
+
+    def __enter__(self) -> None:
+        if self.fd is None:
+            self.fd = _turn_file(str(connection.settings_dict["NAME"]))
+        if self.fd >= 0:
+            fcntl.flock(self.fd, fcntl.LOCK_EX)
+
+    def __exit__(self, *exc) -> None:
+        if self.fd is not None and self.fd >= 0:
+            fcntl.flock(self.fd, fcntl.LOCK_UN)
+
+
+def _turn_file(database: str) -> int:
+    """The lock file beside the database file; -1 for an in-memory database (tests),
+    which no other process can open anyway."""
+    if database.startswith("file:") or database == ":memory:":
+        return -1
+    return os.open(f"{database}.report-turn", os.O_RDWR | os.O_CREAT, 0o600)
