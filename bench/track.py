@@ -2,10 +2,13 @@
 
 The day is a robot mowing strips: 200 m passes 3 m apart at 1.5 m/s with RTK
 noise (about 2 cm), so simplification has real shape to keep. It is written
-straight into the table (the ingest benchmark measures the report path);
-then the map's simplified track is timed through the farmer's API and in
-process with its parts (query, simplify, answer), and the full day's GPX
-export with tasks.formats.write_route.
+straight into the table (the ingest benchmark measures the report path).
+Then, in this order: the periodic job builds the day's hourly pieces
+(vehicles.track_hours; timed on its own), the map's simplified track is timed
+through the farmer's API and in process with its parts (pieces read,
+simplify), then once more with the pieces deleted (a query that builds them
+itself, the cold case), and the full day's GPX through the farmer's streamed
+export (`track.gpx`: first and last byte, size, the server's memory).
 """
 
 from __future__ import annotations
@@ -13,17 +16,23 @@ from __future__ import annotations
 import math
 import random
 import statistics
+import threading
 import time
 from datetime import UTC, datetime, timedelta
 
 import httpx
 import numpy as np
+from django.core.cache import cache
 from django.db import connection, transaction
+from django.db.models import Sum
+from django.db.models.functions import Length
+from django.utils import timezone
 
 from bench.common import LIMITS, print_table
 from bench.provision import bench_vehicles
-from vehicles import tracks
-from vehicles.models import TelemetrySample, Vehicle
+from bench.stack import ProcessMeter
+from vehicles import jobs, track_hours, tracks
+from vehicles.models import TrackHour, Vehicle
 
 RATE_HZ, SAMPLES, MAX_POINTS = 10, 864_000, 5000
 PASS_M, STRIP_M, SPEED_MPS, NOISE_M = 200.0, 3.0, 1.5, 0.02
@@ -37,9 +46,11 @@ def run(ctx) -> dict:
     start, end = day, day + timedelta(days=1)
     figures = {"samples": SAMPLES, "rate_hz": RATE_HZ, "max_points": MAX_POINTS,
                "write_seconds": round(written_s, 1),
+               "pieces_job": _time_job(vehicle, day),
                "simplified_api": _time_api(ctx, vehicle, start, end),
                "simplified": _time_in_process(vehicle, start, end),
-               "gpx": _time_gpx(vehicle, start, end)}
+               "simplified_cold": _time_cold(vehicle, start, end),
+               "gpx": _time_gpx(ctx, vehicle, start, end)}
     _show(ctx.config_name, figures)
     return figures
 
@@ -81,10 +92,29 @@ def _write_day(vehicle: Vehicle, day: datetime) -> float:
     if connection.vendor == "postgresql":
         with connection.cursor() as cursor:
             cursor.execute("ANALYZE vehicles_telemetrysample")
+    # As ingest leaves it: the vehicle heard from, its newest sample the day's last.
+    Vehicle.objects.filter(pk=vehicle.id).update(
+        last_seen=timezone.now(), sample_time=day + timedelta(seconds=(SAMPLES - 1) / RATE_HZ))
     return time.monotonic() - started
 
 
-def _time_api(ctx, vehicle: Vehicle, start: datetime, end: datetime, runs: int = 2) -> dict:
+def _time_job(vehicle: Vehicle, day: datetime) -> dict:
+    """The periodic job's run that builds the day's pieces (its first run: no mark yet, so
+    it checks the last two days by count), as `run_jobs` or a Celery worker runs it."""
+    cache.delete(track_hours.mark_key())
+    began = time.monotonic()
+    result = jobs.build_track_hours.apply()
+    took = time.monotonic() - began
+    result.get()
+    pieces = TrackHour.objects.filter(vehicle=vehicle, hour__gte=day,
+                                      hour__lt=day + timedelta(days=1))
+    sizes = pieces.aggregate(points=Sum(Length("points")))
+    return {"ms": _ms(took), "pieces_written": result.result, "pieces_of_the_day": pieces.count(),
+            "points": (sizes["points"] or 0) // track_hours.POINT.itemsize,
+            "kilobytes": round((sizes["points"] or 0) / 1024, 1)}
+
+
+def _time_api(ctx, vehicle: Vehicle, start: datetime, end: datetime, runs: int = 3) -> dict:
     """What the map waits for: the farmer's GET of the track, through the real server."""
     url = f"{ctx.server.url}/api/v1/vehicles/{vehicle.id}/track/"
     params = {"start": start.isoformat(), "end": end.isoformat(), "max_points": MAX_POINTS}
@@ -100,39 +130,77 @@ def _time_api(ctx, vehicle: Vehicle, start: datetime, end: datetime, runs: int =
             "min_ms": _ms(min(times)), "points": points}
 
 
-def _time_in_process(vehicle: Vehicle, start: datetime, end: datetime, runs: int = 1) -> dict:
-    """tracks.track() and its parts, so a miss names what costs the time."""
+def _time_in_process(vehicle: Vehicle, start: datetime, end: datetime, runs: int = 3) -> dict:
+    """tracks.track() from the pieces, and its parts, so a miss names what costs the time."""
     totals, points = [], 0
     for _ in range(runs):
         began = time.monotonic()
         points = len(tracks.track(vehicle, start, end, MAX_POINTS))
         totals.append(time.monotonic() - began)
-    # The two big parts, as tracks.track() does them: positions in, simplification.
+    # The two parts, as tracks.track() does them: the day's pieces in, simplification.
     began = time.monotonic()
-    rows = np.array(TelemetrySample.objects.for_track(vehicle, start, end)
-                    .values_list("id", "lon", "lat"), dtype=np.float64).reshape(-1, 3)
-    queried = time.monotonic()
-    keep = tracks._simplified_indexes(rows[:, 1:], MAX_POINTS)
+    parts = track_hours.pieces_between(vehicle.id, start, end)
+    joined = track_hours.Points.join(p for p, _ in parts)
+    read = time.monotonic()
+    keep = track_hours.simplified_indexes(np.column_stack((joined.lon, joined.lat)), MAX_POINTS)
     simplified = time.monotonic()
     return {"runs": runs, "median_ms": _ms(statistics.median(totals)), "points": points,
-            "parts_ms": {"positions_query": _ms(queried - began),
-                         "simplify": _ms(simplified - queried), "kept": len(keep)}}
+            "parts_ms": {"pieces_read": _ms(read - began), "simplify": _ms(simplified - read),
+                         "pieces": len(parts), "piece_points": len(joined), "kept": len(keep)}}
 
 
-def _time_gpx(vehicle: Vehicle, start: datetime, end: datetime) -> dict:
-    from tasks.formats import write_route
-
+def _time_cold(vehicle: Vehicle, start: datetime, end: datetime) -> dict:
+    """No pieces yet (the job has not run): the query builds the day's and answers."""
+    TrackHour.objects.filter(vehicle=vehicle).delete()
     began = time.monotonic()
-    rows = list(TelemetrySample.objects.for_track(vehicle, start, end)
-                .values_list("t", "lat", "lon", "speed"))
-    queried = time.monotonic()
-    body = write_route([(lat, lon) for _, lat, lon, _ in rows], [s for *_, s in rows], "gpx",
-                       vehicle.name, times=[t for t, *_ in rows])
-    done = time.monotonic()
-    return {"median_ms": _ms(done - began), "runs": 1, "points": len(rows),
-            "megabytes": round(len(body) / 2**20, 1),
-            "parts_ms": {"query_and_rows": _ms(queried - began),
-                         "write_route": _ms(done - queried)}}
+    points = len(tracks.track(vehicle, start, end, MAX_POINTS))
+    took = time.monotonic() - began
+    return {"ms": _ms(took), "points": points,
+            "pieces_built": TrackHour.objects.filter(vehicle=vehicle).count()}
+
+
+def _time_gpx(ctx, vehicle: Vehicle, start: datetime, end: datetime) -> dict:
+    """The full day through the farmer's streamed export, as a browser downloads it."""
+    url = f"{ctx.server.url}/api/v1/vehicles/{vehicle.id}/track.gpx"
+    params = {"start": start.isoformat(), "end": end.isoformat()}
+    # A worker's first export imports what it needs (tens of MB): a minute of track
+    # first, on a few connections so both workers have, keeps that out of the peak.
+    warm = {"start": start.isoformat(), "end": (start + timedelta(minutes=1)).isoformat()}
+    for _ in range(4):
+        with httpx.Client(headers=ctx.farmer.headers(), timeout=60) as client:
+            client.get(url, params=warm).raise_for_status()
+    meter = ProcessMeter(ctx.server.processes())
+    meter.sample()
+    rss_before = meter.rss_max_mb
+    done = threading.Event()
+
+    def watch() -> None:
+        while not done.wait(0.05):
+            meter.sample()
+
+    watcher = threading.Thread(target=watch, daemon=True)
+    watcher.start()
+    size = points = 0
+    first_byte, tail = None, b""
+    began = time.monotonic()
+    try:
+        with httpx.Client(headers=ctx.farmer.headers(), timeout=300) as client, \
+                client.stream("GET", url, params=params) as answer:
+            answer.raise_for_status()
+            for chunk in answer.iter_raw():
+                if first_byte is None:
+                    first_byte = time.monotonic() - began
+                size += len(chunk)
+                points += (tail + chunk).count(b"<trkpt ")  # one split at a chunk's end
+                tail = chunk[-6:]
+    finally:
+        took = time.monotonic() - began
+        done.set()
+        watcher.join()
+    return {"median_ms": _ms(took), "runs": 1, "first_byte_ms": _ms(first_byte or took),
+            "points": points, "megabytes": round(size / 2**20, 1),
+            "server_rss_mb": {"before": round(rss_before, 1),
+                              "peak": round(meter.rss_max_mb, 1)}}
 
 
 def _ms(seconds: float) -> float:
@@ -140,13 +208,21 @@ def _ms(seconds: float) -> float:
 
 
 def _show(config: str, f: dict) -> None:
-    api, local, gpx = f["simplified_api"], f["simplified"], f["gpx"]
+    job, api, local, cold, gpx = (f["pieces_job"], f["simplified_api"], f["simplified"],
+                                  f["simplified_cold"], f["gpx"])
+    rss = gpx["server_rss_mb"]
     rows = [("track query (864,000 samples)", "ms", "points", "parts", "limit"),
+            ("the job builds the day's pieces", job["ms"], job["points"],
+             f"{job['pieces_of_the_day']} pieces, {job['kilobytes']} kB "
+             f"({job['pieces_written']} written)", ""),
             ("simplified, farmer API (median)", api["median_ms"], api["points"], "",
              LIMITS["track_simplified_ms"]),
             ("simplified, in process (median)", local["median_ms"], local["points"],
              ", ".join(f"{k} {v}" for k, v in local["parts_ms"].items()),
              LIMITS["track_simplified_ms"]),
-            ("full day as GPX", gpx["median_ms"], gpx["points"],
-             ", ".join(f"{k} {v}" for k, v in gpx["parts_ms"].items()), "")]
+            ("simplified, no pieces yet (builds them)", cold["ms"], cold["points"],
+             f"{cold['pieces_built']} pieces built", ""),
+            ("full day as GPX, farmer API (streamed)", gpx["median_ms"], gpx["points"],
+             f"{gpx['megabytes']} MB, first byte {gpx['first_byte_ms']} ms, server RSS "
+             f"{rss['before']} -> {rss['peak']} MB", "")]
     print_table(f"Track query ({config})", rows)

@@ -19,6 +19,10 @@ app = Celery("fleet")
 app.config_from_object("django.conf:settings", namespace="CELERY")
 app.autodiscover_tasks(related_name="jobs")
 
+# The hourly track pieces (vehicles.track_hours): an hour's piece is built within this
+# long of the hour closing, and a late backlog's hours are rebuilt as soon.
+TRACK_HOURS_INTERVAL_S = 300.0
+
 
 def beat_schedule(sweep_interval_s: float) -> dict:
     """The periodic jobs, in code so every deployment runs the same ones."""
@@ -28,6 +32,11 @@ def beat_schedule(sweep_interval_s: float) -> dict:
             "schedule": sweep_interval_s,
             # A sweep that waited longer than its interval is stale: the next one covers it.
             "options": {"expires": max(sweep_interval_s, 1.0)},
+        },
+        "track-hours": {
+            "task": "vehicles.jobs.build_track_hours",
+            "schedule": TRACK_HOURS_INTERVAL_S,
+            "options": {"expires": TRACK_HOURS_INTERVAL_S},
         },
         "thin-telemetry": {
             "task": "vehicles.jobs.thin_telemetry",

@@ -1,6 +1,6 @@
 from django.contrib import admin, messages
 
-from vehicles.models import CameraFrame, Event, TelemetrySample, Vehicle, VehicleKey
+from vehicles.models import CameraFrame, Event, TelemetrySample, TrackHour, Vehicle, VehicleKey
 
 
 class KeyInline(admin.TabularInline):
@@ -57,6 +57,23 @@ class TelemetryAdmin(admin.ModelAdmin):
     list_display = ["vehicle", "t", "lat", "lon", "heading", "speed", "battery", "state"]
     list_filter = ["vehicle__farm", "vehicle", "state"]
     date_hierarchy = "t"
+    show_full_result_count = False
+
+    def has_add_permission(self, request) -> bool:
+        return False
+
+    def has_change_permission(self, request, obj=None) -> bool:
+        return False
+
+
+@admin.register(TrackHour)
+class TrackHourAdmin(admin.ModelAdmin):
+    """The hourly track pieces are derived from telemetry (vehicles.track_hours): read-only."""
+
+    list_display = ["vehicle", "hour", "samples", "built_at"]
+    list_filter = ["vehicle__farm", "vehicle"]
+    date_hierarchy = "hour"
+    exclude = ["points"]
     show_full_result_count = False
 
     def has_add_permission(self, request) -> bool:

@@ -1,13 +1,18 @@
 """Farmer API: vehicles (live state, keys, track, camera) and events."""
 
-from django.http import HttpResponse
+from asgiref.sync import sync_to_async
+from django.core.handlers.asgi import ASGIRequest
+from django.http import Http404, HttpResponse, StreamingHttpResponse
 from django.utils.dateparse import parse_datetime
 from drf_spectacular.types import OpenApiTypes
 from drf_spectacular.utils import OpenApiParameter, extend_schema
 from rest_framework import mixins, status, viewsets
 from rest_framework.decorators import action
 from rest_framework.exceptions import NotFound, ValidationError
+from rest_framework.negotiation import DefaultContentNegotiation
+from rest_framework.renderers import BaseRenderer, JSONRenderer
 from rest_framework.response import Response
+from rest_framework.settings import api_settings
 
 from fleet.api_base import FarmScopedViewSet
 from fleet.live import send_to_farm
@@ -32,6 +37,43 @@ def _time_param(request, name: str):
     if moment is None or moment.tzinfo is None:
         raise ValidationError({name: f"{value!r} is not an ISO 8601 time with a zone"})
     return moment
+
+
+class GPXRenderer(BaseRenderer):
+    """The track as GPX (`track.gpx`, `track/?format=gpx`): the view streams the file
+    itself, and its errors are answered in JSON like the rest of the API."""
+
+    media_type = "application/gpx+xml"
+    format = "gpx"
+
+    def render(self, data, accepted_media_type=None, renderer_context=None):
+        return JSONRenderer().render(data)
+
+
+class FormatNamed(DefaultContentNegotiation):
+    """An unknown `?format=` or `track.xyz` is a 400 that names it, not DRF's bare 404."""
+
+    def select_renderer(self, request, renderers, format_suffix=None):
+        try:
+            return super().select_renderer(request, renderers, format_suffix)
+        except Http404:
+            known = ", ".join(r.format for r in renderers if r.format != "api")
+            raise ValidationError({"format": f"must be one of {known}"}) from None
+
+
+def _streamed(request, chunks):
+    """Under ASGI a plain iterator would be read to the end before the first byte goes
+    out (Django consumes it into a list), so there each chunk is fetched on the
+    request's own thread, where its database connection is."""
+    if not isinstance(request._request, ASGIRequest):
+        return chunks
+
+    async def chunked():
+        step = sync_to_async(next, thread_sensitive=True)
+        while (chunk := await step(chunks, None)) is not None:
+            yield chunk
+
+    return chunked()
 
 
 class VehicleViewSet(FarmScopedViewSet):
@@ -71,20 +113,45 @@ class VehicleViewSet(FarmScopedViewSet):
     @extend_schema(
         parameters=[OpenApiParameter("start", OpenApiTypes.DATETIME),
                     OpenApiParameter("end", OpenApiTypes.DATETIME),
-                    OpenApiParameter("max_points", OpenApiTypes.INT)],
-        responses={200: TrackPointSerializer(many=True)})
-    @action(detail=True, methods=["get"])
-    def track(self, request, pk=None):
-        """The recorded track in a time range, simplified to at most max_points."""
+                    OpenApiParameter("max_points", OpenApiTypes.INT,
+                                     description="2 to 100000, default 5000 (not for GPX)"),
+                    OpenApiParameter("format", OpenApiTypes.STR, enum=["json", "gpx"],
+                                     description="gpx: every recorded position, as a GPX "
+                                     "1.1 file (also at track.gpx)")],
+        responses={(200, "application/json"): TrackPointSerializer(many=True),
+                   (200, "application/gpx+xml"): OpenApiTypes.BINARY})
+    @action(detail=True, methods=["get"], pagination_class=None,  # a plain list, as always
+            renderer_classes=[*api_settings.DEFAULT_RENDERER_CLASSES, GPXRenderer],
+            content_negotiation_class=FormatNamed)
+    def track(self, request, pk=None, **kwargs):
+        """The recorded track in a time range, simplified to at most max_points; as GPX
+        every recorded position, streamed."""
         vehicle = self.get_object()
         start, end = _time_param(request, "start"), _time_param(request, "end")
+        if start is not None and end is not None and end < start:
+            raise ValidationError({"end": "must not be before start"})
         try:
             max_points = int(request.query_params.get("max_points", 5000))
         except ValueError:
             raise ValidationError({"max_points": "must be a whole number"}) from None
         if not 2 <= max_points <= 100_000:
             raise ValidationError({"max_points": "must be between 2 and 100000"})
+        if isinstance(request.accepted_renderer, GPXRenderer):
+            response = StreamingHttpResponse(
+                _streamed(request, tracks.gpx(vehicle, start, end)),
+                content_type=GPXRenderer.media_type)
+            response["Content-Disposition"] = \
+                f'attachment; filename="{tracks.gpx_filename(vehicle, start)}"'
+            return response
         return Response(tracks.track(vehicle, start, end, max_points))
+
+    def finalize_response(self, request, response, *args, **kwargs):
+        # An error of the GPX export (400, 404) is JSON, as everywhere in the API.
+        if isinstance(response, Response) and isinstance(
+                getattr(request, "accepted_renderer", None), GPXRenderer):
+            request.accepted_renderer = JSONRenderer()
+            request.accepted_media_type = JSONRenderer.media_type
+        return super().finalize_response(request, response, *args, **kwargs)
 
     @extend_schema(responses={(200, "image/jpeg"): OpenApiTypes.BINARY})
     @action(detail=True, methods=["get"])

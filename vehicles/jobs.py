@@ -1,4 +1,5 @@
-"""Vehicle jobs: the liveness sweep and telemetry retention (both periodic, see fleet.celery)."""
+"""Vehicle jobs: the liveness sweep, telemetry retention and the hourly track pieces (all
+periodic, see fleet.celery)."""
 
 from datetime import datetime, timedelta
 
@@ -6,12 +7,15 @@ from celery import shared_task
 from django.core.cache import cache
 from django.utils import timezone
 
-from vehicles import liveness, retention
+from vehicles import liveness, retention, track_hours
 
 THINNED_UNTIL = "telemetry:thinned-until"
 # Late backlogs (a vehicle that was out of reach for days) land behind the watermark;
 # going back a day each night catches most of them at little cost.
 THIN_OVERLAP = timedelta(days=1)
+# The long periodic jobs retry a lost connection with back-off; the next run redoes the rest.
+RETRIED = {"autoretry_for": (OSError,), "retry_backoff": True, "max_retries": 3,
+           "ignore_result": True}
 
 
 @shared_task(soft_time_limit=20, time_limit=30, ignore_result=True)
@@ -20,14 +24,7 @@ def sweep_liveness() -> int:
     return len(liveness.sweep())
 
 
-@shared_task(
-    autoretry_for=(OSError,),
-    retry_backoff=True,
-    max_retries=3,
-    soft_time_limit=3000,
-    time_limit=3600,
-    ignore_result=True,
-)
+@shared_task(**RETRIED, soft_time_limit=3000, time_limit=3600)
 def thin_telemetry() -> int:
     """Thin raw telemetry past TELEMETRY_RAW_DAYS, from where the last run stopped."""
     now = timezone.now()
@@ -37,3 +34,10 @@ def thin_telemetry() -> int:
     # Without Redis the cache is per process: a missing mark only means a full pass.
     cache.set(THINNED_UNTIL, retention.raw_cutoff(now).isoformat(), timeout=None)
     return deleted
+
+
+@shared_task(**RETRIED, soft_time_limit=240, time_limit=290)
+def build_track_hours() -> int:
+    """Each vehicle's track of the hours that closed, simplified for the map, and the
+    pieces a late backlog made stale rebuilt (vehicles.track_hours)."""
+    return track_hours.build_due()

@@ -175,6 +175,28 @@ class TelemetrySample(models.Model):
         return f"{self.vehicle_id}/{self.boot_id}/{self.seq}"
 
 
+
+class TrackHour(models.Model):
+    """One vehicle's track of one closed hour, simplified at the map's finest tolerance.
+
+    Written by vehicles.track_hours (the periodic job, or a track query that finds the
+    hour missing); `points` is a packed array of (ms into the hour, lat, lon), see there.
+    """
+
+    vehicle = models.ForeignKey(Vehicle, on_delete=models.CASCADE, related_name="track_hours")
+    hour = models.DateTimeField(help_text="The hour's start (UTC)")
+    samples = models.PositiveIntegerField(help_text="Samples with a position it was built from")
+    points = models.BinaryField()
+    built_at = models.DateTimeField(default=timezone.now)
+
+    class Meta:
+        constraints = [
+            models.UniqueConstraint(fields=["vehicle", "hour"], name="track_hour_once"),
+        ]
+
+    def __str__(self) -> str:
+        return f"{self.vehicle_id}/{self.hour:%Y-%m-%d %H}h"
+
 class CameraFrame(models.Model):
     """The latest roof-camera frame of a vehicle (one row per vehicle)."""
 

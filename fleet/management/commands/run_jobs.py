@@ -22,7 +22,7 @@ MAX_NAP_S = 1.0
 
 
 class Command(BaseCommand):
-    help = "Run the periodic jobs (liveness sweep, telemetry retention) in-process."
+    help = "Run the periodic jobs (liveness sweep, track pieces, telemetry retention) in-process."
 
     def add_arguments(self, parser) -> None:
         parser.add_argument("--once", action="store_true", help="run every job once now and exit")
