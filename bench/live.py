@@ -110,9 +110,10 @@ async def _dashboard(server, farmer, heard: dict, stop: asyncio.Event) -> None:
             except TimeoutError:
                 continue
             arrived = time.monotonic()
-            message = orjson.loads(raw)
-            if message.get("type") == "vehicle" and message.get("speed") is not None:
-                heard[message["id"]][round(message["speed"] * 1000)] = arrived
+            frame = orjson.loads(raw)
+            for message in frame["messages"] if frame.get("type") == "batch" else [frame]:
+                if message.get("type") == "vehicle" and message.get("speed") is not None:
+                    heard[message["id"]][round(message["speed"] * 1000)] = arrived
 
 
 def _account(runs: list[AgentRun], sent: dict, dashboards: list[dict]) -> dict:

@@ -1,23 +1,20 @@
-"""The live map's websocket: one group per farm, members only.
+"""The live map's websocket: members only, fed by the process's farm feed.
 
 On connect the browser gets a snapshot (vehicles, recent tasks and events, the
-server's clock); after that every message of the farm's group. Vehicle
-messages are coalesced per vehicle: a robot reporting at 10 Hz would otherwise
-flood a phone on a weak link, so each browser gets at most one vehicle message
-per LIVE_MIN_INTERVAL per vehicle, the newest one (task progress likewise). The
-first message after a quiet spell goes out at once, so coalescing never adds
-latency to a single move.
+server's clock); after that the farm feed's frames (fleet/live_feed.py: one
+frame per tick with every change, vehicle and task states coalesced). A browser
+that falls behind (a phone on a weak link) is not sent a growing backlog: it
+gets a fresh snapshot when it catches up, as after a reconnect.
 """
 
 import asyncio
-import time
 
 from channels.db import database_sync_to_async
 from channels.generic.websocket import AsyncJsonWebsocketConsumer
 from django.conf import settings
 from django.utils import timezone
 
-from fleet.live import farm_group
+from fleet.live_feed import feeds
 from fleet.models import Farm
 from tasks.models import Task
 from vehicles.models import Event, Vehicle, iso_ms
@@ -25,37 +22,61 @@ from vehicles.models import Event, Vehicle, iso_ms
 RECENT_TASKS = 30
 RECENT_EVENTS = 30
 CLOSE_FORBIDDEN = 4403
-# Messages that carry a whole state, so a newer one makes an older one useless:
-# a robot at 10 Hz sends ten positions and ten task progresses a second.
-COALESCED = {"vehicle", "task"}
+# Frames waiting for a slow browser before it is resynchronised with a snapshot:
+# about two seconds of a busy farm.
+MAX_BACKLOG = 40
 
 
 class LiveConsumer(AsyncJsonWebsocketConsumer):
-    group: str | None = None
+    farm_id: int | None = None
+    sender: asyncio.Future | None = None
 
     async def connect(self):
         user = self.scope.get("user")
         slug = self.scope["url_route"]["kwargs"]["slug"]
-        self.farm_id = await self._member_farm(user, slug)
-        if self.farm_id is None:
+        farm_id = await self._member_farm(user, slug)
+        if farm_id is None:
             # Closing before accept turns the handshake into a 403.
             await self.close(code=CLOSE_FORBIDDEN)
             return
-        self.min_interval = settings.LIVE_MIN_INTERVAL
-        self.last_sent: dict[tuple, float] = {}
-        self.pending: dict[tuple, tuple[str, dict]] = {}
-        self.timers: dict[tuple, asyncio.TimerHandle] = {}
-        # Join before accepting, so nothing sent between snapshot and join is lost.
-        self.group = farm_group(self.farm_id)
-        await self.channel_layer.group_add(self.group, self.channel_name)
+        self.outbox: list[str] = []
+        self.resync, self.ready, self.sender = False, False, None
+        # Join before the snapshot is read, so nothing that changes after it is lost;
+        # frames wait in the outbox until the snapshot has gone out.
+        self.farm_id = farm_id
+        await feeds().join(farm_id, self)
         await self.accept()
         await self.send_json(await self._snapshot())
+        self.ready = True
+        self._send_soon()
 
     async def disconnect(self, code):
-        for timer in getattr(self, "timers", {}).values():
-            timer.cancel()
-        if self.group:
-            await self.channel_layer.group_discard(self.group, self.channel_name)
+        if self.farm_id is not None:
+            await feeds().leave(self.farm_id, self)
+        if self.sender:
+            self.sender.cancel()
+
+    def offer(self, frame: str) -> None:
+        """A frame from the farm feed."""
+        self.outbox.append(frame)
+        if len(self.outbox) > MAX_BACKLOG:
+            self.outbox.clear()
+            self.resync = True
+        self._send_soon()
+
+    def _send_soon(self) -> None:
+        if self.ready and (self.sender is None or self.sender.done()):
+            self.sender = asyncio.ensure_future(self._send_waiting())
+
+    async def _send_waiting(self) -> None:
+        # One sender per browser: a slow socket waits here, never in the feed.
+        while self.outbox or self.resync:
+            if self.resync:
+                self.resync = False
+                self.outbox.clear()
+                await self.send_json(await self._snapshot())
+            else:
+                await self.send(text_data=self.outbox.pop(0))
 
     async def receive_json(self, content, **kwargs):
         # The browser pings to notice a dead link (phones drop sockets silently)
@@ -68,36 +89,6 @@ class LiveConsumer(AsyncJsonWebsocketConsumer):
                 await self.close(code=CLOSE_FORBIDDEN)
                 return
             await self.send_json({"type": "pong", "server_time": iso_ms(timezone.now())})
-
-    async def farm_message(self, message):
-        kind, payload = message["kind"], message["payload"]
-        if kind in COALESCED and "id" in payload:
-            await self._send_coalesced((kind, payload["id"]), kind, payload)
-        else:
-            await self.send_json({"type": kind, **payload})
-
-    async def _send_coalesced(self, key: tuple, kind: str, payload: dict) -> None:
-        wait = self.last_sent.get(key, -1e9) + self.min_interval - time.monotonic()
-        if wait <= 0 and key not in self.pending:
-            await self._emit(key, kind, payload)
-            return
-        # Newest wins: a later message replaces the one still waiting (each is a full state).
-        self.pending[key] = (kind, payload)
-        if key not in self.timers:
-            loop = asyncio.get_running_loop()
-            self.timers[key] = loop.call_later(
-                max(wait, 0), lambda: asyncio.ensure_future(self._flush(key))
-            )
-
-    async def _flush(self, key: tuple) -> None:
-        self.timers.pop(key, None)
-        waiting = self.pending.pop(key, None)
-        if waiting is not None:
-            await self._emit(key, *waiting)
-
-    async def _emit(self, key: tuple, kind: str, payload: dict) -> None:
-        self.last_sent[key] = time.monotonic()
-        await self.send_json({"type": kind, "server_time": iso_ms(timezone.now()), **payload})
 
     @database_sync_to_async
     def _member_farm(self, user, slug: str) -> int | None:

@@ -226,7 +226,11 @@ MAX_SAMPLE_FUTURE_S = env_float("MAX_SAMPLE_FUTURE_S", 300.0, 0.0)
 # connection (vehicles/agent_api.py). The test client needs them on its own
 # thread, inside the test's transaction.
 AGENT_DB_THREAD = env_bool("AGENT_DB_THREAD", PROFILE != "test")
-LIVE_MIN_INTERVAL = env_float("LIVE_MIN_INTERVAL", 0.25, 0.0)
+# The live map (fleet/live_feed.py): a vehicle's or task's state goes out at most
+# once per LIVE_MIN_INTERVAL (a vehicle at 5-10 Hz passes, a faster one is thinned),
+# and each browser gets one frame per LIVE_TICK with every change.
+LIVE_MIN_INTERVAL = env_float("LIVE_MIN_INTERVAL", 0.1, 0.0)
+LIVE_TICK = env_float("LIVE_TICK", 0.05, 0.0)
 TELEMETRY_RAW_DAYS = env_float("TELEMETRY_RAW_DAYS", 14.0, 0.0)
 # Events: a condition that clears must stay clear this long before it is announced
 # (back online, charging finished) or may fire again, so a flapping link is one pair.

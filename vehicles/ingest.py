@@ -16,7 +16,7 @@ from fleet.models import Farm
 from fleet.rows import Rows, prepared
 from tasks.plans import station_position
 from tasks.services import apply_task_status, current_directive
-from vehicles import rules
+from vehicles import rules, track_hours
 from vehicles.commands import Kind
 from vehicles.models import TelemetrySample, Vehicle, VehicleKey, hash_key, iso_ms
 from vehicles.report import Report
@@ -106,6 +106,8 @@ def _touch_key(key_id: int, hashed: str) -> None:
 def _ingest(vehicle: Vehicle, report: Report, samples: list[list], now) -> dict:
     before = rules.Snapshot.of(vehicle)
     _store_samples(vehicle.id, samples)
+    # A late backlog into an hour whose map track is built makes that piece stale.
+    track_hours.samples_stored(vehicle.id, [s["t"] for s in report.samples], now)
     acked = _acked_seq(vehicle, report)
     moved = _apply_newest(vehicle, report.samples)
     vehicle.last_seen, vehicle.online = now, True

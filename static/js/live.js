@@ -41,7 +41,11 @@ export class LiveLink {
     };
     socket.onmessage = (event) => {
       this.lastHeard = Date.now();
-      this.onMessage(JSON.parse(event.data));
+      const message = JSON.parse(event.data);
+      // The server sends what changed in one frame per tick; each message is
+      // handled as if it came alone, with the frame's clock.
+      if (message.type !== "batch") this.onMessage(message);
+      else for (const one of message.messages) this.onMessage({ server_time: message.server_time, ...one });
     };
     socket.onclose = () => {
       if (this.socket === socket) this.scheduleRetry();

@@ -60,7 +60,7 @@ def test_an_agent_report_moves_a_marker_within_a_second(open_page, live):
     assert "rotate(135deg)" in alsvinn.locator(".vehicle-body").get_attribute("style")
 
 
-def test_a_robot_reporting_at_10_hz_reaches_the_browser_a_few_times_a_second(open_page, live):
+def test_a_robot_reporting_at_20_hz_reaches_the_browser_at_most_10_times_a_second(open_page, live):
     live.reset()
     page = open_page()
     expect(marker(page, "Alsvinn")).to_be_visible()
@@ -76,7 +76,7 @@ def test_a_robot_reporting_at_10_hz_reaches_the_browser_a_few_times_a_second(ope
     while time.monotonic() - started < 2.0:
         sent += 1
         robot.report(YARD[0] + 0.0001, YARD[1] + 0.0011 + sent * 0.00002, speed=1.5)
-        time.sleep(0.1)
+        time.sleep(0.05)
     elapsed = time.monotonic() - started
     last_lon = YARD[1] + 0.0011 + sent * 0.00002
     # Newest wins: the last position always arrives, however many were skipped.
@@ -84,4 +84,4 @@ def test_a_robot_reporting_at_10_hz_reaches_the_browser_a_few_times_a_second(ope
     received = page.evaluate("window.alsvinnMessages")
     print(f"{sent} reports in {elapsed:.1f} s, {received} reached the browser")
     assert received < sent
-    assert received <= elapsed / 0.25 + 2, "at most one message per LIVE_MIN_INTERVAL"
+    assert received <= elapsed / 0.1 + 2, "at most one message per LIVE_MIN_INTERVAL (0.1 s)"

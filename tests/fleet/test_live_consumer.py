@@ -59,6 +59,20 @@ async def connected_with_snapshot(sockets, slug, cookie) -> tuple[WebsocketCommu
     return socket, snapshot
 
 
+async def messages_of_next_frame(socket, timeout: float = 2) -> list[dict]:
+    """The live messages of the next frame (the feed sends them in batches)."""
+    frame = await socket.receive_json_from(timeout=timeout)
+    assert frame["type"] == "batch" and frame["server_time"].endswith("Z")
+    return frame["messages"]
+
+
+async def messages_until(socket, count: int, timeout: float = 2) -> list[dict]:
+    received: list[dict] = []
+    while len(received) < count:
+        received += await messages_of_next_frame(socket, timeout)
+    return received
+
+
 async def report(key: str, boot: str, seq: int, lat: float, lon: float) -> None:
     """An agent's report through the real HTTP stack, as a vehicle sends it."""
     body = {
@@ -146,14 +160,32 @@ async def test_messages_of_farm_b_never_reach_farm_a(world, cookies, sockets):
     socket_a, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
     socket_b, _ = await connected_with_snapshot(sockets, "farm-b", cookies["outsider"])
     await report(world.robot_b_key, "boot-farm-b", 1, 59.66, 10.78)
-    seen_by_b = await socket_b.receive_json_from(timeout=2)
-    assert seen_by_b["type"] == "vehicle" and seen_by_b["name"] == "Robbie"
+    seen_by_b = await messages_of_next_frame(socket_b)
+    assert [(m["type"], m["name"]) for m in seen_by_b] == [("vehicle", "Robbie")]
     await report(world.robot_key, "boot-farm-a", 1, FARM_A_LAT, FARM_A_LON + 0.001)
-    seen_by_a = [await socket_a.receive_json_from(timeout=2)]
+    seen_by_a = await messages_of_next_frame(socket_a)
     while not await socket_a.receive_nothing(timeout=0.3):
-        seen_by_a.append(await socket_a.receive_json_from())
+        seen_by_a += await messages_of_next_frame(socket_a)
     assert {m.get("name") for m in seen_by_a if m["type"] == "vehicle"} == {"Alsvinn"}
     assert all(m.get("vehicle") != world.robot_b.id for m in seen_by_a)
+
+
+async def test_every_browser_of_the_farm_gets_the_same_frames(world, cookies, sockets):
+    owner, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
+    viewer, _ = await connected_with_snapshot(sockets, "farm-a", cookies["viewer"])
+    await report(world.robot_key, "boot-farm-a", 1, FARM_A_LAT, FARM_A_LON + 0.001)
+    frames = [await owner.receive_from(timeout=2), await viewer.receive_from(timeout=2)]
+    assert frames[0] == frames[1] and "Alsvinn" in frames[0]
+
+
+async def test_a_browser_joining_after_the_others_left_still_hears_the_farm(
+    world, cookies, sockets
+):
+    first, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
+    await first.disconnect()
+    again, _ = await connected_with_snapshot(sockets, "farm-a", cookies["viewer"])
+    await report(world.robot_key, "boot-farm-a", 1, FARM_A_LAT, FARM_A_LON + 0.002)
+    assert [m["name"] for m in await messages_of_next_frame(again)] == ["Alsvinn"]
 
 
 async def test_a_burst_of_positions_is_coalesced_and_the_newest_wins(
@@ -167,10 +199,10 @@ async def test_a_burst_of_positions_is_coalesced_and_the_newest_wins(
             farm_group(world.farm_a.id), vehicle_message(world.robot.id, 60.0 + step)
         )
     # The first goes out at once: well before the interval is over.
-    first = await socket.receive_json_from(timeout=0.3)
-    assert first["lat"] == 60.0
-    newest = await socket.receive_json_from(timeout=2)
-    assert newest["lat"] == 69.0, "the browser gets the newest position, not a stale one"
+    first = await messages_of_next_frame(socket, timeout=0.3)
+    assert [m["lat"] for m in first] == [60.0]
+    newest = await messages_of_next_frame(socket)
+    assert [m["lat"] for m in newest] == [69.0], "the newest position, not a stale one"
     assert await socket.receive_nothing(timeout=0.7)
 
 
@@ -188,13 +220,23 @@ async def test_coalescing_is_per_vehicle_and_leaves_other_messages_alone(
             group,
             {"type": "farm.message", "kind": "event", "payload": {"id": event_id, "kind": "stop"}},
         )
-    received = [await socket.receive_json_from(timeout=1) for _ in range(4)]
+    received = await messages_until(socket, 4, timeout=1)
     assert [(m["type"], m["id"]) for m in received] == [
         ("vehicle", world.robot.id),
         ("vehicle", world.tractor.id),
         ("event", 1),
         ("event", 2),
     ]
+
+
+def test_a_browser_that_falls_behind_is_sent_a_snapshot_not_the_backlog():
+    from fleet.consumers import MAX_BACKLOG, LiveConsumer
+
+    browser = LiveConsumer()
+    browser.outbox, browser.resync, browser.ready, browser.sender = [], False, False, None
+    for n in range(MAX_BACKLOG + 5):
+        browser.offer(f"frame {n}")
+    assert browser.resync and len(browser.outbox) < MAX_BACKLOG
 
 
 async def test_a_ping_is_answered_with_the_server_clock(world, cookies, sockets):
@@ -223,5 +265,5 @@ async def test_a_command_reaches_the_farm_as_task_and_vehicle_messages(world, co
     await sync_to_async(dispatch)(
         vehicle=world.robot, kind="follow_waypoints", params={"route_id": world.route.id}
     )
-    kinds = [(await socket.receive_json_from(timeout=2))["type"] for _ in range(2)]
+    kinds = [m["type"] for m in await messages_until(socket, 2)]
     assert sorted(kinds) == ["task", "vehicle"]

@@ -317,7 +317,12 @@ async def live_messages(
             await asyncio.to_thread(then)
         async with asyncio.timeout(WAIT_S):
             while not until(seen[-1]):
-                seen.append(json.loads(await socket_.recv()))
+                frame = json.loads(await socket_.recv())
+                # The live feed sends what changed in batches; look at each message.
+                for message in frame["messages"] if frame["type"] == "batch" else [frame]:
+                    seen.append(message)
+                    if until(message):
+                        break
     return seen
 
 
