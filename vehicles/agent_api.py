@@ -13,7 +13,7 @@ from django.views.decorators.csrf import csrf_exempt
 from django.views.decorators.http import require_POST
 
 from fleet.live import held_messages, send_held, send_to_farm
-from vehicles.ingest import ingest_for_key, vehicle_for_key
+from vehicles.ingest import ingest_for_key, sample_rows, vehicle_for_key
 from vehicles.models import CameraFrame, Vehicle
 from vehicles.report import Limits, Report, read_report
 from vehicles.report_writer import ReportWriter
@@ -23,8 +23,8 @@ logger = logging.getLogger(__name__)
 
 _SQLITE = settings.DATABASES["default"]["ENGINE"].endswith("sqlite3")
 # SQLite: one writer per process (the file takes one writer at a time anyway);
-# PostgreSQL takes concurrent writers, and a second hides the network round trips.
-_WRITER = ReportWriter(threads=1 if _SQLITE else 2, sqlite=_SQLITE)
+# PostgreSQL takes concurrent writers, and more of them hide the round trips.
+_WRITER = ReportWriter(threads=1 if _SQLITE else 4, sqlite=_SQLITE)
 
 
 async def _on_report_thread(work, *args, samples: int = 0):
@@ -94,7 +94,8 @@ async def answer_report(secret: str | None, raw: bytes) -> tuple[int, dict]:
     refusal, parsed = _read(raw)
     samples = len(parsed.samples) if parsed else 0
     try:
-        answer = await _on_report_thread(ingest_for_key, secret, parsed, samples=samples) \
+        rows = sample_rows(parsed) if parsed else []
+        answer = await _on_report_thread(ingest_for_key, secret, parsed, rows, samples=samples) \
             if secret else None
     except DatabaseError:
         # Nothing of the report was stored; the agent keeps it and sends it again.

@@ -53,21 +53,26 @@ _key_touched: dict[str, float] = {}  # by the key's hash, never reused
 _stations: dict[int, tuple[float, dict]] = {}
 
 
-def ingest_for_key(secret: str, report: Report | None, now=None) -> dict | None:
+def ingest_for_key(secret: str, report: Report | None, rows: list[list] | None = None,
+                   now=None) -> dict | None:
     """Store a report and answer it: None for an unknown or revoked key, {} when
-    there is only a key to check (the report was refused), else the answer."""
+    there is only a key to check (the report was refused), else the answer.
+
+    `rows` are the report's sample_rows, when the caller made them already: the
+    report writer's callers do, so that with SQLite, where every report of every
+    process waits for the write lock, the writer only writes."""
     now = now or timezone.now()
-    # With SQLite every report of every process waits for the write lock taken at
-    # BEGIN, so whatever needs no lock is done before it or after the commit.
-    samples = _sample_rows(report) if report is not None else []
-    # savepoint=False: inside a report writer's group, the writer's savepoint is this report's.
+    if rows is None:
+        rows = sample_rows(report) if report is not None else []
+    # Inside a report writer's group no savepoint: a failure rolls the group back,
+    # and the writer stores each of its reports again on its own.
     with transaction.atomic(savepoint=False):
         vehicle = _locked_vehicle_for_key(secret)
         if vehicle is None:
             return None
         if report is None:
             return {}
-        answer = _ingest(vehicle, report, samples, now)
+        answer = _ingest(vehicle, report, rows, now)
     answer["config"] = agent_config(vehicle)
     return answer
 
@@ -133,7 +138,7 @@ def _save_reported(vehicle: Vehicle) -> None:
         cursor.execute(UPDATE_REPORTED, [*values, vehicle.id])
 
 
-def _sample_rows(report: Report) -> list[list]:
+def sample_rows(report: Report) -> list[list]:
     """The samples' columns after vehicle_id, adapted as the ORM would (times, JSON)."""
     ops = connection.ops
     adapt_time, adapt_json = ops.adapt_datetimefield_value, ops.adapt_json_value

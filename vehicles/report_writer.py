@@ -5,10 +5,12 @@ made for it, with a connection made for it; with SQLite 64 agents then held 64
 write attempts queued in SQLite's busy handler (bench/: p99 7.1 s).
 
 Why groups: every report waiting when the writer is free goes into one
-transaction, each report in a savepoint of its own, so one that fails is rolled
-back alone and the others still commit. A commit is the expensive part of a
-small write (PostgreSQL flushes its log; with SQLite the write lock is taken per
-transaction), so under load the cost is shared, and with one agent nothing waits.
+transaction. A commit is the expensive part of a small write (PostgreSQL flushes
+its log; with SQLite the write lock is taken per transaction), so under load the
+cost is shared, and with one agent nothing waits. If any report of a group fails,
+the group is rolled back and each of its reports is written again on its own, so
+one bad report never costs the others (savepoints would do the same at two more
+round trips per report, on the path where nothing fails).
 
 Why a turn: with SQLite the writers of all server processes take turns through a
 lock file, queued by the kernel. SQLite's busy handler polls with sleeps of 1, 2,
@@ -92,21 +94,26 @@ class ReportWriter:
     def _write(self, group: list[_Job]) -> tuple[list, list]:
         with held_messages() as messages, self.turn:
             try:
-                with transaction.atomic():
-                    outcomes = [_one(job) for job in group]
-            except DatabaseError as problem:  # the commit itself: none of the group is stored
-                connection.close()  # never reuse a connection that failed
-                outcomes, messages[:] = [problem] * len(group), []
+                try:
+                    with transaction.atomic():
+                        outcomes = [job.work(*job.args) for job in group]
+                except Exception:  # noqa: BLE001 - rolled back; each report again, alone
+                    messages.clear()
+                    connection.close_if_unusable_or_obsolete()
+                    outcomes = [_alone(job) for job in group]
             finally:
                 if not self.sqlite:
                     connection.close()  # back to the process's pool
         return outcomes, list(messages)
 
 
-def _one(job: _Job):
+def _alone(job: _Job):
     try:
-        with transaction.atomic():  # a savepoint: a failing report is rolled back alone
+        with transaction.atomic():
             return job.work(*job.args)
+    except DatabaseError as problem:
+        connection.close()  # never reuse a connection that failed
+        return problem
     except Exception as problem:  # noqa: BLE001 - handed to the request that sent it
         return problem
 
