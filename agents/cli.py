@@ -18,26 +18,42 @@ import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from types import FrameType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from agents import demo_farm
 from agents.behaviours.base import Behaviour
-from agents.behaviours.charger import ChargerBehaviour
 from agents.behaviours.common import StationInfo
 from agents.behaviours.robot import RobotBehaviour
 from agents.behaviours.runner import AgentRunner
-from agents.behaviours.tractor import TractorBehaviour
 from agents.clock import VirtualClock
 from agents.control.kinematics import Limits
 from agents.geo import UtmFrame
-from agents.hardware.nmea import NmeaGnss
 from agents.hardware.sim import BatteryModel, SimCamera, SimVehicle
 from agents.link import Link, SampleBuffer
 from agents.m2m import M2MSocket, parse_address
 
+if TYPE_CHECKING:
+    from agents.hardware.nmea import NmeaGnss
+
+# Only what every kind needs is imported above: the NMEA reader (pynmeagps), the
+# tractor and the charging station are imported where they are chosen, so a robot's
+# process never holds them (docs/agents.md, "Footprint").
+
 log = logging.getLogger("agents")
 
 KINDS = ("robot", "tractor", "charger")
+# The control step at real time: 50 ms (20 Hz), not 20 ms. What a robot steers by comes
+# at 10 Hz (the leader's poses, a GNSS receiver's fixes), so 50 Hz mostly recomputed
+# the same command, and the step is most of an agent's CPU: at 20 ms one robot took
+# about 5 % of a core, its whole budget (BENCHMARKS.md, "Agent footprint"). 50 ms
+# divides the 100 ms of a leader's pose stream and the 200 ms of the reports, so both
+# keep their rates (40 ms would stretch the tractor's 10 Hz stream to 8.3 Hz), and it
+# is the step already used up to 5x. The controllers and the simulator take dt (the
+# simulator slices it to 20 ms), so the step changes how often they run, not what they
+# do. The cost is latency: a pose is seen at most one step late and its staleness one
+# step after the 1 s timeout, so a stale leader halts by about 1.1 s (the follower
+# test's limit is 1.2 s), and a Stop in an answer waits up to 50 ms for the next step.
+REAL_TIME_STEP_S = 0.05
 CAMERA_EVERY_S = 5.0
 # A tractor is not a robot: faster on the road, steered by a person.
 TRACTOR_LIMITS = Limits(max_speed_mps=4.0, max_accel_mps2=0.8, max_yaw_rate_rps=0.8, lag_s=0.3)
@@ -93,6 +109,12 @@ class Agent:
             self.gnss.close()
 
 
+def control_step_s(speedup: float) -> float:
+    """The loop's fixed step in virtual seconds, by how fast virtual time runs."""
+    # Up to 5x the real-time step; larger steps when racing through virtual time.
+    return REAL_TIME_STEP_S if speedup <= 5 else 0.1
+
+
 def build_agent(args: argparse.Namespace) -> Agent:
     name = args.name or args.kind
     clock = VirtualClock(args.speedup)
@@ -103,9 +125,7 @@ def build_agent(args: argparse.Namespace) -> Agent:
     )
     hardware, gnss = _hardware(args, name)
     behaviour = _behaviour(args, name, hardware, m2m, link, clock)
-    # 50 Hz at real time keeps a stale leader's halt near its 1 s timeout (a pose is
-    # seen at most one step late); fewer, larger steps when racing through virtual time.
-    tick_s = 0.02 if args.speedup <= 2 else 0.05 if args.speedup <= 5 else 0.1
+    tick_s = control_step_s(args.speedup)
     camera_every_s = CAMERA_EVERY_S * max(1.0, args.speedup / 2) if args.kind == "tractor" else None
     runner = AgentRunner(
         behaviour,
@@ -141,6 +161,8 @@ class GnssOnly:
 
 def _hardware(args: argparse.Namespace, name: str) -> tuple[Any, NmeaGnss | None]:
     if args.gnss:
+        from agents.hardware.nmea import NmeaGnss
+
         gnss = NmeaGnss(args.gnss).start()
         return GnssOnly(gnss, name), gnss
     # The simulated robot's drive must allow what the server's speed limit allows,
@@ -160,8 +182,12 @@ def _behaviour(
 ) -> Behaviour:
     frame = UtmFrame.around(args.lat, args.lon)
     if args.kind == "charger":
+        from agents.behaviours.charger import ChargerBehaviour
+
         return ChargerBehaviour(name, m2m, link, clock.now, lat=args.lat, lon=args.lon)
     if args.kind == "tractor":
+        from agents.behaviours.tractor import TractorBehaviour
+
         return TractorBehaviour(name, hardware, frame, m2m, clock.now, scripted=not args.gnss)
     if args.gnss:
         raise SystemExit(
@@ -213,7 +239,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",
         stream=sys.stderr,
     )
-    logging.getLogger("httpx").setLevel(logging.WARNING)  # one line per POST drowns the rest
     if args.command == "run":
         return run_agent(args)
     return fleet.run_fleet(args)

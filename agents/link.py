@@ -10,17 +10,17 @@ See docs/protocol.md for the wire format.
 
 from __future__ import annotations
 
+import http.client
 import json
 import logging
 import secrets
 import sqlite3
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
-
-import httpx
+from urllib.parse import urlsplit
 
 from agents.clock import Clock, parse_iso_utc
 
@@ -190,7 +190,6 @@ class Link:
         m2m_endpoint: dict[str, Any] | None = None,
         idle_interval_s: float = 1.0,
         timeout_s: float = 3.0,
-        transport: httpx.BaseTransport | None = None,
     ) -> None:
         self.boot_id = boot_id or new_boot_id()
         self.buffer = buffer or SampleBuffer()
@@ -208,12 +207,7 @@ class Link:
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._stop = threading.Event()
-        self._client = httpx.Client(
-            base_url=server_url.rstrip("/"),
-            headers={"Authorization": f"Bearer {key}"},
-            timeout=timeout_s,
-            transport=transport,
-        )
+        self._client = HttpSession(server_url, {"Authorization": f"Bearer {key}"}, timeout_s)
         self._thread = threading.Thread(target=self._run, name="link", daemon=True)
         self.answer_hooks: list[Callable[[dict[str, Any]], None]] = []
 
@@ -295,7 +289,8 @@ class Link:
         try:
             self._post_report()
             self._post_frame()
-        except (httpx.HTTPError, ServerRefused) as exc:
+        except (OSError, http.client.HTTPException, ServerRefused) as exc:
+            # Refused, reset, timed out, unresolvable, a broken answer: keep the samples.
             return self._failed(str(exc))
         except Exception as exc:  # a bug or a corrupt answer must not end the link thread
             log.exception("report failed unexpectedly")
@@ -321,7 +316,7 @@ class Link:
         }
         if self.m2m_endpoint:
             body["m2m"] = self.m2m_endpoint
-        answer = self._client.post(REPORT_PATH, json=body)
+        answer = self._client.post(REPORT_PATH, json_body(body), "application/json")
         if answer.status_code == 400 and samples:
             # The server will never take this batch; keeping it would block the queue.
             log.error("server rejected %d samples: %s", len(samples), answer.text[:500])
@@ -362,9 +357,7 @@ class Link:
             frame, self._frame = self._frame, None
         if frame is None:
             return
-        answer = self._client.post(
-            CAMERA_PATH, content=frame, headers={"Content-Type": "image/jpeg"}
-        )
+        answer = self._client.post(CAMERA_PATH, frame, "image/jpeg")
         if answer.status_code >= 400:
             log.warning("camera frame refused: %s", answer.status_code)
         else:
@@ -373,3 +366,75 @@ class Link:
 
 class ServerRefused(Exception):
     """A 5xx or auth failure: keep the samples and try again later."""
+
+
+def json_body(value: Any) -> bytes:
+    """Compact UTF-8 JSON; a NaN or an infinity is a ValueError, never invalid JSON on the wire."""
+    return json.dumps(value, ensure_ascii=False, separators=(",", ":"), allow_nan=False).encode()
+
+
+@dataclass(frozen=True)
+class HttpAnswer:
+    status_code: int
+    content: bytes
+
+    @property
+    def text(self) -> str:
+        return self.content.decode("utf-8", errors="replace")
+
+    def json(self) -> Any:
+        """The body as JSON; ValueError when it is not (a proxy's error page, say)."""
+        return json.loads(self.content)
+
+
+class HttpSession:
+    """One keep-alive HTTP/1.1 connection to the server, one request at a time.
+
+    The standard library's http.client: the link posts one report at a time
+    from one thread, which is all a pool would give it. Any failure closes the
+    connection, so the next post starts on a fresh one. A connection the server
+    closed while it sat idle (a keep-alive timeout, a restart) is found out by
+    the next post; that post is sent once more on a new connection, which is
+    harmless because the server stores samples by (boot_id, seq).
+    Errors are the standard library's: OSError (refused, reset, timed out,
+    unresolvable) and http.client.HTTPException (a broken answer).
+    """
+
+    def __init__(self, base_url: str, headers: Mapping[str, str], timeout_s: float) -> None:
+        parts = urlsplit(base_url)
+        if parts.scheme not in ("http", "https") or not parts.hostname:
+            raise ValueError(f"the server URL must be http:// or https://, not {base_url!r}")
+        self._https = parts.scheme == "https"
+        self._host = parts.hostname
+        self._port = parts.port
+        self._prefix = parts.path.rstrip("/")  # a server behind a path: https://host/fleet
+        self._headers = dict(headers)
+        self._timeout_s = timeout_s
+        self._conn: http.client.HTTPConnection | None = None
+
+    def post(self, path: str, body: bytes, content_type: str) -> HttpAnswer:
+        reused = self._conn is not None and self._conn.sock is not None
+        try:
+            return self._post(path, body, content_type)
+        except (ConnectionResetError, BrokenPipeError):  # RemoteDisconnected is one of these
+            if not reused:
+                raise
+        return self._post(path, body, content_type)  # closed while idle: once more, on a new one
+
+    def _post(self, path: str, body: bytes, content_type: str) -> HttpAnswer:
+        if self._conn is None:
+            connection = http.client.HTTPSConnection if self._https else http.client.HTTPConnection
+            self._conn = connection(self._host, self._port, timeout=self._timeout_s)
+        headers = {**self._headers, "Content-Type": content_type}
+        try:
+            self._conn.request("POST", self._prefix + path, body=body, headers=headers)
+            response = self._conn.getresponse()
+            return HttpAnswer(response.status, response.read())  # read all: it is reused
+        except BaseException:
+            self.close()  # whatever state it was left in, the next post starts afresh
+            raise
+
+    def close(self) -> None:
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None

@@ -188,8 +188,10 @@ class PoseStreamer:
         self.subscribers[message.addr] = now
         return True
 
-    def tick(self, now: float, pose: dict[str, Any]) -> None:
-        if now - self._last_sent < POSE_INTERVAL_S - 1e-9:
+    def tick(self, now: float, pose: dict[str, Any], step_s: float = 0.0) -> None:
+        """Send if due; `step_s` is the caller's loop step. Due within half a step counts
+        as due, so a step that wakes a little late never costs a pose a whole step."""
+        if now - self._last_sent < POSE_INTERVAL_S - step_s / 2 - 1e-9:
             return
         self._last_sent = now
         for addr, heard in list(self.subscribers.items()):

@@ -3,14 +3,17 @@
 The real agent (`python -m agents run --kind robot`) against the bench's server,
 given a Go to field once it is up so it drives and reports at its moving rate,
 as a robot at work does. Start-up (imports, first answer) is left out: the
-window opens after a warm-up.
+window opens after a warm-up. BENCH_AGENT_ROOT=DIR runs the agent from another
+checkout's `agents/` (an A/B against the same server, on the same machine).
 """
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import httpx
 import psutil
@@ -31,9 +34,12 @@ def run(ctx) -> dict | None:
     command = [sys.executable, "-m", "agents", "run", "--server", ctx.server.url,
                "--key", robot.key, "--kind", "robot", "--name", robot.name,
                "--buffer", str(buffer), "--m2m-port", "0", "--log-level", "WARNING"]
-    agent = subprocess.Popen(command, cwd=ROOT)
+    # `python -m` puts the working directory first on the path, so its agents/ is the one run.
+    agent_root = Path(os.environ.get("BENCH_AGENT_ROOT") or ROOT)
+    agent = subprocess.Popen(command, cwd=agent_root)
     try:
         figures = _measure(ctx, agent, robot)
+        figures["agent_root"] = "" if agent_root == ROOT else agent_root.name
     finally:
         agent.terminate()
         try:

@@ -108,7 +108,10 @@ class AgentRunner:
         signature = _signature(sample)
         # A change of state (or of why it holds) is reported at once, not at the next
         # interval: the farmer, and a test measuring a halt, see it within one tick.
-        if now + 1e-9 < self._next_sample_at and signature == self._last_signature:
+        # Due within half a step counts as due: steps wake a little late, and by varying
+        # amounts, so "0.2 s since the last" would often miss by a hair and wait a whole
+        # step more (a 50 ms step made 5 Hz into 4.4 Hz); this keeps the rate exact.
+        if now + self.tick_s / 2 < self._next_sample_at and signature == self._last_signature:
             return
         self._last_signature = signature
         # The idle interval is capped at 1 s: the protocol's liveness floor.

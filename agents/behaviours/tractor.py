@@ -119,7 +119,7 @@ class TractorBehaviour(StateMachine):
         else:
             moving = (self.fix.speed_mps or 0.0) >= MOVING_MPS
             self.go(DRIVING if moving else IDLE, "measured speed")
-        self._stream(pose)
+        self._stream(pose, dt_s)
 
     def _pose(self) -> Pose | None:
         fix = self.fix
@@ -145,7 +145,7 @@ class TractorBehaviour(StateMachine):
         u, r = self.pursuit.command(pose)
         self.hw.drive.command(u, r)
 
-    def _stream(self, pose: Pose | None) -> None:
+    def _stream(self, pose: Pose | None, dt_s: float) -> None:
         fix = self.fix
         if pose is None or fix.lat is None or fix.lon is None:
             return  # never stream a pose a follower must not steer by
@@ -162,6 +162,7 @@ class TractorBehaviour(StateMachine):
                 "yaw_rate": round(yaw_rate, 4),
                 "in_field": bool(in_field),
             },
+            step_s=dt_s,
         )
 
     @property

@@ -13,8 +13,6 @@ import random
 import threading
 from dataclasses import dataclass
 
-from PIL import Image, ImageDraw
-
 from agents.control.kinematics import DiffDrive, Limits, Pose
 from agents.geo import UtmFrame, compass_to_theta, theta_to_compass
 from agents.hardware.interface import FIX_RTK, Fix
@@ -88,6 +86,10 @@ class SimCamera:
         self._name = name
 
     def frame_jpeg(self, caption: str) -> bytes:
+        # Pillow is imported with the first frame: a robot has a camera object but never
+        # takes a picture, and Pillow is 3 MB of its memory (docs/agents.md, "Footprint").
+        from PIL import Image, ImageDraw
+
         image = Image.new("RGB", (320, 240), (135, 180, 225))
         draw = ImageDraw.Draw(image)
         draw.rectangle((0, 130, 320, 240), fill=(90, 130, 60))

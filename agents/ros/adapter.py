@@ -2,8 +2,8 @@
 
 The parts are the agents' own (Link, M2MSocket, RobotBehaviour, AgentRunner);
 only the hardware differs. It is assembled here rather than through
-agents.cli because agents.cli also loads the NMEA reader and the simulator,
-whose packages (pynmeagps, Pillow) the system Python that runs rospy lacks.
+agents.cli, whose hardware is the simulator or an NMEA receiver (pynmeagps,
+which the system Python that runs rospy lacks).
 """
 
 from __future__ import annotations
@@ -27,7 +27,10 @@ from agents.ros.hardware import RosHardware
 
 log = logging.getLogger("agents.ros")
 
-TICK_S = 0.02  # 50 Hz, as agents.cli at real time: a stale leader halts near its 1 s timeout
+# 50 Hz: a stale leader halts near its 1 s timeout. agents.cli steps a simulated robot
+# every 50 ms to keep within its CPU budget; the ROS edge has not been measured at that
+# step (it needs ROS 1 to run), so it keeps 20 ms.
+TICK_S = 0.02
 
 
 class RosEdgeBehaviour:

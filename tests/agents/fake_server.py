@@ -2,13 +2,18 @@
 
 It runs `http.server` in a thread on 127.0.0.1, stores samples idempotently by
 (boot_id, seq), hands out whatever directive and stop flag a test sets, and can
-go away and come back on the same port.
+go away and come back on the same port. With `keep_alive` it speaks HTTP/1.1 and
+keeps connections open, as Daphne does; it counts the connections it accepted,
+and `close_idle_connections()` drops the open ones, as a server's keep-alive
+timeout or a restart does.
 """
 
 from __future__ import annotations
 
 import json
+import socket
 import threading
+import time
 from datetime import UTC, datetime
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import Any
@@ -43,7 +48,14 @@ class FakeFleetServer:
         self.config = dict(DEFAULT_CONFIG)
         self.port = 0
         self.broken_answers = 0  # answer this many reports with a 200 that is not JSON
+        self.failures: list[int] = []  # answer the next reports with these statuses (503, ...)
+        self.stalls = 0  # leave this many reports unanswered for `stall_s`
+        self.stall_s = 0.0
+        self.keep_alive = False
+        self.prefix = ""  # served under this path, as behind a reverse proxy: "/fleet"
+        self.connections = 0
         self.lock = threading.Lock()
+        self._open: set[socket.socket] = set()
         self._httpd: ThreadingHTTPServer | None = None
 
     @property
@@ -65,6 +77,15 @@ class FakeFleetServer:
             self._httpd.shutdown()
             self._httpd.server_close()
             self._httpd = None
+
+    def close_idle_connections(self) -> None:
+        with self.lock:
+            open_now, self._open = list(self._open), set()
+        for conn in open_now:
+            try:
+                conn.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass
 
     def samples_in_order(self) -> list[dict[str, Any]]:
         with self.lock:
@@ -105,29 +126,62 @@ class _Handler(BaseHTTPRequestHandler):
     def log_message(self, format: str, *args: Any) -> None:  # quiet in tests
         pass
 
+    def setup(self) -> None:
+        super().setup()
+        if self.fake.keep_alive:
+            self.protocol_version = "HTTP/1.1"
+        with self.fake.lock:
+            self.fake.connections += 1
+            self.fake._open.add(self.connection)
+
+    def finish(self) -> None:
+        with self.fake.lock:
+            self.fake._open.discard(self.connection)
+        try:
+            super().finish()
+        except OSError:
+            pass  # the client went first (it timed out)
+
     def do_POST(self) -> None:
         if self.headers.get("Authorization") != f"Bearer {self.fake.key}":
             self._send(401, {"error": "unknown key"})
             return
         data = self.rfile.read(int(self.headers.get("Content-Length", 0)))
-        if self.path == "/api/agent/v1/camera":
+        prefix = self.fake.prefix
+        path = self.path.removeprefix(prefix) if self.path.startswith(prefix) else "(elsewhere)"
+        if path == "/api/agent/v1/camera":
             with self.fake.lock:
                 self.fake.frames.append(data)
             self._send(204, None)
-        elif self.path == "/api/agent/v1/report" and self.fake.broken_answers > 0:
+        elif path == "/api/agent/v1/report" and self._take("stalls"):
+            time.sleep(self.fake.stall_s)  # the link has given up by now; nothing is stored
+            self._send(503, {"error": "too late"})
+        elif path == "/api/agent/v1/report" and self.fake.failures:
+            self._send(self.fake.failures.pop(0), {"error": "the server is not well"})
+        elif path == "/api/agent/v1/report" and self.fake.broken_answers > 0:
             self.fake.broken_answers -= 1
             self._send_raw(200, b"<html>a proxy's error page</html>")
-        elif self.path == "/api/agent/v1/report":
+        elif path == "/api/agent/v1/report":
             self._send(200, self.fake.answer(json.loads(data)))
         else:
             self._send(404, {"error": "not found"})
+
+    def _take(self, counter: str) -> bool:
+        with self.fake.lock:
+            left = getattr(self.fake, counter)
+            if left > 0:
+                setattr(self.fake, counter, left - 1)
+            return left > 0
 
     def _send(self, status: int, body: dict[str, Any] | None) -> None:
         self._send_raw(status, b"" if body is None else json.dumps(body).encode())
 
     def _send_raw(self, status: int, payload: bytes) -> None:
-        self.send_response(status)
-        self.send_header("Content-Type", "application/json")
-        self.send_header("Content-Length", str(len(payload)))
-        self.end_headers()
-        self.wfile.write(payload)
+        try:
+            self.send_response(status)
+            self.send_header("Content-Type", "application/json")
+            self.send_header("Content-Length", str(len(payload)))
+            self.end_headers()
+            self.wfile.write(payload)
+        except OSError:
+            self.close_connection = True  # the client went first (it timed out)

@@ -200,3 +200,98 @@ def test_an_answer_that_is_not_json_keeps_the_samples_and_the_link_alive(fake_se
         assert link.stats.posts_failed == 3 and link.latest_answer is not None
     finally:
         link.close()
+
+
+def test_reports_share_one_kept_alive_connection(fake_server, tmp_path):
+    fake_server.keep_alive = True
+    link = make_link(fake_server, tmp_path)
+    try:
+        for i in range(10):
+            link.submit(sample(i))
+            wait_for(lambda i=i: len(fake_server.samples) == i + 1)
+        link.send_camera_frame(b"\xff\xd8fake-jpeg\xff\xd9")
+        wait_for(lambda: len(fake_server.frames) == 1)
+        assert len(fake_server.reports) >= 10 and fake_server.connections == 1
+        assert link.stats.posts_failed == 0
+    finally:
+        link.close()
+
+
+def test_a_connection_the_server_dropped_while_idle_is_replaced_without_a_failure(
+    fake_server, tmp_path
+):
+    fake_server.keep_alive = True
+    link = make_link(fake_server, tmp_path)
+    try:
+        link.submit(sample(0))
+        wait_for(lambda: len(fake_server.samples) == 1)
+        fake_server.close_idle_connections()  # a keep-alive timeout on the server's side
+        link.submit(sample(1))
+        wait_for(lambda: len(fake_server.samples) == 2)
+        assert fake_server.connections == 2 and link.stats.posts_failed == 0
+        assert fake_server.duplicates == 0
+    finally:
+        link.close()
+
+
+def test_a_server_error_keeps_the_samples_and_the_link_retries(fake_server, tmp_path):
+    fake_server.failures = [503, 500, 502]
+    link = make_link(fake_server, tmp_path)
+    try:
+        link.submit(sample(0))
+        wait_for(lambda: len(fake_server.samples) == 1 and link.buffer.count() == 0)
+        assert link.stats.posts_failed == 3 and "502" in link.stats.last_error
+        assert link.backoff.current_s == 0.0  # reset by the answer that came through
+    finally:
+        link.close()
+
+
+def test_a_server_that_does_not_answer_in_time_is_given_up_on_and_tried_again(
+    fake_server, tmp_path
+):
+    fake_server.stalls, fake_server.stall_s = 1, 1.5
+    buffer = SampleBuffer(str(tmp_path / "b.sqlite3"))
+    link = Link(fake_server.url, fake_server.key, VirtualClock(), buffer=buffer, timeout_s=0.3)
+    link.start()
+    try:
+        link.submit(sample(0))
+        wait_for(lambda: link.stats.posts_failed == 1)
+        assert buffer.count() == 1 and "timed out" in link.stats.last_error
+        wait_for(lambda: len(fake_server.samples) == 1 and buffer.count() == 0)
+    finally:
+        link.close()
+
+
+def test_a_refused_connection_backs_off_and_never_ends_the_sender(tmp_path):
+    server = FakeFleetServer().start()
+    url, key = server.url, server.key
+    server.go_away()  # nothing listens on the port now: every connect is refused
+    link = Link(url, key, VirtualClock(), buffer=SampleBuffer(str(tmp_path / "b.sqlite3")))
+    link.start()
+    try:
+        link.submit(sample(0))
+        wait_for(lambda: link.stats.posts_failed >= 3)
+        assert link.backoff.current_s >= 0.8 and link._thread.is_alive()
+        assert "refused" in link.stats.last_error.lower()
+        server.start()  # back on the same port
+        wait_for(lambda: len(server.samples) == 1)
+    finally:
+        link.close()
+        server.go_away()
+
+
+def test_a_server_behind_a_path_is_posted_to_under_that_path(fake_server, tmp_path):
+    fake_server.prefix = "/fleet"
+    link = Link(fake_server.url + "/fleet/", fake_server.key, VirtualClock(),
+                buffer=SampleBuffer(str(tmp_path / "b.sqlite3"))).start()
+    try:
+        link.submit(sample(0))
+        wait_for(lambda: len(fake_server.samples) == 1)
+        assert link.stats.posts_failed == 0
+    finally:
+        link.close()
+
+
+def test_a_server_url_that_is_not_http_is_refused_at_once():
+    with pytest.raises(ValueError, match="http:// or https://"):
+        Link("127.0.0.1:8000", "k", VirtualClock())

@@ -1,6 +1,7 @@
 """Vehicle to vehicle over real UDP sockets on 127.0.0.1."""
 
 import json
+import random
 import socket
 import time
 
@@ -102,9 +103,10 @@ def test_the_leader_streams_at_10_hz_to_subscribers_heard_in_the_last_3_s(pair):
     for message in receive(leader_sock, 1):
         streamer.handle(message, clock.now())
     assert follower_sock.address in streamer.subscribers
-    for _ in range(40):  # 2 s of ticks at 20 Hz -> 20 poses at 10 Hz
-        streamer.tick(clock.now(), POSE)
-        clock.advance(0.05)
+    rng = random.Random(5)
+    for k in range(40):  # 2 s of 50 ms steps, each woken a little late -> 20 poses at 10 Hz
+        clock.advance(k * 0.05 + rng.uniform(0.0, 0.002) - clock.now())
+        streamer.tick(clock.now(), POSE, step_s=0.05)
     sent = len(receive(follower_sock, 20))
     assert sent == 20
     clock.advance(3.1)  # the follower went quiet

@@ -37,7 +37,7 @@ SYSTEM_PYTHON = "/usr/bin/python3"
 ROS_DEBS = (
     "python3-rospy python3-rosmaster python3-geometry-msgs python3-sensor-msgs python3-nav-msgs"
 )
-AGENT_DEBS = "python3-httpx python3-numpy python3-pyproj python3-shapely"
+AGENT_DEBS = "python3-numpy python3-pyproj python3-shapely"
 CONFIG = REPO / "agents" / "ros" / "example.toml"
 START_M = (20.0, 15.0)  # the demo robot's start, heading east
 ROUTE_M = [(30.0, 15.0), (45.0, 15.0), (45.0, 25.0)]  # 35 m
@@ -49,7 +49,7 @@ def what_is_missing() -> str:
         return f"ROS 1 is not installed: apt-get install {ROS_DEBS}"
     probes = (
         ("rospy, geometry_msgs.msg, sensor_msgs.msg, nav_msgs.msg", ROS_DEBS),
-        ("httpx, numpy, pyproj, shapely", AGENT_DEBS),
+        ("numpy, pyproj, shapely", AGENT_DEBS),
     )
     for modules, debs in probes:
         probe = subprocess.run([SYSTEM_PYTHON, "-c", f"import {modules}"], capture_output=True)
