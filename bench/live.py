@@ -31,16 +31,18 @@ def run(ctx, seconds: float = 15.0) -> dict:
     agents = bench_vehicles("Live", VEHICLES)
     seconds = max(5.0, seconds * ctx.scale)
     figures = {"vehicles": VEHICLES, "dashboards": DASHBOARDS, "rate_hz": RATE_HZ,
-               "seconds": seconds, "server_workers": ctx.server.workers}
-    figures |= _measure(ctx, ctx.server, agents, seconds)
+               "seconds": seconds}
     if ctx.config_name == "embedded":
-        # The in-memory channel layer lives inside one process: with two workers a
-        # dashboard hears only the reports its own worker took. One worker is the
-        # embedded stack that can serve the live map whole; measure it too.
+        # The in-memory channel layer lives inside one process, so the embedded
+        # stack serves the live map from one (docs/deployment.md): that is the
+        # headline. Two workers show what a dashboard then misses.
         with Server(workers=1) as single:
-            figures["one_worker"] = _measure(ctx, single, agents, seconds)
+            figures |= {"server_workers": 1} | _measure(ctx, single, agents, seconds)
             figures["twenty_vehicles"] = _light(ctx, single, agents, seconds)
+        figures["two_workers"] = _measure(ctx, ctx.server, agents, seconds)
     else:
+        figures |= {"server_workers": ctx.server.workers}
+        figures |= _measure(ctx, ctx.server, agents, seconds)
         figures["twenty_vehicles"] = _light(ctx, ctx.server, agents, seconds)
     _show(ctx.config_name, figures)
     return figures
@@ -144,7 +146,7 @@ def _show(config: str, f: dict) -> None:
              "delivered", "coalesced", "dropped", "server CPU %", "RSS MB", "limit")]
     light = f.get("twenty_vehicles", {})
     for label, part, workers in (("100 vehicles", f, f["server_workers"]),
-                                 ("100 vehicles", f.get("one_worker"), 1),
+                                 ("100 vehicles", f.get("two_workers"), 2),
                                  ("20 vehicles", light, light.get("workers"))):
         if not part:
             continue
