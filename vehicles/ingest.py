@@ -117,6 +117,8 @@ def _ingest(vehicle: Vehicle, report: Report, samples: list[list], now) -> dict:
     moved = _apply_newest(vehicle, report.samples)
     vehicle.last_seen, vehicle.online = now, True
     if report.m2m:
+        if vehicle.kind == Kind.CHARGING_STATION and vehicle.m2m() != report.m2m:
+            _stations.pop(vehicle.farm_id, None)  # the robots must hear the new endpoint
         vehicle.m2m_host, vehicle.m2m_port = report.m2m["host"], report.m2m["port"]
     _save_reported(vehicle)
     rules.after_report(vehicle, before, now)
@@ -219,5 +221,8 @@ def charging_station(robot: Vehicle) -> dict | None:
     at = station_position(station) if station else None
     found = {"name": station.name, "lat": at[0], "lon": at[1], "m2m": station.m2m()} \
         if station and at else {}
-    _stations[robot.farm_id] = (time.monotonic(), found)
+    if not station or found.get("m2m"):
+        # A station that has not reported its endpoint yet is asked again next time:
+        # a robot told "no endpoint" cannot plug in.
+        _stations[robot.farm_id] = (time.monotonic(), found)
     return found or None

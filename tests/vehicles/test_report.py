@@ -200,3 +200,15 @@ def test_a_robot_is_told_where_its_charging_station_is(world):
                                           "m2m": {"host": "127.0.0.1", "port": 47010}}
     tractor = post(world, world.tractor_key, {"boot_id": "boot-0001"}).json()["config"]
     assert tractor["charging_station"] is None
+
+
+def test_a_robot_hears_the_station_endpoint_as_soon_as_the_station_reports_it(world):
+    from vehicles import ingest
+
+    ingest.forget_charging_stations()
+    before = post(world, world.robot_key, {"boot_id": "boot-0001"}).json()["config"]
+    assert before["charging_station"]["m2m"] is None  # the station has not reported yet
+    post(world, world.charger_key, {"boot_id": "boot-acs1",
+                                    "m2m": {"host": "127.0.0.1", "port": 47011}})
+    after = post(world, world.robot_key, {"boot_id": "boot-0001"}).json()["config"]
+    assert after["charging_station"]["m2m"] == {"host": "127.0.0.1", "port": 47011}
