@@ -22,7 +22,7 @@ from vehicles.models import TelemetrySample, Vehicle, VehicleKey, hash_key, iso_
 from vehicles.report import Report
 
 KEY_TOUCH_INTERVAL_S = 60.0
-STATION_CACHE_S = 5.0
+STATION_CACHE_S, STATION_UNKNOWN_S = 5.0, 1.0
 
 # The report path in hand-written SQL (fleet/rows.py says why). The key, its
 # vehicle and the vehicle's farm come in one statement, which also locks the
@@ -50,7 +50,7 @@ UPDATE_REPORTED = (f"UPDATE {VEHICLE_ROWS.table} SET "
                    + ", ".join(f"{name} = %s" for name in REPORTED) + " WHERE id = %s")
 
 _key_touched: dict[str, float] = {}  # by the key's hash, never reused
-_stations: dict[int, tuple[float, dict]] = {}
+_stations: dict[int, tuple[float, dict]] = {}  # farm id: (kept until, station)
 
 
 def ingest_for_key(secret: str, report: Report | None, rows: list[list] | None = None,
@@ -214,15 +214,15 @@ def charging_station(robot: Vehicle) -> dict | None:
     robot would cost more than the insert.
     """
     kept = _stations.get(robot.farm_id)
-    if kept is not None and time.monotonic() - kept[0] < STATION_CACHE_S:
+    if kept is not None and time.monotonic() < kept[0]:
         return kept[1] or None
     station = (Vehicle.objects.filter(farm_id=robot.farm_id, kind=Kind.CHARGING_STATION)
                .order_by("id").first())
     at = station_position(station) if station else None
     found = {"name": station.name, "lat": at[0], "lon": at[1], "m2m": station.m2m()} \
         if station and at else {}
-    if not station or found.get("m2m"):
-        # A station that has not reported its endpoint yet is asked again next time:
-        # a robot told "no endpoint" cannot plug in.
-        _stations[robot.farm_id] = (time.monotonic(), found)
+    # A station that has not reported its endpoint yet is asked again sooner: a
+    # robot told "no endpoint" cannot plug in.
+    keep_s = STATION_CACHE_S if not station or found.get("m2m") else STATION_UNKNOWN_S
+    _stations[robot.farm_id] = (time.monotonic() + keep_s, found)
     return found or None
