@@ -10,7 +10,7 @@ import threading
 import orjson
 import pytest
 from channels.testing import HttpCommunicator
-from django.db import OperationalError
+from django.db import OperationalError, connection
 
 from fleet.asgi import application
 from tests.conftest import now_iso
@@ -54,7 +54,7 @@ async def test_concurrent_reports_of_several_vehicles_are_all_stored(world, writ
 
 
 async def test_a_report_that_fails_is_rolled_back_alone_and_the_group_commits(world):
-    writer = ReportWriter(threads=1, sqlite=True)
+    writer = ReportWriter(threads=1, sqlite=connection.vendor == "sqlite")
     gate = threading.Event()
 
     def note(text: str, fail: bool = False):
