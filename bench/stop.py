@@ -22,7 +22,7 @@ from bench.common import LIMITS, latency_summary, print_table
 from bench.load import AgentRun, report_body, run_agent
 from fleet.models import Field
 
-ROUNDS, PERIOD_S = 20, 0.2
+ROUNDS, PERIOD_S = 100, 0.2  # 100, so that p99 is not simply the worst of a few
 
 
 def run(ctx) -> dict:

@@ -19,6 +19,7 @@ from tasks.serializers import (
     TaskSerializer,
 )
 from vehicles.models import Vehicle
+from vehicles.report_writer import farmers_turn
 
 
 class RouteViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, mixins.DestroyModelMixin,
@@ -66,8 +67,9 @@ class TaskViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.Gen
         if vehicle is None:
             raise NotFound("no such vehicle")
         require_command(request.user, vehicle.farm_id)
-        task = services.dispatch(vehicle=vehicle, kind=data["kind"], params=data["params"],
-                                 by=request.user, queue=data["queue"])
+        with farmers_turn():
+            task = services.dispatch(vehicle=vehicle, kind=data["kind"], params=data["params"],
+                                     by=request.user, queue=data["queue"])
         if task is None:
             return Response({"stopped": 1}, status=status.HTTP_200_OK)
         return Response(TaskSerializer(task).data, status=status.HTTP_201_CREATED)
@@ -77,7 +79,8 @@ class TaskViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.Gen
     def cancel(self, request, pk=None):
         task = self.get_object()
         require_command(request.user, task.vehicle.farm_id)
-        services.cancel(task=task, by=request.user)
+        with farmers_turn():
+            services.cancel(task=task, by=request.user)
         return Response(TaskSerializer(task).data)
 
 
@@ -87,4 +90,6 @@ def stop_all(request, slug: str):
     """Stop every vehicle of the farm at once."""
     farm = get_object_or_404(farms_of(request.user), slug=slug)
     require_command(request.user, farm.pk)
-    return Response({"stopped": services.stop_all(farm=farm, by=request.user)})
+    with farmers_turn():
+        stopped = services.stop_all(farm=farm, by=request.user)
+    return Response({"stopped": stopped})

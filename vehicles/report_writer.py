@@ -127,9 +127,32 @@ def _settle(future: asyncio.Future, outcome) -> None:
         future.set_result(outcome)
 
 
+@contextlib.contextmanager
+def farmers_turn():
+    """For a farmer's command: the report writers' turn (see above), so that a Stop
+    queues behind at most one group of reports, instead of polling SQLite's busy
+    handler while the writers take the lock again and again (bench/stop.py: the Stop
+    request's p99 was 137 ms with reports at full rate). A new lock file description
+    each time: flock excludes descriptions, not threads."""
+    turn = _SqliteTurn() if connection.vendor == "sqlite" else None
+    if turn is None:
+        yield
+        return
+    try:
+        with turn:
+            yield
+    finally:
+        turn.close()
+
+
 class _SqliteTurn:
     def __init__(self) -> None:
         self.fd: int | None = None
+
+    def close(self) -> None:
+        if self.fd is not None and self.fd >= 0:
+            os.close(self.fd)
+        self.fd = None
 
     def __enter__(self) -> None:
         if self.fd is None:
