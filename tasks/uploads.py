@@ -25,6 +25,7 @@ from tasks import imports
 from tasks.formats import EXPORT_FORMATS, FileProblem, write_route
 from tasks.models import Purpose, Route
 from tasks.serializers import RouteSerializer
+from vehicles.api import gpx_download
 from vehicles.models import TelemetrySample, Vehicle
 
 
@@ -279,6 +280,8 @@ class TrackExport(APIView):
             return _bad_format()
         try:
             start, end = _time(request, "start"), _time(request, "end")
+            if fmt == "gpx":  # streamed, so any length of track (vehicles/tracks.py)
+                return gpx_download(request, vehicle, start, end)
             rows = _track_rows(vehicle, start, end)
         except FileProblem as refused:
             return problem(refused.message, refused.where)

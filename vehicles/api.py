@@ -76,6 +76,15 @@ def _streamed(request, chunks):
     return chunked()
 
 
+def gpx_download(request, vehicle: Vehicle, start, end) -> StreamingHttpResponse:
+    """The recorded track as a streamed GPX file (also tasks/uploads.py's GPX export)."""
+    response = StreamingHttpResponse(_streamed(request, tracks.gpx(vehicle, start, end)),
+                                     content_type=GPXRenderer.media_type)
+    response["Content-Disposition"] = \
+        f'attachment; filename="{tracks.gpx_filename(vehicle, start)}"'
+    return response
+
+
 class VehicleViewSet(FarmScopedViewSet):
     serializer_class = VehicleSerializer
     model = Vehicle
@@ -116,8 +125,8 @@ class VehicleViewSet(FarmScopedViewSet):
                     OpenApiParameter("max_points", OpenApiTypes.INT,
                                      description="2 to 100000, default 5000 (not for GPX)"),
                     OpenApiParameter("format", OpenApiTypes.STR, enum=["json", "gpx"],
-                                     description="gpx: every recorded position, as a GPX "
-                                     "1.1 file (also at track.gpx)")],
+                                     description="gpx: every recorded position with its "
+                                     "speed, as a GPX 1.0 file (also at track.gpx)")],
         responses={(200, "application/json"): TrackPointSerializer(many=True),
                    (200, "application/gpx+xml"): OpenApiTypes.BINARY})
     @action(detail=True, methods=["get"], pagination_class=None,  # a plain list, as always
@@ -137,12 +146,7 @@ class VehicleViewSet(FarmScopedViewSet):
         if not 2 <= max_points <= 100_000:
             raise ValidationError({"max_points": "must be between 2 and 100000"})
         if isinstance(request.accepted_renderer, GPXRenderer):
-            response = StreamingHttpResponse(
-                _streamed(request, tracks.gpx(vehicle, start, end)),
-                content_type=GPXRenderer.media_type)
-            response["Content-Disposition"] = \
-                f'attachment; filename="{tracks.gpx_filename(vehicle, start)}"'
-            return response
+            return gpx_download(request, vehicle, start, end)
         return Response(tracks.track(vehicle, start, end, max_points))
 
     def finalize_response(self, request, response, *args, **kwargs):

@@ -72,20 +72,24 @@ def _one(row: tuple) -> Points:
 
 
 def gpx(vehicle: Vehicle, start: datetime | None, end: datetime | None) -> Iterator[bytes]:
-    """Every recorded position in the range as GPX 1.1, in chunks: rows are read a few
-    thousand at a time and written as they come, so memory stays small for any range."""
+    """Every recorded position in the range as a GPX track, in chunks: rows are read a
+    few thousand at a time and written as they come, so memory stays small for any
+    range. GPX 1.0, because 1.1 dropped a track point's <speed>: a driven track with
+    its speeds can be uploaded again as a route to follow."""
     name = escape(vehicle.name)
     yield (
         '<?xml version="1.0" encoding="UTF-8"?>\n'
-        '<gpx version="1.1" creator="Farm fleet manager" '
-        'xmlns="http://www.topografix.com/GPX/1/1">\n'
-        f"<metadata><name>{name}</name></metadata>\n"
+        '<gpx version="1.0" creator="Farm fleet manager" '
+        'xmlns="http://www.topografix.com/GPX/1/0">\n'
+        f"<name>{name}</name>\n"
         f"<trk><name>{name}</name><trkseg>\n").encode()
     rows = (TelemetrySample.objects.for_track(vehicle, start, end)
-            .values_list(IsoMs("t"), "lat", "lon").iterator(chunk_size=GPX_ROWS))
+            .values_list(IsoMs("t"), "lat", "lon", "speed").iterator(chunk_size=GPX_ROWS))
     chunk: list[str] = []
-    for t, lat, lon in rows:
-        chunk.append(f'<trkpt lat="{lat!r}" lon="{lon!r}"><time>{t}</time></trkpt>\n')
+    for t, lat, lon, speed in rows:
+        # GPX speeds are never negative: a robot reversing reports its speed below 0.
+        moving = "" if speed is None else f"<speed>{abs(speed)!r}</speed>"
+        chunk.append(f'<trkpt lat="{lat!r}" lon="{lon!r}"><time>{t}</time>{moving}</trkpt>\n')
         if len(chunk) == GPX_POINTS:
             yield "".join(chunk).encode()
             chunk.clear()

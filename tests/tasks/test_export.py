@@ -79,8 +79,9 @@ def test_a_recorded_track_is_a_gpx_track_with_times_and_speeds(world, drive):
     )
 
     assert answer.status_code == 200
-    assert b"<trk>" in answer.content and b"2023-05-10T08:00:10" in answer.content
-    track = read_route(answer.content)
+    content = b"".join(answer.streaming_content)  # streamed: a track may be a day at 10 Hz
+    assert b"<trk>" in content and b"2023-05-10T08:00:10" in content
+    track = read_route(content)
     assert [round(lat, 4) for lat, _ in track.points] == [60.8702, 60.8703, 60.8704]
     assert track.speeds == pytest.approx([1.1, 1.2, 1.3])
 

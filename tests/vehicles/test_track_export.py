@@ -1,5 +1,5 @@
 """GET /api/v1/vehicles/<id>/track.gpx (or track/?format=gpx): every recorded position as
-GPX 1.1, streamed, readable by gpxpy; members of the farm only; bad parameters a 400."""
+GPX 1.0 with speeds, streamed, readable by gpxpy; members of the farm only; bad parameters a 400."""
 
 from datetime import UTC, datetime, timedelta
 
