@@ -45,8 +45,13 @@ class LiveConsumer(AsyncJsonWebsocketConsumer):
         # frames wait in the outbox until the snapshot has gone out.
         self.farm_id = farm_id
         await feeds().join(farm_id, self)
-        await self.accept()
-        await self.send_json(await self._snapshot())
+        try:
+            await self.accept()
+            await self.send_json(await self._snapshot())
+        except BaseException:
+            await feeds().leave(farm_id, self)  # no disconnect follows a failed connect
+            self.farm_id = None
+            raise
         self.ready = True
         self._send_soon()
 

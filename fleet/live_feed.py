@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import asyncio
 import itertools
+import logging
 import time
 import weakref
 from typing import Protocol
@@ -31,6 +32,8 @@ from fleet.live import farm_group
 from vehicles.models import iso_ms
 
 COALESCED = {"vehicle", "task"}
+REJOIN_S = 3600.0
+log = logging.getLogger(__name__)
 
 
 class Browser(Protocol):
@@ -49,6 +52,7 @@ class FarmFeed:
         self.release_timers: dict[tuple, asyncio.TimerHandle] = {}
         self.channel = ""
         self.reader: asyncio.Task | None = None
+        self.joined = 0.0
         self.serial = itertools.count()
 
     async def start(self) -> None:
@@ -57,6 +61,7 @@ class FarmFeed:
         # through one Redis list, named by the prefix and the process.
         self.channel = await layer.new_channel()
         await layer.group_add(farm_group(self.farm_id), self.channel)
+        self.joined = time.monotonic()
         self.reader = asyncio.ensure_future(self._read(layer))
 
     async def stop(self) -> None:
@@ -68,8 +73,22 @@ class FarmFeed:
         await get_channel_layer().group_discard(farm_group(self.farm_id), self.channel)
 
     async def _read(self, layer) -> None:
+        """Take the farm's messages for as long as the feed lives: a lost Redis is
+        waited out, and the group is joined again before the channel layer forgets
+        its members (a day, in both layers), so a display left on stays live."""
         while True:
-            message = await layer.receive(self.channel)
+            try:
+                if time.monotonic() - self.joined > REJOIN_S:
+                    await layer.group_add(farm_group(self.farm_id), self.channel)
+                    self.joined = time.monotonic()
+                message = await asyncio.wait_for(layer.receive(self.channel), REJOIN_S)
+            except TimeoutError:
+                continue
+            except Exception:  # noqa: BLE001 - the layer's server is away; try again
+                log.warning("live feed of farm %s: channel layer unavailable, retrying",
+                            self.farm_id, exc_info=True)
+                await asyncio.sleep(1.0)
+                continue
             if message.get("type") == "farm.message":
                 self.take(message["kind"], message["payload"])
 
@@ -106,6 +125,9 @@ class FarmFeed:
         self.flush_timer, self.last_flush = None, time.monotonic()
         if not self.pending:
             return
+        # Forget what no longer holds anything back (a farm sees new tasks all day).
+        horizon = self.last_flush - settings.LIVE_MIN_INTERVAL
+        self.last_sent = {k: t for k, t in self.last_sent.items() if t > horizon}
         frame = orjson.dumps({"type": "batch", "server_time": iso_ms(timezone.now()),
                               "messages": list(self.pending.values())}).decode()
         self.pending = {}
@@ -124,8 +146,9 @@ class Feeds:
         async with self.lock:
             feed = self.by_farm.get(farm_id)
             if feed is None:
-                feed = self.by_farm[farm_id] = FarmFeed(farm_id)
-                await feed.start()
+                feed = FarmFeed(farm_id)
+                await feed.start()  # kept only once it has joined the farm's group
+                self.by_farm[farm_id] = feed
             feed.browsers.add(browser)
 
     async def leave(self, farm_id: int, browser: Browser) -> None:

@@ -70,11 +70,14 @@ def stop(*, vehicle: Vehicle, by=None, reason: str = "Stop") -> None:
 
 
 def stop_all(*, farm, by=None) -> int:
-    """Stop every vehicle of the farm (manned tractors too: their agents stop streaming work)."""
-    vehicles = list(Vehicle.objects.filter(farm=farm))
-    with transaction.atomic():
-        for vehicle in vehicles:
-            stop(vehicle=vehicle, by=by, reason="Stop all")
+    """Stop every vehicle of the farm (manned tractors too: their agents stop streaming work).
+
+    One transaction per vehicle: holding every vehicle's lock at once could meet a
+    group of reports holding some of them in another order (a deadlock in
+    PostgreSQL), and each vehicle's Stop stands on its own anyway."""
+    vehicles = list(Vehicle.objects.filter(farm=farm).order_by("id"))
+    for vehicle in vehicles:
+        stop(vehicle=vehicle, by=by, reason="Stop all")
     return len(vehicles)
 
 

@@ -97,7 +97,7 @@ async def answer_report(secret: str | None, raw: bytes) -> tuple[int, dict]:
         rows = sample_rows(parsed) if parsed else []
         answer = await _on_report_thread(ingest_for_key, secret, parsed, rows, samples=samples) \
             if secret else None
-    except DatabaseError:
+    except (DatabaseError, OSError):
         # Nothing of the report was stored; the agent keeps it and sends it again.
         logger.exception("a report could not be stored")
         return 503, STORE_FAILED

@@ -23,6 +23,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import fcntl
+import logging
 import os
 import queue
 import threading
@@ -35,6 +36,7 @@ from fleet.live import held_messages, send_held
 # A group is at most this many reports or samples, so one process's group never
 # keeps the other process from writing for long (a batch of 50 takes ~1 ms).
 GROUP_REPORTS, GROUP_SAMPLES = 32, 1000
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -50,7 +52,7 @@ class ReportWriter:
     def __init__(self, threads: int, sqlite: bool) -> None:
         self.jobs: queue.SimpleQueue[_Job] = queue.SimpleQueue()
         self.threads, self.sqlite = threads, sqlite
-        self.turn = _SqliteTurn() if sqlite else contextlib.nullcontext()
+        self.turn = _SqliteTurn() if sqlite else _NoTurn()
         self.started = False
         self.lock = threading.Lock()
 
@@ -73,11 +75,21 @@ class ReportWriter:
     def _serve(self) -> None:
         while True:
             group = self._next_group()
-            outcomes, messages = self._write(group)
+            try:
+                outcomes, messages = self._write(group)
+            except Exception as problem:  # noqa: BLE001 - the lock file or the connection
+                # failed outside a report: answer every report (503) and keep writing.
+                log.exception("the report writer could not write a group")
+                outcomes, messages = [problem] * len(group), []
+            # One wake-up of the event loop for the whole group, not one per report.
+            by_loop: dict[asyncio.AbstractEventLoop, list] = {}
             for job, outcome in zip(group, outcomes, strict=True):
-                job.loop.call_soon_threadsafe(_settle, job.future, outcome)
-            if messages:
-                asyncio.run_coroutine_threadsafe(send_held(messages), group[0].loop)
+                by_loop.setdefault(job.loop, []).append((job.future, outcome))
+            for n, (loop, settled) in enumerate(by_loop.items()):
+                try:
+                    loop.call_soon_threadsafe(_deliver, settled, messages if n == 0 else [])
+                except RuntimeError:  # that loop has closed: nobody waits for these answers
+                    pass
 
     def _next_group(self) -> list[_Job]:
         group = [self.jobs.get()]
@@ -96,6 +108,10 @@ class ReportWriter:
             try:
                 try:
                     with transaction.atomic():
+                        # The turn is for writing: it is given back as soon as the group
+                        # has committed, before the commit's other callbacks (jobs that
+                        # run in-process without Redis, e-mail) start.
+                        transaction.on_commit(self.turn.release)
                         outcomes = [job.work(*job.args) for job in group]
                 except Exception:  # noqa: BLE001 - rolled back; each report again, alone
                     messages.clear()
@@ -118,13 +134,22 @@ def _alone(job: _Job):
         return problem
 
 
-def _settle(future: asyncio.Future, outcome) -> None:
-    if future.cancelled():
-        return
-    if isinstance(outcome, BaseException):
-        future.set_exception(outcome)
-    else:
-        future.set_result(outcome)
+def _deliver(settled: list[tuple[asyncio.Future, object]], messages: list) -> None:
+    """In the event loop: each report's answer, then the group's live messages."""
+    for future, outcome in settled:
+        if future.cancelled():
+            continue
+        if isinstance(outcome, BaseException):
+            future.set_exception(outcome)
+        else:
+            future.set_result(outcome)
+    if messages:
+        sending = asyncio.ensure_future(send_held(messages))
+        _sending.add(sending)  # the loop keeps only weak references to its tasks
+        sending.add_done_callback(_sending.discard)
+
+
+_sending: set[asyncio.Future] = set()
 
 
 @contextlib.contextmanager
@@ -148,6 +173,7 @@ def farmers_turn():
 class _SqliteTurn:
     def __init__(self) -> None:
         self.fd: int | None = None
+        self.held = False
 
     def close(self) -> None:
         if self.fd is not None and self.fd >= 0:
@@ -159,10 +185,20 @@ class _SqliteTurn:
             self.fd = _turn_file(str(connection.settings_dict["NAME"]))
         if self.fd >= 0:
             fcntl.flock(self.fd, fcntl.LOCK_EX)
+            self.held = True
 
     def __exit__(self, *exc) -> None:
-        if self.fd is not None and self.fd >= 0:
+        self.release()
+
+    def release(self) -> None:
+        if self.held and self.fd is not None and self.fd >= 0:
             fcntl.flock(self.fd, fcntl.LOCK_UN)
+        self.held = False
+
+
+class _NoTurn(contextlib.nullcontext):
+    def release(self) -> None:
+        pass
 
 
 def _turn_file(database: str) -> int:

@@ -5,6 +5,7 @@ another farm's sockets; position updates are coalesced per vehicle without
 delaying the first one.
 """
 
+import asyncio
 import json
 
 import pytest
@@ -267,3 +268,19 @@ async def test_a_command_reaches_the_farm_as_task_and_vehicle_messages(world, co
     )
     kinds = [m["type"] for m in await messages_until(socket, 2)]
     assert sorted(kinds) == ["task", "vehicle"]
+
+
+async def test_a_map_left_open_for_longer_than_the_layer_keeps_groups_stays_live(
+    world, cookies, sockets, monkeypatch
+):
+    # The channel layers forget a group's members after a day; the feed joins again
+    # before that. Here a "day" is 1 s and the feed rejoins every 0.3 s.
+    layer = get_channel_layer()
+    if not hasattr(layer, "group_expiry"):
+        pytest.skip("this channel layer keeps no group expiry to shorten")
+    monkeypatch.setattr(layer, "group_expiry", 1)
+    monkeypatch.setattr("fleet.live_feed.REJOIN_S", 0.3)
+    socket, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
+    await asyncio.sleep(2.0)
+    await layer.group_send(farm_group(world.farm_a.id), vehicle_message(world.robot.id, 61.5))
+    assert [m["lat"] for m in await messages_of_next_frame(socket)] == [61.5]

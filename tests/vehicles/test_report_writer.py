@@ -87,3 +87,26 @@ async def test_a_database_failure_is_a_503_that_asks_to_send_again(world, writer
     monkeypatch.setattr("vehicles.agent_api.ingest_for_key", locked)
     status, answer = await post(world.robot_key, report("boot-0001", 1))
     assert status == 503 and "send it again" in answer["error"]
+
+
+async def test_the_writer_answers_and_carries_on_when_its_lock_file_fails(world):
+    writer = ReportWriter(threads=1, sqlite=connection.vendor == "sqlite")
+
+    class FailsOnce:  # the disk under the lock file, at the edge of the world
+        calls = 0
+
+        def __enter__(self):
+            FailsOnce.calls += 1
+            if FailsOnce.calls == 1:
+                raise OSError("no space left on device")
+
+        def __exit__(self, *exc):
+            return None
+
+        def release(self):
+            return None
+
+    writer.turn = FailsOnce()
+    with pytest.raises(OSError, match="no space"):
+        await asyncio.wait_for(writer.run(lambda: "lost"), 5)
+    assert await asyncio.wait_for(writer.run(lambda: "stored"), 5) == "stored"
