@@ -50,7 +50,3 @@ class Rows:
             row = cursor.fetchone()
         return None if row is None else self.instance(row)
 
-
-def prepared(model: type[Model], name: str, value):
-    """A value as the ORM would send it to the database (times adapted, JSON dumped)."""
-    return model._meta.get_field(name).get_db_prep_save(value, connection)

@@ -46,10 +46,14 @@ def _json(body: dict, status: int = 200) -> HttpResponse:
     return HttpResponse(orjson.dumps(body), status=status, content_type="application/json")
 
 
-def _bearer(request: HttpRequest) -> str | None:
-    header = request.headers.get("Authorization", "")
-    scheme, _, secret = header.partition(" ")
+def bearer_secret(authorization: str) -> str | None:
+    """The key of an `Authorization: Bearer KEY` header, or None."""
+    scheme, _, secret = authorization.partition(" ")
     return secret.strip() if scheme.lower() == "bearer" and secret.strip() else None
+
+
+def _bearer(request: HttpRequest) -> str | None:
+    return bearer_secret(request.headers.get("Authorization", ""))
 
 
 async def _vehicle(request: HttpRequest) -> Vehicle | None:

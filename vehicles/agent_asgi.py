@@ -10,7 +10,7 @@ CSRF (a bearer key), no templates. Everything else goes to Django unchanged.
 import orjson
 from django.conf import settings
 
-from vehicles.agent_api import answer_report
+from vehicles.agent_api import answer_report, bearer_secret
 
 REPORT_PATH = "/api/agent/v1/report"
 JSON_HEADERS = [(b"content-type", b"application/json")]
@@ -55,9 +55,7 @@ async def _body(receive, limit: int) -> bytes | None:
 def _bearer(scope) -> str | None:
     for name, value in scope.get("headers", []):
         if name == b"authorization":
-            scheme, _, secret = value.decode("latin-1").partition(" ")
-            if scheme.lower() == "bearer" and secret.strip():
-                return secret.strip()
+            return bearer_secret(value.decode("latin-1"))
     return None
 
 

@@ -13,7 +13,7 @@ from django.utils import timezone
 
 from fleet.live import send_to_farm
 from fleet.models import Farm
-from fleet.rows import Rows, prepared
+from fleet.rows import Rows
 from tasks.plans import station_position
 from tasks.services import apply_task_status, current_directive
 from vehicles import rules, track_hours
@@ -46,6 +46,7 @@ REPORTED = ("lat", "lon", "heading", "speed", "battery", "state", "extras", "las
 # A re-sent sample hits the unique (vehicle, boot_id, seq) and is skipped.
 INSERT_SAMPLE = (f"INSERT INTO {TelemetrySample._meta.db_table} ({', '.join(SAMPLE_COLUMNS)})"
                  f" VALUES ({', '.join(['%s'] * len(SAMPLE_COLUMNS))}) ON CONFLICT DO NOTHING")
+REPORTED_FIELDS = [Vehicle._meta.get_field(name) for name in REPORTED]
 UPDATE_REPORTED = (f"UPDATE {VEHICLE_ROWS.table} SET "
                    + ", ".join(f"{name} = %s" for name in REPORTED) + " WHERE id = %s")
 
@@ -135,7 +136,8 @@ def _ingest(vehicle: Vehicle, report: Report, samples: list[list], now) -> dict:
 
 
 def _save_reported(vehicle: Vehicle) -> None:
-    values = [prepared(Vehicle, name, getattr(vehicle, name)) for name in REPORTED]
+    values = [f.get_db_prep_save(getattr(vehicle, f.attname), connection)
+              for f in REPORTED_FIELDS]
     with connection.cursor() as cursor:
         cursor.execute(UPDATE_REPORTED, [*values, vehicle.id])
 

@@ -113,16 +113,7 @@ class Agent:
             "battery": battery,
             "state": state,
         }
-        sample = {
-            "seq": self.seq,
-            "t": now_iso(),
-            "lat": lat,
-            "lon": lon,
-            "heading": heading,
-            "speed": speed,
-            "battery": battery,
-            "state": state,
-        }
+        sample = {"seq": self.seq, "t": now_iso(), **self.last_sample}
         answer = self.client.post(
             "/api/agent/v1/report",
             json={"boot_id": self.boot_id, "samples": [sample], "task_status": task_status or []},

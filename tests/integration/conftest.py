@@ -37,6 +37,10 @@ from agents import demo_farm
 REPO = Path(__file__).resolve().parents[2]
 SERVER_ROOT = Path(os.environ.get("FLEET_SERVER_ROOT") or REPO)
 PYTHON = sys.executable
+
+
+def daphne_command(port: int) -> list[str]:
+    return [PYTHON, "-m", "daphne", "-b", "127.0.0.1", "-p", str(port), "fleet.asgi:application"]
 FARMER = ("farmer", "apelsvoll")
 
 
@@ -88,16 +92,7 @@ class FleetServer:
         self.log_path = self.workdir / f"daphne-{self.port}-{time.monotonic_ns()}.log"
         log = self.log_path.open("wb")
         self.process = subprocess.Popen(
-            [
-                PYTHON,
-                "-m",
-                "daphne",
-                "-b",
-                "127.0.0.1",
-                "-p",
-                str(self.port),
-                "fleet.asgi:application",
-            ],
+            daphne_command(self.port),
             cwd=SERVER_ROOT,
             env=server_env(self.db_path),
             stdout=log,

@@ -31,6 +31,8 @@ from pathlib import Path
 import httpx
 import pytest
 
+from tests.integration.conftest import daphne_command
+
 pytestmark = [pytest.mark.integration, pytest.mark.services]
 
 REPO = Path(__file__).resolve().parents[2]
@@ -133,17 +135,7 @@ class Stack:
 
     def daphne(self) -> int:
         port = free_port()
-        self.start(
-            f"daphne-{port}",
-            PYTHON,
-            "-m",
-            "daphne",
-            "-b",
-            "127.0.0.1",
-            "-p",
-            str(port),
-            "fleet.asgi:application",
-        )
+        self.start(f"daphne-{port}", *daphne_command(port))
         self.ports.append(port)
         return port
 
