@@ -14,6 +14,7 @@ import http.client
 import json
 import logging
 import secrets
+import socket
 import sqlite3
 import threading
 import time
@@ -190,6 +191,7 @@ class Link:
         m2m_endpoint: dict[str, Any] | None = None,
         idle_interval_s: float = 1.0,
         timeout_s: float = 3.0,
+        doorbell: bool = True,
     ) -> None:
         self.boot_id = boot_id or new_boot_id()
         self.buffer = buffer or SampleBuffer()
@@ -206,16 +208,28 @@ class Link:
         self._frame: bytes | None = None
         self._lock = threading.Lock()
         self._wake = threading.Event()
+        self._rung = threading.Event()
         self._stop = threading.Event()
         self._client = HttpSession(server_url, {"Authorization": f"Bearer {key}"}, timeout_s)
         self._thread = threading.Thread(target=self._run, name="link", daemon=True)
         self.answer_hooks: list[Callable[[dict[str, Any]], None]] = []
+        # Imported here: agents.doorbell builds on this module's HTTP session.
+        from agents.doorbell import Doorbell
+
+        self.doorbell = Doorbell(server_url, key, self.ring) if doorbell else None
 
     # --- called from the agent loop ---------------------------------------------------
 
     def start(self) -> Link:
         self._thread.start()
+        if self.doorbell:
+            self.doorbell.start()
         return self
+
+    def ring(self) -> None:
+        """The server has a new command for us: report now, its answer brings it."""
+        self._rung.set()
+        self._wake.set()
 
     def submit(self, sample: dict[str, Any]) -> int:
         """Stamp the sample with the next seq and keep it on disk until stored."""
@@ -261,6 +275,8 @@ class Link:
             time.sleep(0.05)
         self._stop.set()
         self._wake.set()
+        if self.doorbell:
+            self.doorbell.close()
         if self._thread.is_alive():
             self._thread.join(timeout=5.0)
         self._client.close()
@@ -282,7 +298,9 @@ class Link:
                 self._wake.set()  # more backlog: keep draining, oldest first
             # A short breath between posts lets samples gather into batches when the
             # simulator runs fast; at 5 Hz real time it is far below the report interval.
-            self._stop.wait(MIN_GAP_S)
+            # A ring cuts it short: a Stop should not wait for a breath.
+            self._rung.wait(MIN_GAP_S)
+            self._rung.clear()
 
     def _send_once(self) -> float:
         """One report (and maybe a camera frame). Returns a back-off delay on failure."""
@@ -438,3 +456,12 @@ class HttpSession:
         if self._conn is not None:
             self._conn.close()
             self._conn = None
+
+    def abort(self) -> None:
+        """From another thread: end a request that is waiting for its answer."""
+        conn = self._conn
+        if conn is not None and conn.sock is not None:
+            try:
+                conn.sock.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass

@@ -21,8 +21,13 @@ def farm_group(farm_id: int) -> str:
 
 def send_to_farm(farm_id: int, kind: str, payload: dict) -> None:
     """Queue a live message for the farm's group, sent when the transaction commits."""
-    message = {"type": "farm.message", "kind": kind, "payload": payload}
-    transaction.on_commit(lambda: _send(farm_group(farm_id), message))
+    send_on_commit(farm_group(farm_id), {"type": "farm.message", "kind": kind,
+                                         "payload": payload})
+
+
+def send_on_commit(group: str, message: dict) -> None:
+    """Queue a message for a channel-layer group, sent when the transaction commits."""
+    transaction.on_commit(lambda: _send(group, message))
 
 
 @contextmanager

@@ -12,7 +12,7 @@ from fleet.models import Field
 from fleet.rows import Rows
 from tasks import jobs, plans
 from tasks.models import OPEN_STATES, Route, State, Task
-from vehicles import rules
+from vehicles import doorbell, rules
 from vehicles.commands import Command, Kind, accepts
 from vehicles.models import EventKind, Vehicle
 
@@ -52,6 +52,7 @@ def dispatch(*, vehicle: Vehicle, kind: str, params: dict | None = None, by=None
         task.history.create(from_state="", to_state=State.QUEUED, by=by, reason="dispatched")
         send_to_farm(vehicle.farm_id, "task", task.as_message())
         send_to_farm(vehicle.farm_id, "vehicle", vehicle.live_state())
+        doorbell.ring(vehicle.id)
     return task
 
 
@@ -67,6 +68,7 @@ def stop(*, vehicle: Vehicle, by=None, reason: str = "Stop") -> None:
         who = f" by {by}" if by else ""
         rules.record(EventKind.STOP, f"{reason}{who}", farm_id=vehicle.farm_id, vehicle=vehicle)
         send_to_farm(vehicle.farm_id, "vehicle", vehicle.live_state())
+        doorbell.ring(vehicle.id)
 
 
 def stop_all(*, farm, by=None) -> int:
@@ -85,9 +87,13 @@ def cancel(*, task: Task, by=None) -> Task:
     if not task.is_open():
         raise Refused(f"the task is already {task.state}", field="state")
     with transaction.atomic():
-        Vehicle.objects.select_for_update().get(pk=task.vehicle_id)
+        vehicle = Vehicle.objects.select_for_update().get(pk=task.vehicle_id)
         task.refresh_from_db()
         _end(task, State.CANCELLED, by=by, reason="cancelled by the farmer")
+        # A new command revision, so the vehicle's doorbell tells it to report now.
+        vehicle.revision += 1
+        vehicle.save(update_fields=["revision"])
+        doorbell.ring(vehicle.id)
     return task
 
 

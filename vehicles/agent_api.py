@@ -13,8 +13,9 @@ from django.views.decorators.csrf import csrf_exempt
 from django.views.decorators.http import require_POST
 
 from fleet.live import held_messages, send_held, send_to_farm
+from vehicles.doorbell import wait_for_command
 from vehicles.ingest import ingest_for_key, sample_rows, vehicle_for_key
-from vehicles.models import CameraFrame, Vehicle
+from vehicles.models import CameraFrame, Vehicle, iso_ms
 from vehicles.report import Limits, Report, read_report
 from vehicles.report_writer import ReportWriter
 
@@ -108,6 +109,36 @@ async def answer_report(secret: str | None, raw: bytes) -> tuple[int, dict]:
     if answer is None:
         return 401, UNAUTHORISED
     return refusal or (200, answer)
+
+
+async def answer_wait(secret: str | None, raw: bytes) -> tuple[int, dict]:
+    """(status, JSON body) for the doorbell (vehicles/doorbell.py): the vehicle's
+    command revision, as soon as it differs from the one the agent sent."""
+    try:
+        known = _known_revision(raw)
+        vehicle = await sync_to_async(vehicle_for_key)(secret) if secret else None
+        if vehicle is None:
+            return 401, UNAUTHORISED
+        if isinstance(known, str):
+            return 400, {"error": "invalid wait", "problems": [
+                {"field": "revision", "message": known}]}
+        revision = await wait_for_command(vehicle.id, known)
+    except (DatabaseError, OSError):
+        logger.exception("a doorbell could not be answered")
+        return 503, STORE_FAILED
+    return 200, {"revision": revision, "server_time": iso_ms(timezone.now())}
+
+
+def _known_revision(raw: bytes) -> int | None | str:
+    """The revision the agent last heard (None: none yet), or what is wrong with it."""
+    try:
+        body = orjson.loads(raw or b"{}")
+    except orjson.JSONDecodeError as problem:
+        return f"the body is not JSON: {problem}"
+    known = body.get("revision") if isinstance(body, dict) else "missing"
+    if known is None or (isinstance(known, int) and not isinstance(known, bool) and known >= 0):
+        return known
+    return f"must be a whole number of 0 or more, or null; got {known!r}"
 
 
 def _read(raw: bytes) -> tuple[tuple[int, dict] | None, Report | None]:

@@ -10,29 +10,34 @@ CSRF (a bearer key), no templates. Everything else goes to Django unchanged.
 import orjson
 from django.conf import settings
 
-from vehicles.agent_api import answer_report, bearer_secret
+from vehicles.agent_api import answer_report, answer_wait, bearer_secret
 
-REPORT_PATH = "/api/agent/v1/report"
+# The doorbell (vehicles/doorbell.py) is served only here: a request that waits
+# 20 s must hold no thread, and Django's synchronous middleware would hold one.
+ROUTES = {"/api/agent/v1/report": answer_report, "/api/agent/v1/wait": answer_wait}
 JSON_HEADERS = [(b"content-type", b"application/json")]
+WAIT_BODY_LIMIT = 1024
 
 
 def with_fast_reports(django_app):
     async def app(scope, receive, send):
-        if scope["type"] == "http" and scope["path"] == REPORT_PATH \
-                and scope["method"] == "POST":
-            await _report(scope, receive, send)
+        answer = ROUTES.get(scope["path"]) if scope["type"] == "http" else None
+        if answer is not None and scope["method"] == "POST":
+            await _agent(answer, scope, receive, send)
         else:
             await django_app(scope, receive, send)
 
     return app
 
 
-async def _report(scope, receive, send) -> None:
-    body = await _body(receive, settings.DATA_UPLOAD_MAX_MEMORY_SIZE)
+async def _agent(answer_for, scope, receive, send) -> None:
+    limit = settings.DATA_UPLOAD_MAX_MEMORY_SIZE if answer_for is answer_report \
+        else WAIT_BODY_LIMIT
+    body = await _body(receive, limit)
     if body is None:
-        await _answer(send, 413, b'{"error": "the report is too large"}')
+        await _answer(send, 413, b'{"error": "the request is too large"}')
         return
-    status, answer = await answer_report(_bearer(scope), body)
+    status, answer = await answer_for(_bearer(scope), body)
     headers = JSON_HEADERS + ([(b"www-authenticate", b"Bearer")] if status == 401 else [])
     await _answer(send, status, orjson.dumps(answer), headers)
 

@@ -54,7 +54,14 @@ class FakeFleetServer:
         self.keep_alive = False
         self.prefix = ""  # served under this path, as behind a reverse proxy: "/fleet"
         self.connections = 0
+        # The doorbell (POST /api/agent/v1/wait) is off unless a test turns it on:
+        # then a 404, as from a server that has none.
+        self.doorbell = False
+        self.revision = 0
+        self.wait_s = 0.5  # a real server waits 20 s; tests should not
+        self.waits = 0
         self.lock = threading.Lock()
+        self.changed = threading.Condition(self.lock)
         self._open: set[socket.socket] = set()
         self._httpd: ThreadingHTTPServer | None = None
 
@@ -86,6 +93,22 @@ class FakeFleetServer:
                 conn.shutdown(socket.SHUT_RDWR)
             except OSError:
                 pass
+
+    def command(self, *, stop: bool | None = None, directive: Any = ...) -> None:
+        """The farmer gives a command: a new revision, and the doorbell rings."""
+        with self.lock:
+            if stop is not None:
+                self.stop = stop
+            if directive is not ...:
+                self.directive = directive
+            self.revision += 1
+            self.changed.notify_all()
+
+    def wait_answer(self, body: dict[str, Any]) -> dict[str, Any]:
+        with self.lock:
+            self.waits += 1
+            self.changed.wait_for(lambda: self.revision != body.get("revision"), self.wait_s)
+            return {"revision": self.revision, "server_time": now_iso()}
 
     def samples_in_order(self) -> list[dict[str, Any]]:
         with self.lock:
@@ -163,6 +186,8 @@ class _Handler(BaseHTTPRequestHandler):
             self._send_raw(200, b"<html>a proxy's error page</html>")
         elif path == "/api/agent/v1/report":
             self._send(200, self.fake.answer(json.loads(data)))
+        elif path == "/api/agent/v1/wait" and self.fake.doorbell:
+            self._send(200, self.fake.wait_answer(json.loads(data)))
         else:
             self._send(404, {"error": "not found"})
 

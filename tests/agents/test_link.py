@@ -31,9 +31,11 @@ def sample(i: int) -> dict:
     }
 
 
-def make_link(server: FakeFleetServer, tmp_path, **kwargs) -> Link:
+def make_link(server: FakeFleetServer, tmp_path, doorbell: bool = False, **kwargs) -> Link:
+    """A link; its doorbell is tested in tests/agents/test_doorbell.py."""
     buffer = SampleBuffer(str(tmp_path / "buffer.sqlite3"), **kwargs)
-    return Link(server.url, server.key, VirtualClock(), buffer=buffer).start()
+    return Link(server.url, server.key, VirtualClock(), buffer=buffer,
+                doorbell=doorbell).start()
 
 
 def test_samples_reach_the_server_with_boot_id_and_increasing_seq(fake_server, tmp_path):

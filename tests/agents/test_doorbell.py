@@ -1,0 +1,95 @@
+"""The agent's doorbell: a command rings the link, which reports at once to hear it."""
+
+import time
+
+from agents.clock import VirtualClock
+from agents.link import Link, SampleBuffer
+from tests.agents.test_link import sample, wait_for
+
+# Without a ring, a link with nothing new to send reports once per idle interval:
+# so long here that only the doorbell can bring a command within the test's wait.
+IDLE_S = 60.0
+
+
+def idle_link(server, tmp_path, doorbell: bool = True) -> Link:
+    buffer = SampleBuffer(str(tmp_path / "buffer.sqlite3"))
+    return Link(server.url, server.key, VirtualClock(), buffer=buffer,
+                idle_interval_s=IDLE_S, doorbell=doorbell).start()
+
+
+def first_report(server, link: Link) -> None:
+    link.submit(sample(0))
+    wait_for(lambda: link.latest_answer is not None)
+    wait_for(lambda: server.waits >= 2)  # the doorbell has learnt the revision and waits
+
+
+def test_a_stop_rings_the_doorbell_and_the_next_report_brings_it(fake_server, tmp_path):
+    fake_server.doorbell, fake_server.wait_s = True, 30.0
+    link = idle_link(fake_server, tmp_path)
+    try:
+        first_report(fake_server, link)
+        reports = len(fake_server.reports)
+        fake_server.command(stop=True)
+        wait_for(lambda: link.latest_answer["stop"] is True, timeout_s=5.0)
+        assert len(fake_server.reports) == reports + 1  # one report, sent for the ring
+        assert link.doorbell is not None and link.doorbell.rings == 2  # learning + Stop
+    finally:
+        link.close()
+
+
+def test_without_the_doorbell_the_stop_waits_for_the_next_report(fake_server, tmp_path):
+    """The control for the test above: the same link, no doorbell, hears nothing."""
+    fake_server.doorbell, fake_server.wait_s = True, 30.0
+    link = idle_link(fake_server, tmp_path, doorbell=False)
+    try:
+        link.submit(sample(0))
+        wait_for(lambda: link.latest_answer is not None)
+        fake_server.command(stop=True)
+        time.sleep(1.0)
+        assert link.latest_answer["stop"] is False and fake_server.waits == 0
+    finally:
+        link.close()
+
+
+def test_a_wait_that_ends_with_nothing_new_does_not_ring(fake_server, tmp_path):
+    fake_server.doorbell, fake_server.wait_s = True, 0.1
+    link = idle_link(fake_server, tmp_path)
+    try:
+        first_report(fake_server, link)
+        wait_for(lambda: fake_server.waits >= 6)
+        assert link.doorbell.rings == 1 and len(fake_server.reports) <= 2
+    finally:
+        link.close()
+
+
+def test_a_server_without_the_doorbell_leaves_the_reports_to_bring_commands(
+        fake_server, tmp_path):
+    link = idle_link(fake_server, tmp_path)  # the fake answers the wait with 404
+    try:
+        wait_for(lambda: link.doorbell is not None and not link.doorbell.serving)
+        link.submit(sample(0))
+        wait_for(lambda: link.latest_answer is not None)
+        fake_server.stop = True
+        link.submit(sample(1))
+        wait_for(lambda: link.latest_answer["stop"] is True)
+    finally:
+        link.close()
+
+
+def test_a_doorbell_that_cannot_reach_the_server_backs_off(tmp_path):
+    buffer = SampleBuffer(str(tmp_path / "buffer.sqlite3"))
+    link = Link("http://127.0.0.1:9", "k", VirtualClock(), buffer=buffer).start()
+    try:
+        wait_for(lambda: link.doorbell.backoff.current_s >= 2.0)
+        assert link.doorbell.serving and link.doorbell.rings == 0
+    finally:
+        link.close()
+
+
+def test_closing_the_link_ends_a_doorbell_in_the_middle_of_its_wait(fake_server, tmp_path):
+    fake_server.doorbell, fake_server.wait_s = True, 30.0
+    link = idle_link(fake_server, tmp_path)
+    first_report(fake_server, link)
+    link.close()
+    link.doorbell._thread.join(timeout=5.0)  # not the 30 s the server would hold it
+    assert not link.doorbell._thread.is_alive()

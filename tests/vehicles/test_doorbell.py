@@ -1,0 +1,117 @@
+"""The doorbell: a vehicle waiting on POST /api/agent/v1/wait hears of a command at once."""
+
+import asyncio
+
+import orjson
+import pytest
+from asgiref.sync import sync_to_async
+from channels.testing import HttpCommunicator
+
+from fleet.asgi import application
+from tests.conftest import now_iso
+from vehicles import doorbell
+from vehicles.models import Vehicle
+
+pytestmark = pytest.mark.django_db(transaction=True)
+WAIT_URL, REPORT_URL = "/api/agent/v1/wait", "/api/agent/v1/report"
+
+
+def _request(url: str, key: str | None, body: bytes) -> HttpCommunicator:
+    headers = [(b"content-type", b"application/json")]
+    if key:
+        headers.append((b"authorization", f"Bearer {key}".encode()))
+    return HttpCommunicator(application, "POST", url, body=body, headers=headers)
+
+
+async def wait(key: str | None, revision, timeout: float = 10.0) -> tuple[int, dict]:
+    body = orjson.dumps({"revision": revision})
+    answer = await _request(WAIT_URL, key, body).get_response(timeout=timeout)
+    return answer["status"], orjson.loads(answer["body"])
+
+
+async def revision_of(vehicle: Vehicle) -> int:
+    return (await Vehicle.objects.aget(pk=vehicle.pk)).revision
+
+
+async def farmer_says(world, body: dict) -> int:
+    client = world.client(world.operator)
+    answer = await sync_to_async(client.post)("/api/v1/tasks/", body, format="json")
+    return answer.status_code
+
+
+async def waiting(world, revision) -> asyncio.Task:
+    """A wait that has started listening (the first answer would come within 0.1 s)."""
+    pending = asyncio.ensure_future(wait(world.robot_key, revision))
+    await asyncio.sleep(0.3)
+    assert not pending.done(), "the doorbell answered before anything happened"
+    return pending
+
+
+async def test_an_agent_that_knows_no_revision_yet_learns_it_at_once(world):
+    status, answer = await wait(world.robot_key, None)
+    assert status == 200 and answer["revision"] == await revision_of(world.robot)
+    assert answer["server_time"].endswith("Z")
+
+
+async def test_the_farmers_stop_rings_the_waiting_vehicle_and_its_next_report_hears_it(world):
+    before = await revision_of(world.robot)
+    pending = await waiting(world, before)
+    assert await farmer_says(world, {"vehicle": world.robot.id, "kind": "stop"}) == 200
+    status, answer = await asyncio.wait_for(pending, 5)
+    assert status == 200 and answer["revision"] == before + 1
+    report = orjson.dumps({"boot_id": "boot-0001", "samples": [
+        {"seq": 1, "t": now_iso(), "lat": 60.8707, "lon": 10.6108, "heading": 0.0,
+         "speed": 0.0, "battery": 80.0, "state": "idle"}]})
+    heard = await _request(REPORT_URL, world.robot_key, report).get_response(timeout=5)
+    assert orjson.loads(heard["body"])["stop"] is True
+
+
+async def test_a_new_task_and_a_cancel_ring_too(world):
+    pending = await waiting(world, await revision_of(world.robot))
+    go = {"vehicle": world.robot.id, "kind": "go_to_field", "params": {"field_id": world.field.id}}
+    assert await farmer_says(world, go) == 201
+    status, answer = await asyncio.wait_for(pending, 5)
+    assert status == 200 and answer["revision"] == await revision_of(world.robot)
+
+    task = await world.robot.tasks.alast()
+    pending = await waiting(world, answer["revision"])
+    client = world.client(world.operator)
+    cancelled = await sync_to_async(client.post)(f"/api/v1/tasks/{task.id}/cancel/")
+    assert cancelled.status_code == 200
+    status, after = await asyncio.wait_for(pending, 5)
+    assert status == 200 and after["revision"] == answer["revision"] + 1
+
+
+async def test_a_revision_the_agent_missed_is_answered_without_waiting(world):
+    before = await revision_of(world.robot)
+    assert await farmer_says(world, {"vehicle": world.robot.id, "kind": "stop"}) == 200
+    status, answer = await wait(world.robot_key, before, timeout=1.0)
+    assert status == 200 and answer["revision"] == before + 1
+
+
+async def test_another_vehicles_command_does_not_ring_and_the_wait_ends_unchanged(
+        world, monkeypatch):
+    monkeypatch.setattr(doorbell, "WAIT_S", 1.0)
+    before = await revision_of(world.robot)
+    pending = await waiting(world, before)
+    assert await farmer_says(world, {"vehicle": world.charger.id, "kind": "stop"}) == 200
+    status, answer = await asyncio.wait_for(pending, 5)
+    assert status == 200 and answer["revision"] == before
+
+
+async def test_a_wait_needs_a_vehicle_key(world):
+    for key in (None, "fk_not-a-key"):
+        status, answer = await wait(key, None)
+        assert status == 401 and "key" in answer["error"]
+
+
+@pytest.mark.parametrize("revision", [-1, "3", 1.5, True, [1]])
+async def test_a_revision_that_is_not_a_whole_number_is_a_400_naming_it(world, revision):
+    status, answer = await wait(world.robot_key, revision)
+    assert status == 400 and answer["problems"][0]["field"] == "revision"
+
+
+async def test_a_body_that_is_not_json_is_a_400(world):
+    answer = await _request(WAIT_URL, world.robot_key, b"{not json").get_response(timeout=5)
+    assert answer["status"] == 400
+    assert orjson.loads(answer["body"])["problems"][0]["field"] == "revision"
