@@ -25,6 +25,10 @@ from bench.stack import ProcessMeter, Server
 VEHICLES, DASHBOARDS, RATE_HZ = 100, 20, 5.0
 LIGHT_VEHICLES = 20
 DRAIN_S = 1.5  # after the last report, for the last messages to arrive
+# Every vehicle's first reports after the server started cost more (its key looked
+# up, the vehicle coming online and its event): 100 of them in the same 0.2 s were
+# the p99 on their own. They are measured apart, as a cold start.
+WARMUP_S = 2.0
 
 
 def run(ctx, seconds: float = 15.0) -> dict:
@@ -32,18 +36,14 @@ def run(ctx, seconds: float = 15.0) -> dict:
     seconds = max(5.0, seconds * ctx.scale)
     figures = {"vehicles": VEHICLES, "dashboards": DASHBOARDS, "rate_hz": RATE_HZ,
                "seconds": seconds}
+    figures |= {"server_workers": ctx.server.workers}
+    figures |= _measure(ctx, ctx.server, agents, seconds)
+    figures["twenty_vehicles"] = _light(ctx, ctx.server, agents, seconds)
     if ctx.config_name == "embedded":
         # The in-memory channel layer lives inside one process, so the embedded
-        # stack serves the live map from one (docs/deployment.md): that is the
-        # headline. Two workers show what a dashboard then misses.
-        with Server(workers=1) as single:
-            figures |= {"server_workers": 1} | _measure(ctx, single, agents, seconds)
-            figures["twenty_vehicles"] = _light(ctx, single, agents, seconds)
-        figures["two_workers"] = _measure(ctx, ctx.server, agents, seconds)
-    else:
-        figures |= {"server_workers": ctx.server.workers}
-        figures |= _measure(ctx, ctx.server, agents, seconds)
-        figures["twenty_vehicles"] = _light(ctx, ctx.server, agents, seconds)
+        # stack is one (docs/deployment.md). Two show what a dashboard then misses.
+        with Server(workers=2) as two:
+            figures["two_workers"] = _measure(ctx, two, agents, seconds)
     _show(ctx.config_name, figures)
     return figures
 
@@ -58,14 +58,16 @@ def _measure(ctx, server: Server, agents, seconds: float) -> dict:
     sent: dict[tuple[int, int], float] = {}
     runs = [AgentRun(agent) for agent in agents]
     meter = ProcessMeter(server.processes())
-    dashboards = asyncio.run(_drive(server, ctx.farmer, runs, sent, seconds, meter))
-    return _account(runs, sent, dashboards) | {
+    dashboards, measure_from = asyncio.run(
+        _drive(server, ctx.farmer, runs, sent, seconds, meter))
+    measured = sum(1 for at in sent.values() if at >= measure_from)
+    return _account(runs, sent, dashboards, measure_from) | {
         "server": meter.result(), "reports": spread(runs),
         # Offered: 500 a second. Fewer means the server answered too slowly for 5 Hz.
-        "reports_per_s": round(len(sent) / seconds, 1)}
+        "reports_per_s": round(measured / seconds, 1)}
 
 
-async def _drive(server, farmer, runs, sent, seconds, meter) -> list[dict]:
+async def _drive(server, farmer, runs, sent, seconds, meter) -> tuple[list[dict], float]:
     heard = [defaultdict(dict) for _ in range(DASHBOARDS)]
     stop = asyncio.Event()
     listeners = [asyncio.create_task(_dashboard(server, farmer, heard[n], stop))
@@ -75,22 +77,23 @@ async def _drive(server, farmer, runs, sent, seconds, meter) -> list[dict]:
     def on_send(run: AgentRun, at: float) -> None:
         sent[(run.agent.vehicle_id, run.next_seq)] = at
 
-    start = time.monotonic()
-    until = start + seconds
+    measure_from = time.monotonic() + WARMUP_S
+    until = measure_from + seconds
     sampler = asyncio.create_task(_sample(meter, stop))
-    async with asyncio.timeout(seconds + 60):
-        await asyncio.gather(*(_staggered(r, server.url, until, n, on_send)
+    async with asyncio.timeout(WARMUP_S + seconds + 60):
+        await asyncio.gather(*(_staggered(r, server.url, measure_from, until, n, on_send)
                                for n, r in enumerate(runs)))
     await asyncio.sleep(DRAIN_S)
     stop.set()
     await asyncio.gather(*listeners, sampler, return_exceptions=True)
-    return heard
+    return heard, measure_from
 
 
-async def _staggered(run: AgentRun, url: str, until: float, index: int, on_send) -> None:
+async def _staggered(run: AgentRun, url: str, measure_from: float, until: float, index: int,
+                     on_send) -> None:
     # Real vehicles do not report in lockstep: spread the first reports over one period.
     await asyncio.sleep(random.random() / RATE_HZ)
-    await run_agent(run, url, batch=1, until=until, measure_from=0.0,
+    await run_agent(run, url, batch=1, until=until, measure_from=measure_from,
                     interval_s=1 / RATE_HZ, index=index, on_send=on_send)
 
 
@@ -118,11 +121,13 @@ async def _dashboard(server, farmer, heard: dict, stop: asyncio.Event) -> None:
                     heard[message["id"]][round(message["speed"] * 1000)] = arrived
 
 
-def _account(runs: list[AgentRun], sent: dict, dashboards: list[dict]) -> dict:
+def _account(runs: list[AgentRun], sent: dict, dashboards: list[dict],
+             measure_from: float) -> dict:
+    """Every report's fate on every dashboard; latencies of the warm-up kept apart."""
     by_vehicle: dict[int, list[int]] = defaultdict(list)
     for vehicle_id, seq in sent:
         by_vehicle[vehicle_id].append(seq)
-    latencies, delivered, coalesced, dropped = [], 0, 0, 0
+    latencies, warmup, delivered, coalesced, dropped = [], [], 0, 0, 0
     for heard in dashboards:
         for vehicle_id, seqs in by_vehicle.items():
             arrivals = heard.get(vehicle_id, {})
@@ -130,14 +135,16 @@ def _account(runs: list[AgentRun], sent: dict, dashboards: list[dict]) -> dict:
             for seq in seqs:
                 if seq in arrivals:
                     delivered += 1
-                    latencies.append(arrivals[seq] - sent[(vehicle_id, seq)])
+                    at = sent[(vehicle_id, seq)]
+                    (latencies if at >= measure_from else warmup).append(arrivals[seq] - at)
                 elif seq < newest_heard:
                     coalesced += 1
                 else:
                     dropped += 1
     return {"reports_sent": len(sent), "expected_messages": len(sent) * len(dashboards),
             "delivered": delivered, "coalesced": coalesced, "dropped": dropped,
-            "latency": latency_summary(latencies),
+            "latency": latency_summary(latencies), "warmup_s": WARMUP_S,
+            "warmup_latency": latency_summary(warmup),
             "report_latency": latency_summary([x for r in runs for x in r.latencies])}
 
 

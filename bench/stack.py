@@ -1,8 +1,9 @@
 """The stack under test: a configuration (embedded or PostgreSQL+Redis) and a real server.
 
-The server is a subprocess, as in production: uvicorn with two workers so both
-cores serve (the design's "the deployment must use both cores"), its own
-temporary database, and the bench's URLconf, which is the project's plus one
+The server is a subprocess, as deployed (docs/deployment.md): one uvicorn
+process for the embedded default, whose in-memory channel layer lives inside it,
+two workers for PostgreSQL+Redis (BENCH_WORKERS overrides). It has its own
+temporary database and the bench's URLconf, which is the project's plus one
 trivial view to measure what the framework alone costs.
 """
 

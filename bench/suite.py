@@ -44,7 +44,10 @@ def main(argv: list[str] | None = None) -> int:
 
     tmp = Path(os.environ["FLEET_VAR_DIR"])
     demo = provision.demo_farm(tmp)
-    with Server(workers=int(os.environ.get("BENCH_WORKERS", "2"))) as server:
+    # The deployed shapes (docs/deployment.md): the embedded default is one server
+    # process (its in-memory channel layer lives inside it); production has several.
+    workers = os.environ.get("BENCH_WORKERS", "1" if args.config == "embedded" else "2")
+    with Server(workers=int(workers)) as server:
         ctx = Context(args.config, tmp, server, demo, provision.farmer(), args.scale)
         for name in args.only.split(","):
             _one(name.strip(), ctx)

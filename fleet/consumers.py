@@ -23,8 +23,8 @@ RECENT_TASKS = 30
 RECENT_EVENTS = 30
 CLOSE_FORBIDDEN = 4403
 # Frames waiting for a slow browser before it is resynchronised with a snapshot:
-# about two seconds of a busy farm.
-MAX_BACKLOG = 40
+# about two seconds of a busy farm at the default LIVE_TICK (20 ms).
+MAX_BACKLOG = 100
 
 
 class LiveConsumer(AsyncJsonWebsocketConsumer):

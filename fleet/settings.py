@@ -228,9 +228,11 @@ MAX_SAMPLE_FUTURE_S = env_float("MAX_SAMPLE_FUTURE_S", 300.0, 0.0)
 AGENT_DB_THREAD = env_bool("AGENT_DB_THREAD", PROFILE != "test")
 # The live map (fleet/live_feed.py): a vehicle's or task's state goes out at most
 # once per LIVE_MIN_INTERVAL (a vehicle at 5-10 Hz passes, a faster one is thinned),
-# and each browser gets one frame per LIVE_TICK with every change.
+# and each browser gets one frame per LIVE_TICK with every change. A message waits
+# up to one tick: 20 ms kept the live p99 at 100 vehicles x 5 Hz near 30 ms, where
+# 50 ms gave 57-69 ms (BENCHMARKS.md), for 2 % more of a core with 20 maps open.
 LIVE_MIN_INTERVAL = env_float("LIVE_MIN_INTERVAL", 0.1, 0.0)
-LIVE_TICK = env_float("LIVE_TICK", 0.05, 0.0)
+LIVE_TICK = env_float("LIVE_TICK", 0.02, 0.0)
 TELEMETRY_RAW_DAYS = env_float("TELEMETRY_RAW_DAYS", 14.0, 0.0)
 # Events: a condition that clears must stay clear this long before it is announced
 # (back online, charging finished) or may fire again, so a flapping link is one pair.
