@@ -14,6 +14,7 @@ from __future__ import annotations
 import http.client
 import logging
 import threading
+import time
 from collections.abc import Callable
 
 from agents.link import Backoff, HttpSession, json_body
@@ -22,6 +23,8 @@ log = logging.getLogger(__name__)
 
 WAIT_PATH = "/api/agent/v1/wait"
 SERVER_WAIT_S = 20.0  # the server answers within this; the request may take longer
+MIN_WAIT_S = 1.0  # an unchanged answer sooner than this is never asked again at once
+NO_DOORBELL_S = 600.0  # after a 404 (an older server, or a proxy mid-deploy): ask again
 
 
 class Doorbell:
@@ -44,23 +47,27 @@ class Doorbell:
         self._stop.set()
         self._client.abort()  # the thread may sit in a 20 s wait; end it now
 
+    def join(self, timeout_s: float) -> None:
+        if self._thread.is_alive():
+            self._thread.join(timeout=timeout_s)
+
     def _run(self) -> None:
         while not self._stop.is_set():
             delay = self._wait_once()
-            if not self.serving:
-                return
             if delay:
                 self._stop.wait(delay)
 
     def _wait_once(self) -> float:
-        """One wait; a back-off delay when it failed, else 0."""
+        """One wait; how long to pause before the next (a back-off when it failed)."""
+        asked_at = time.monotonic()
         try:
             answer = self._client.post(WAIT_PATH, json_body({"revision": self._known}),
                                        "application/json")
             if answer.status_code == 404:
-                log.info("the server has no doorbell; commands come with report answers")
+                if self.serving:
+                    log.info("the server has no doorbell; commands come with report answers")
                 self.serving = False
-                return 0.0
+                return NO_DOORBELL_S
             if answer.status_code != 200:
                 raise ValueError(f"the doorbell answered {answer.status_code}")
             revision = int(answer.json()["revision"])
@@ -69,9 +76,13 @@ class Doorbell:
                 log.info("doorbell: %s", exc)
             return self.backoff.fail()
         self.backoff.reset()
+        self.serving = True
         if revision != self._known:
             # Also on the first answer: a command may have come since the last report.
             self._known = revision
             self.rings += 1
             self._on_ring()
-        return 0.0
+            return 0.0
+        # Unchanged and quick: a server (or a second agent on the same key) that
+        # answers at once must not be asked in a tight loop.
+        return max(0.0, MIN_WAIT_S - (time.monotonic() - asked_at))

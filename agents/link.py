@@ -275,10 +275,13 @@ class Link:
             time.sleep(0.05)
         self._stop.set()
         self._wake.set()
+        self._rung.set()
         if self.doorbell:
             self.doorbell.close()
         if self._thread.is_alive():
             self._thread.join(timeout=5.0)
+        if self.doorbell:
+            self.doorbell.join(timeout_s=2.0)
         self._client.close()
 
     # --- the sender thread ------------------------------------------------------------
@@ -291,7 +294,8 @@ class Link:
                 return
             delay = self._send_once()
             if delay:
-                self._stop.wait(delay)
+                # A ring says the server is back: try again at once.
+                self._rung.wait(delay)
                 self._wake.set()  # try again as soon as the back-off is over
                 continue
             if self.buffer.count():
@@ -429,17 +433,20 @@ class HttpSession:
         self._headers = dict(headers)
         self._timeout_s = timeout_s
         self._conn: http.client.HTTPConnection | None = None
+        self._aborted = False
 
     def post(self, path: str, body: bytes, content_type: str) -> HttpAnswer:
         reused = self._conn is not None and self._conn.sock is not None
         try:
             return self._post(path, body, content_type)
         except (ConnectionResetError, BrokenPipeError):  # RemoteDisconnected is one of these
-            if not reused:
+            if not reused or self._aborted:
                 raise
         return self._post(path, body, content_type)  # closed while idle: once more, on a new one
 
     def _post(self, path: str, body: bytes, content_type: str) -> HttpAnswer:
+        if self._aborted:
+            raise ConnectionAbortedError("the session was aborted")
         if self._conn is None:
             connection = http.client.HTTPSConnection if self._https else http.client.HTTPConnection
             self._conn = connection(self._host, self._port, timeout=self._timeout_s)
@@ -458,7 +465,9 @@ class HttpSession:
             self._conn = None
 
     def abort(self) -> None:
-        """From another thread: end a request that is waiting for its answer."""
+        """From another thread: end a request that is waiting for its answer, and
+        refuse every later one."""
+        self._aborted = True
         conn = self._conn
         if conn is not None and conn.sock is not None:
             try:

@@ -5,6 +5,7 @@ work that must happen. Messages go out on commit, so a browser never sees a
 row that was rolled back.
 """
 
+import logging
 import threading
 from contextlib import contextmanager
 
@@ -13,6 +14,7 @@ from channels.layers import get_channel_layer
 from django.db import transaction
 
 _held = threading.local()
+log = logging.getLogger(__name__)
 
 
 def farm_group(farm_id: int) -> str:
@@ -48,7 +50,10 @@ async def send_held(messages: list[tuple[str, dict]]) -> None:
     layer = get_channel_layer()
     if layer is not None:
         for group, message in messages:
-            await layer.group_send(group, message)
+            try:
+                await layer.group_send(group, message)
+            except Exception:  # noqa: BLE001 - see _send
+                log.warning("live message to %s lost: channel layer unavailable", group)
 
 
 def _send(group: str, message: dict) -> None:
@@ -57,5 +62,12 @@ def _send(group: str, message: dict) -> None:
         held.append((group, message))
         return
     layer = get_channel_layer()
-    if layer is not None:
+    if layer is None:
+        return
+    try:
         async_to_sync(layer.group_send)(group, message)
+    except Exception:  # noqa: BLE001 - Redis away: the work has committed all the same
+        # A lost message must not turn a committed Stop into an error, nor keep
+        # "Stop all" from the next vehicle: browsers resynchronise, and vehicles
+        # hear every command in their reports' answers.
+        log.warning("live message to %s lost: channel layer unavailable", group)

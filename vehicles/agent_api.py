@@ -1,10 +1,12 @@
 """The agent protocol's endpoints (docs/protocol.md): report in, directive out; camera."""
 
+import asyncio
 import json
 import logging
 
 import orjson
 from asgiref.sync import sync_to_async
+from channels.db import database_sync_to_async
 from django.conf import settings
 from django.db import DatabaseError
 from django.http import HttpRequest, HttpResponse
@@ -72,6 +74,7 @@ def _parse(raw: bytes):
 
 
 STORE_FAILED = {"error": "the report could not be stored just now; send it again"}
+WAIT_FAILED = {"error": "the server cannot wait just now; ask again"}
 UNAUTHORISED = {"error": "a valid vehicle key is required (Authorization: Bearer ...)"}
 
 
@@ -111,34 +114,43 @@ async def answer_report(secret: str | None, raw: bytes) -> tuple[int, dict]:
     return refusal or (200, answer)
 
 
-async def answer_wait(secret: str | None, raw: bytes) -> tuple[int, dict]:
+async def answer_wait(secret: str | None, raw: bytes,
+                      gone: asyncio.Future | None = None) -> tuple[int, dict]:
     """(status, JSON body) for the doorbell (vehicles/doorbell.py): the vehicle's
     command revision, as soon as it differs from the one the agent sent."""
     try:
-        known = _known_revision(raw)
-        vehicle = await sync_to_async(vehicle_for_key)(secret) if secret else None
+        vehicle = await database_sync_to_async(vehicle_for_key)(secret, touch=False) \
+            if secret else None
         if vehicle is None:
             return 401, UNAUTHORISED
-        if isinstance(known, str):
-            return 400, {"error": "invalid wait", "problems": [
-                {"field": "revision", "message": known}]}
-        revision = await wait_for_command(vehicle.id, known)
-    except (DatabaseError, OSError):
+        known, problem = _known_revision(raw)
+        if problem:
+            return 400, {"error": "invalid wait", "problems": [problem]}
+        revision = await wait_for_command(vehicle.id, known, gone)
+    except Exception:  # noqa: BLE001 - the database or the channel layer is away
         logger.exception("a doorbell could not be answered")
-        return 503, STORE_FAILED
+        return 503, WAIT_FAILED
+    if revision is None:  # the vehicle was deleted while it waited
+        return 401, UNAUTHORISED
     return 200, {"revision": revision, "server_time": iso_ms(timezone.now())}
 
 
-def _known_revision(raw: bytes) -> int | None | str:
-    """The revision the agent last heard (None: none yet), or what is wrong with it."""
+def _known_revision(raw: bytes) -> tuple[int | None, dict | None]:
+    """The revision the agent last heard (None before its first answer), or the
+    problem with the body, naming the field."""
     try:
-        body = orjson.loads(raw or b"{}")
+        body = orjson.loads(raw)
     except orjson.JSONDecodeError as problem:
-        return f"the body is not JSON: {problem}"
-    known = body.get("revision") if isinstance(body, dict) else "missing"
+        return None, {"field": "body", "message": f"not JSON: {problem}"}
+    if not isinstance(body, dict):
+        return None, {"field": "body", "message": "must be a JSON object"}
+    if "revision" not in body:
+        return None, {"field": "revision", "message": "is required (null before the first)"}
+    known = body["revision"]
     if known is None or (isinstance(known, int) and not isinstance(known, bool) and known >= 0):
-        return known
-    return f"must be a whole number of 0 or more, or null; got {known!r}"
+        return known, None
+    return None, {"field": "revision",
+                  "message": f"must be a whole number of 0 or more, or null; got {known!r}"}
 
 
 def _read(raw: bytes) -> tuple[tuple[int, dict] | None, Report | None]:

@@ -1,4 +1,4 @@
-"""A lean ASGI route for the agents' reports, in front of Django.
+"""Lean ASGI routes for the agents' reports and doorbell, in front of Django.
 
 The same checks and answers as the Django view (vehicles.agent_api.answer_report),
 without Django's request machinery: under ASGI each of the project's middleware
@@ -7,37 +7,62 @@ itself (BENCHMARKS.md). A vehicle's report needs none of it: no session, no
 CSRF (a bearer key), no templates. Everything else goes to Django unchanged.
 """
 
+import asyncio
+
 import orjson
 from django.conf import settings
 
 from vehicles.agent_api import answer_report, answer_wait, bearer_secret
 
-# The doorbell (vehicles/doorbell.py) is served only here: a request that waits
-# 20 s must hold no thread, and Django's synchronous middleware would hold one.
-ROUTES = {"/api/agent/v1/report": answer_report, "/api/agent/v1/wait": answer_wait}
+REPORT_PATH, WAIT_PATH = "/api/agent/v1/report", "/api/agent/v1/wait"
 JSON_HEADERS = [(b"content-type", b"application/json")]
-WAIT_BODY_LIMIT = 1024
+TOO_LARGE = b'{"error": "the request is too large"}'
+WAIT_BODY_LIMIT = 1024  # {"revision": N}
 
 
 def with_fast_reports(django_app):
     async def app(scope, receive, send):
-        answer = ROUTES.get(scope["path"]) if scope["type"] == "http" else None
-        if answer is not None and scope["method"] == "POST":
-            await _agent(answer, scope, receive, send)
+        route = scope["path"] if scope["type"] == "http" and scope["method"] == "POST" else ""
+        if route == REPORT_PATH:
+            await _report(scope, receive, send)
+        elif route == WAIT_PATH:
+            # Served only here: a request that waits 20 s must hold no thread, and
+            # Django's synchronous middleware would hold one.
+            await _wait(scope, receive, send)
         else:
             await django_app(scope, receive, send)
 
     return app
 
 
-async def _agent(answer_for, scope, receive, send) -> None:
-    limit = settings.DATA_UPLOAD_MAX_MEMORY_SIZE if answer_for is answer_report \
-        else WAIT_BODY_LIMIT
-    body = await _body(receive, limit)
+async def _report(scope, receive, send) -> None:
+    body = await _body(receive, settings.DATA_UPLOAD_MAX_MEMORY_SIZE)
     if body is None:
-        await _answer(send, 413, b'{"error": "the request is too large"}')
+        await _answer(send, 413, TOO_LARGE)
         return
-    status, answer = await answer_for(_bearer(scope), body)
+    await _reply(send, *await answer_report(_bearer(scope), body))
+
+
+async def _wait(scope, receive, send) -> None:
+    """The doorbell; an agent that hangs up ends its wait at once, not in 20 s."""
+    body = await _body(receive, WAIT_BODY_LIMIT)
+    if body is None:
+        await _answer(send, 413, TOO_LARGE)
+        return
+    gone = asyncio.ensure_future(_hung_up(receive))
+    try:
+        status, answer = await answer_wait(_bearer(scope), body, gone)
+    finally:
+        gone.cancel()
+    await _reply(send, status, answer)
+
+
+async def _hung_up(receive) -> None:
+    while (await receive())["type"] != "http.disconnect":
+        pass
+
+
+async def _reply(send, status: int, answer: dict) -> None:
     headers = JSON_HEADERS + ([(b"www-authenticate", b"Bearer")] if status == 401 else [])
     await _answer(send, status, orjson.dumps(answer), headers)
 

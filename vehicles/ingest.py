@@ -78,16 +78,18 @@ def ingest_for_key(secret: str, report: Report | None, rows: list[list] | None =
     return answer
 
 
-def vehicle_for_key(secret: str) -> Vehicle | None:
-    """The vehicle a bearer key belongs to (its farm loaded), or None."""
-    return _vehicle_for_key(secret, lock=False)
+def vehicle_for_key(secret: str, touch: bool = True) -> Vehicle | None:
+    """The vehicle a bearer key belongs to (its farm loaded), or None. `touch=False`
+    for a read-only caller (the doorbell): with SQLite a key's "last used" write
+    outside the report writers' turn would wait for their lock."""
+    return _vehicle_for_key(secret, lock=False, touch=touch)
 
 
 def _locked_vehicle_for_key(secret: str) -> Vehicle | None:
     return _vehicle_for_key(secret, lock=connection.features.has_select_for_update_of)
 
 
-def _vehicle_for_key(secret: str, *, lock: bool) -> Vehicle | None:
+def _vehicle_for_key(secret: str, *, lock: bool, touch: bool = True) -> Vehicle | None:
     hashed = hash_key(secret)
     with connection.cursor() as cursor:
         cursor.execute(VEHICLE_FOR_KEY + (" FOR UPDATE OF v" if lock else ""), [hashed])
@@ -97,7 +99,8 @@ def _vehicle_for_key(secret: str, *, lock: bool) -> Vehicle | None:
     split = len(VEHICLE_ROWS.fields)
     vehicle = VEHICLE_ROWS.instance(row[:split])
     vehicle.farm = FARM_ROWS.instance(row[split:-1])
-    _touch_key(row[-1], hashed)
+    if touch:
+        _touch_key(row[-1], hashed)
     return vehicle
 
 

@@ -2,6 +2,7 @@
 
 import time
 
+import agents.doorbell
 from agents.clock import VirtualClock
 from agents.link import Link, SampleBuffer
 from tests.agents.test_link import sample, wait_for
@@ -18,9 +19,19 @@ def idle_link(server, tmp_path, doorbell: bool = True) -> Link:
 
 
 def first_report(server, link: Link) -> None:
+    """The first report answered, the doorbell waiting, and the link quiet again
+    (the first answer rings once: a command may have come before it listened)."""
     link.submit(sample(0))
     wait_for(lambda: link.latest_answer is not None)
-    wait_for(lambda: server.waits >= 2)  # the doorbell has learnt the revision and waits
+    wait_for(lambda: server.waits >= 2 and link.doorbell.rings == 1)
+    quiet(server)
+
+
+def quiet(server, for_s: float = 0.3) -> None:
+    seen = -1
+    while seen != len(server.reports):
+        seen = len(server.reports)
+        time.sleep(for_s)
 
 
 def test_a_stop_rings_the_doorbell_and_the_next_report_brings_it(fake_server, tmp_path):
@@ -31,8 +42,9 @@ def test_a_stop_rings_the_doorbell_and_the_next_report_brings_it(fake_server, tm
         reports = len(fake_server.reports)
         fake_server.command(stop=True)
         wait_for(lambda: link.latest_answer["stop"] is True, timeout_s=5.0)
+        wait_for(lambda: link.doorbell.rings == 2)
+        quiet(fake_server)
         assert len(fake_server.reports) == reports + 1  # one report, sent for the ring
-        assert link.doorbell is not None and link.doorbell.rings == 2  # learning + Stop
     finally:
         link.close()
 
@@ -56,14 +68,16 @@ def test_a_wait_that_ends_with_nothing_new_does_not_ring(fake_server, tmp_path):
     link = idle_link(fake_server, tmp_path)
     try:
         first_report(fake_server, link)
-        wait_for(lambda: fake_server.waits >= 6)
-        assert link.doorbell.rings == 1 and len(fake_server.reports) <= 2
+        reports = len(fake_server.reports)
+        wait_for(lambda: fake_server.waits >= 4)
+        assert link.doorbell.rings == 1 and len(fake_server.reports) == reports
     finally:
         link.close()
 
 
 def test_a_server_without_the_doorbell_leaves_the_reports_to_bring_commands(
-        fake_server, tmp_path):
+        fake_server, tmp_path, monkeypatch):
+    monkeypatch.setattr(agents.doorbell, "NO_DOORBELL_S", 0.5)
     link = idle_link(fake_server, tmp_path)  # the fake answers the wait with 404
     try:
         wait_for(lambda: link.doorbell is not None and not link.doorbell.serving)
@@ -72,6 +86,20 @@ def test_a_server_without_the_doorbell_leaves_the_reports_to_bring_commands(
         fake_server.stop = True
         link.submit(sample(1))
         wait_for(lambda: link.latest_answer["stop"] is True)
+        fake_server.doorbell = True  # the server gets one (a proxy mid-deploy said 404)
+        wait_for(lambda: link.doorbell.serving and link.doorbell.rings == 1)
+    finally:
+        link.close()
+
+
+def test_an_unchanged_answer_that_comes_at_once_is_not_asked_again_at_once(
+        fake_server, tmp_path):
+    fake_server.doorbell, fake_server.wait_s = True, 0.0
+    link = idle_link(fake_server, tmp_path)
+    try:
+        wait_for(lambda: fake_server.waits >= 2)
+        time.sleep(2.0)
+        assert fake_server.waits <= 5  # about one a second, not a tight loop
     finally:
         link.close()
 
@@ -87,9 +115,11 @@ def test_a_doorbell_that_cannot_reach_the_server_backs_off(tmp_path):
 
 
 def test_closing_the_link_ends_a_doorbell_in_the_middle_of_its_wait(fake_server, tmp_path):
-    fake_server.doorbell, fake_server.wait_s = True, 30.0
+    fake_server.doorbell, fake_server.wait_s, fake_server.keep_alive = True, 30.0, True
     link = idle_link(fake_server, tmp_path)
     first_report(fake_server, link)
+    waits = fake_server.waits
     link.close()
-    link.doorbell._thread.join(timeout=5.0)  # not the 30 s the server would hold it
+    link.doorbell.join(timeout_s=5.0)  # not the 30 s the server would hold it
     assert not link.doorbell._thread.is_alive()
+    assert fake_server.waits == waits  # and no new wait on a fresh connection

@@ -280,16 +280,20 @@ def report(port: int, key: str, **sample) -> dict:
     return answer.json()
 
 
-def session_cookie(port: int) -> str:
+def log_in(browser: httpx.Client) -> None:
     """Log in as the demo farmer the way a browser does: the form, its CSRF token, POST."""
+    form = browser.get("/login/")
+    token = form.text.split('name="csrfmiddlewaretoken" value="', 1)[1].split('"', 1)[0]
+    answer = browser.post(
+        "/login/",
+        data={"username": "farmer", "password": "apelsvoll", "csrfmiddlewaretoken": token},
+    )
+    assert answer.status_code == 302, answer.text[-500:]
+
+
+def session_cookie(port: int) -> str:
     with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=10) as browser:
-        form = browser.get("/login/")
-        token = form.text.split('name="csrfmiddlewaretoken" value="', 1)[1].split('"', 1)[0]
-        answer = browser.post(
-            "/login/",
-            data={"username": "farmer", "password": "apelsvoll", "csrfmiddlewaretoken": token},
-        )
-        assert answer.status_code == 302, answer.text[-500:]
+        log_in(browser)
         return browser.cookies["sessionid"]
 
 
@@ -429,3 +433,31 @@ def test_beat_drives_the_liveness_sweep_so_a_silent_vehicle_is_offline_once(stac
     stack.wait_until(lambda: sweeps_done(stack) >= after + 3, "three more sweeps")
     assert len(offline_events()) == 1
     assert stack.sql("SELECT online FROM vehicles_vehicle WHERE id = %s", tractor) == [(False,)]
+
+
+def farmer_command(port: int, body: dict) -> None:
+    """A farmer's command through the API, logged in as a browser is (session, CSRF)."""
+    with httpx.Client(base_url=f"http://127.0.0.1:{port}", timeout=10) as browser:
+        log_in(browser)
+        answer = browser.post(
+            "/api/v1/tasks/", json=body, headers={"X-CSRFToken": browser.cookies["csrftoken"]}
+        )
+        assert answer.status_code in (200, 201), answer.text[-500:]
+
+
+def test_a_stop_through_one_daphne_rings_the_doorbell_waiting_on_the_other(stack):
+    first, second = stack.ports
+    url = f"http://127.0.0.1:{first}/api/agent/v1/wait"
+    headers = {"Authorization": f"Bearer {stack.keys['Alsvinn']}"}
+    known = httpx.post(url, json={"revision": None}, headers=headers, timeout=10).json()
+    with concurrent.futures.ThreadPoolExecutor(max_workers=1) as pool:
+        pending = pool.submit(
+            httpx.post, url, json={"revision": known["revision"]}, headers=headers, timeout=60
+        )
+        time.sleep(0.5)
+        assert not pending.done(), "the doorbell answered before the Stop"
+        farmer_command(second, {"vehicle": vehicle_id(stack, "Alsvinn"), "kind": "stop"})
+        # Within 10 s, so the ring crossed Redis: the server's own wait is 20 s.
+        answer = pending.result(timeout=10)
+    assert answer.status_code == 200
+    assert answer.json()["revision"] == known["revision"] + 1

@@ -1,12 +1,15 @@
 """The doorbell: a vehicle waiting on POST /api/agent/v1/wait hears of a command at once."""
 
 import asyncio
+import time
 
 import orjson
 import pytest
 from asgiref.sync import sync_to_async
+from asgiref.testing import ApplicationCommunicator
 from channels.testing import HttpCommunicator
 
+from fleet import live
 from fleet.asgi import application
 from tests.conftest import now_iso
 from vehicles import doorbell
@@ -93,10 +96,62 @@ async def test_another_vehicles_command_does_not_ring_and_the_wait_ends_unchange
         world, monkeypatch):
     monkeypatch.setattr(doorbell, "WAIT_S", 1.0)
     before = await revision_of(world.robot)
+    started = time.monotonic()
     pending = await waiting(world, before)
     assert await farmer_says(world, {"vehicle": world.charger.id, "kind": "stop"}) == 200
     status, answer = await asyncio.wait_for(pending, 5)
     assert status == 200 and answer["revision"] == before
+    assert time.monotonic() - started >= 0.9  # it waited its time; nothing woke it
+
+
+async def test_an_agent_that_hangs_up_ends_its_wait_at_once(world):
+    request = {"type": "http", "method": "POST", "path": WAIT_URL, "query_string": b"",
+               "headers": [(b"authorization", f"Bearer {world.robot_key}".encode())]}
+    call = ApplicationCommunicator(application, request)
+    await call.send_input({"type": "http.request", "body": b'{"revision": null}'})
+    await call.receive_output(5)  # the first answer: the revision, at once
+    revision = await revision_of(world.robot)
+    call = ApplicationCommunicator(application, request)
+    await call.send_input({"type": "http.request",
+                           "body": orjson.dumps({"revision": revision})})
+    await asyncio.sleep(0.3)
+    await call.send_input({"type": "http.disconnect"})
+    await call.wait(timeout=3)  # not the 20 s the wait would take
+    assert not (await doorbell._bells()).waiting
+
+
+async def test_a_second_wait_of_the_same_vehicle_answers_the_first(world):
+    revision = await revision_of(world.robot)
+    first = await waiting(world, revision)
+    second = asyncio.ensure_future(wait(world.robot_key, revision))
+    status, answer = await asyncio.wait_for(first, 5)
+    assert status == 200 and answer["revision"] == revision and not second.done()
+    await farmer_says(world, {"vehicle": world.robot.id, "kind": "stop"})
+    assert (await asyncio.wait_for(second, 5))[1]["revision"] == revision + 1
+
+
+async def test_without_the_channel_layer_a_wait_is_a_503_not_a_500(world, monkeypatch):
+    monkeypatch.setattr(doorbell, "get_channel_layer", lambda: BrokenLayer())
+    status, answer = await wait(world.robot_key, 0)
+    assert status == 503 and "again" in answer["error"]
+
+
+async def test_without_the_channel_layer_stop_all_still_stops_every_vehicle(world, monkeypatch):
+    monkeypatch.setattr(live, "get_channel_layer", lambda: BrokenLayer())
+    client = world.client(world.operator)
+    answer = await sync_to_async(client.post)(f"/api/v1/farms/{world.farm_a.slug}/stop-all")
+    assert answer.status_code == 200
+    assert await Vehicle.objects.filter(farm=world.farm_a, stop_requested=False).acount() == 0
+
+
+class BrokenLayer:
+    """A channel layer whose server is away."""
+
+    async def new_channel(self):
+        raise ConnectionError("Redis is away")
+
+    async def group_send(self, group, message):
+        raise ConnectionError("Redis is away")
 
 
 async def test_a_wait_needs_a_vehicle_key(world):
@@ -111,7 +166,15 @@ async def test_a_revision_that_is_not_a_whole_number_is_a_400_naming_it(world, r
     assert status == 400 and answer["problems"][0]["field"] == "revision"
 
 
-async def test_a_body_that_is_not_json_is_a_400(world):
-    answer = await _request(WAIT_URL, world.robot_key, b"{not json").get_response(timeout=5)
+@pytest.mark.parametrize(("body", "field"), [
+    (b"{not json", "body"), (b"[1]", "body"), (b"{}", "revision")])
+async def test_a_body_that_is_not_a_wait_is_a_400_naming_what_is_wrong(world, body, field):
+    answer = await _request(WAIT_URL, world.robot_key, body).get_response(timeout=5)
     assert answer["status"] == 400
-    assert orjson.loads(answer["body"])["problems"][0]["field"] == "revision"
+    assert orjson.loads(answer["body"])["problems"][0]["field"] == field
+
+
+async def test_a_body_over_a_kilobyte_is_a_413(world):
+    body = orjson.dumps({"revision": 1, "padding": "x" * 2000})
+    answer = await _request(WAIT_URL, world.robot_key, body).get_response(timeout=5)
+    assert answer["status"] == 413
