@@ -5,6 +5,7 @@ work that must happen. Messages go out on commit, so a browser never sees a
 row that was rolled back.
 """
 
+import asyncio
 import logging
 import threading
 from contextlib import contextmanager
@@ -54,6 +55,37 @@ async def send_held(messages: list[tuple[str, dict]]) -> None:
                 await layer.group_send(group, message)
             except Exception:  # noqa: BLE001 - see _send
                 log.warning("live message to %s lost: channel layer unavailable", group)
+
+
+def send_soon(messages: list[tuple[str, dict]]) -> None:
+    """In the event loop: send held messages together with every other report
+    group's of this turn of the loop, one channel-layer message per farm. With
+    Redis each message is a round trip to send and another for each process to
+    receive; at 500 reports a second those were the live map's backlog (bench/)."""
+    loop = asyncio.get_running_loop()
+    if loop not in _outbox:
+        _outbox[loop] = []
+        loop.call_soon(_flush, loop)
+    _outbox[loop].extend(messages)
+
+
+def _flush(loop: asyncio.AbstractEventLoop) -> None:
+    farms: dict[str, list[dict]] = {}
+    others = []
+    for group, message in _outbox.pop(loop, []):
+        if message.get("type") == "farm.message":
+            farms.setdefault(group, []).append(message)
+        else:
+            others.append((group, message))
+    batches = [(group, items[0] if len(items) == 1 else {"type": "farm.batch", "items": items})
+               for group, items in farms.items()]
+    sending = asyncio.ensure_future(send_held(batches + others))
+    _sending.add(sending)  # the loop keeps only weak references to its tasks
+    sending.add_done_callback(_sending.discard)
+
+
+_outbox: dict[asyncio.AbstractEventLoop, list[tuple[str, dict]]] = {}
+_sending: set[asyncio.Future] = set()
 
 
 def _send(group: str, message: dict) -> None:

@@ -89,8 +89,11 @@ class FarmFeed:
                             self.farm_id, exc_info=True)
                 await asyncio.sleep(1.0)
                 continue
-            if message.get("type") == "farm.message":
-                self.take(message["kind"], message["payload"])
+            # One message, or several sent together (fleet.live.send_soon).
+            batch = message.get("type") == "farm.batch"
+            for item in message.get("items", []) if batch else [message]:
+                if item.get("type") == "farm.message":
+                    self.take(item["kind"], item["payload"])
 
     def take(self, kind: str, payload: dict) -> None:
         message = {"type": kind, **payload}

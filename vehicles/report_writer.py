@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 from django.db import DatabaseError, connection, transaction
 
-from fleet.live import held_messages, send_held
+from fleet.live import held_messages, send_soon
 
 # A group is at most this many reports or samples, so one process's group never
 # keeps the other process from writing for long (a batch of 50 takes ~1 ms).
@@ -144,12 +144,7 @@ def _deliver(settled: list[tuple[asyncio.Future, object]], messages: list) -> No
         else:
             future.set_result(outcome)
     if messages:
-        sending = asyncio.ensure_future(send_held(messages))
-        _sending.add(sending)  # the loop keeps only weak references to its tasks
-        sending.add_done_callback(_sending.discard)
-
-
-_sending: set[asyncio.Future] = set()
+        send_soon(messages)
 
 
 @contextlib.contextmanager
