@@ -30,6 +30,10 @@ MAX_BACKLOG = 100
 class LiveConsumer(AsyncJsonWebsocketConsumer):
     farm_id: int | None = None
     sender: asyncio.Future | None = None
+    # No channel of its own: the farm feed listens for the whole process. Channels
+    # would otherwise give every browser a channel and, with Redis, a receive loop
+    # of its own that is never sent anything (and logs a time-out as it closes).
+    channel_layer_alias = "none: the farm feed listens"
 
     async def connect(self):
         user = self.scope.get("user")
