@@ -150,7 +150,8 @@ def _account(runs: list[AgentRun], sent: dict, dashboards: list[dict],
 
 def _show(config: str, f: dict) -> None:
     rows = [("live map", "workers", "reports/s", "report p50 ms", "p50 ms", "p99 ms", "max ms",
-             "delivered", "coalesced", "dropped", "server CPU %", "RSS MB", "limit")]
+             "cold start p99 ms", "delivered", "coalesced", "dropped", "server CPU %", "RSS MB",
+             "limit")]
     light = f.get("twenty_vehicles", {})
     for label, part, workers in (("100 vehicles", f, f["server_workers"]),
                                  ("100 vehicles", f.get("two_workers"), 2),
@@ -160,7 +161,8 @@ def _show(config: str, f: dict) -> None:
         lat, server = part["latency"], part["server"]
         rows.append((label, workers, part["reports_per_s"], part["report_latency"]["p50_ms"],
                      lat["p50_ms"], lat["p99_ms"],
-                     lat["max_ms"], part["delivered"], part["coalesced"], part["dropped"],
+                     lat["max_ms"], part["warmup_latency"]["p99_ms"],
+                     part["delivered"], part["coalesced"], part["dropped"],
                      server["cpu_pct_of_one_core"], server["rss_max_mb"],
                      f"p99 {LIMITS['live_p99_ms']}"))
     print_table(f"Live latency ({config}): {f['vehicles']} vehicles x {f['rate_hz']:g} Hz, "

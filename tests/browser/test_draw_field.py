@@ -12,6 +12,20 @@ def tap(page, x: int, y: int) -> None:
     page.mouse.click(x, y)
 
 
+def tap_until(page, x: int, y: int, taken) -> None:
+    """Tap again if Leaflet.draw let the tap pass, as a farmer would: on a busy page
+    its 50 ms guard after a corner can outlast the next tap. `taken` is the
+    expectation that shows the tap was taken."""
+    for _ in range(3):
+        tap(page, x, y)
+        try:
+            taken(1000)
+            return
+        except AssertionError:
+            continue
+    raise AssertionError(f"the map did not take a tap at ({x}, {y}) in three")
+
+
 def test_drawing_a_boundary_with_entry_and_exit_saves_a_field(open_page, live):
     live.reset()
     page = open_page()
@@ -20,9 +34,11 @@ def test_drawing_a_boundary_with_entry_and_exit_saves_a_field(open_page, live):
     expect(page.locator('#draw-sheet [data-step="boundary"]')).to_be_visible()
     # Beyond the fence on the right of the map, where nothing else is drawn.
     corners = [(980, 250), (1120, 250), (1120, 420), (980, 420)]
-    for x, y in [*corners, corners[0]]:
-        tap(page, x, y)
-    expect(page.locator('#draw-sheet [data-step="entry"]')).to_be_visible()
+    vertices = page.locator(".leaflet-editing-icon")
+    for n, (x, y) in enumerate(corners):
+        tap_until(page, x, y, lambda t, n=n: expect(vertices).to_have_count(n + 1, timeout=t))
+    entry_step = page.locator('#draw-sheet [data-step="entry"]')
+    tap_until(page, *corners[0], lambda t: expect(entry_step).to_be_visible(timeout=t))
     tap(page, 985, 335)
     expect(page.locator('#draw-sheet [data-step="exit"]')).to_be_visible()
     tap(page, 1115, 335)
