@@ -9,6 +9,7 @@ from django.db.models import CharField, Func
 from django.utils import timezone
 from django.utils.text import slugify
 
+from tasks.formats.xml import xml_text
 from vehicles import track_hours
 from vehicles.models import TelemetrySample, Vehicle, iso_ms
 from vehicles.track_hours import SIMPLIFY_START_DEG, Points
@@ -76,7 +77,7 @@ def gpx(vehicle: Vehicle, start: datetime | None, end: datetime | None) -> Itera
     few thousand at a time and written as they come, so memory stays small for any
     range. GPX 1.0, because 1.1 dropped a track point's <speed>: a driven track with
     its speeds can be uploaded again as a route to follow."""
-    name = escape(vehicle.name)
+    name = escape(xml_text(vehicle.name))
     yield (
         '<?xml version="1.0" encoding="UTF-8"?>\n'
         '<gpx version="1.0" creator="Farm fleet manager" '

@@ -35,6 +35,7 @@ from .validate import (
     check_size,
     route_length_m,
 )
+from .xml import xml_text
 
 __all__ = [
     "EXPORT_FORMATS",
@@ -163,6 +164,7 @@ def write_route(
     times: list[datetime] | None = None,
 ) -> bytes:
     """A route (or, with times, a recorded track) in one of EXPORT_FORMATS."""
+    name = xml_text(name)  # for every format: other software reads GeoJSON names into XML
     if fmt == "gpx":
         return gpx_format.write(points, speeds, name, times)
     if fmt == "kml":

@@ -120,3 +120,12 @@ def test_another_farms_vehicle_track_is_a_404(world, drive):
     )
 
     assert answer.status_code == 404
+
+
+@pytest.mark.parametrize("fmt", ["gpx", "kml", "geojson", "csv"])
+def test_a_name_with_a_control_character_still_exports_a_readable_file(world, route, fmt):
+    route.name = "Row\x01 1"
+    route.save(update_fields=["name"])
+    answer = world.client(world.viewer).get(f"/api/v1/routes/{route.id}/export?format={fmt}")
+    assert answer.status_code == 200
+    assert len(read_route(answer.content, f"row-1.{fmt}").points) == len(POINTS)

@@ -57,6 +57,15 @@ def test_a_viewer_exports_the_range_as_gpx_that_gpxpy_reads_back(world):
     assert (points[0].latitude, points[0].longitude) == (first.lat, first.lon)
 
 
+def test_a_name_with_a_control_character_still_makes_readable_gpx(world):
+    world.robot.name = "Als\x01vinn\x1b"
+    world.robot.save(update_fields=["name"])
+    drive(world.robot, 10)
+    response = world.client(world.viewer).get(f"{URL}{world.robot.id}/track.gpx")
+    gpx = gpxpy.parse(body_of(response))
+    assert gpx.name == "Alsvinn" and len(gpx.tracks[0].segments[0].points) == 10
+
+
 def test_format_gpx_without_a_range_is_every_position(world):
     drive(world.robot, 2500)
     response = world.client(world.owner).get(f"{URL}{world.robot.id}/track/", {"format": "gpx"})
