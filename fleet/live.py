@@ -8,6 +8,7 @@ row that was rolled back.
 import asyncio
 import logging
 import threading
+import time
 from contextlib import contextmanager
 
 from asgiref.sync import async_to_sync
@@ -16,6 +17,7 @@ from django.db import transaction
 
 _held = threading.local()
 log = logging.getLogger(__name__)
+REJOIN_S = 3600.0  # both channel layers forget a group's members after a day
 
 
 def farm_group(farm_id: int) -> str:
@@ -86,6 +88,57 @@ def _flush(loop: asyncio.AbstractEventLoop) -> None:
 
 _outbox: dict[asyncio.AbstractEventLoop, list[tuple[str, dict]]] = {}
 _sending: set[asyncio.Future] = set()
+
+
+class GroupReader:
+    """A process's own channel in a channel-layer group, read for as long as it is
+    wanted. A lost Redis is waited out, and the group is joined again before the
+    channel layer forgets its members (a day, in both layers), so a display left
+    on stays live. For the farm feeds (fleet/live_feed.py) and the doorbell
+    (vehicles/doorbell.py)."""
+
+    def __init__(self, group: str, on_message, what: str) -> None:
+        self.group, self.on_message, self.what = group, on_message, what
+        self.channel = ""
+        self.task: asyncio.Task | None = None
+        self.joined = 0.0
+
+    async def start(self, layer) -> None:
+        """Joined once this returns: nothing sent to the group after it is missed."""
+        self.layer = layer
+        # The default prefix: channels_redis pulls every process-local channel
+        # through one Redis list, named by the prefix and the process.
+        self.channel = await layer.new_channel()
+        await layer.group_add(self.group, self.channel)
+        self.joined = time.monotonic()
+        self.task = asyncio.ensure_future(self._read())
+
+    def running(self) -> bool:
+        return self.task is not None and not self.task.done()
+
+    async def stop(self) -> None:
+        if self.task:
+            self.task.cancel()
+            self.task = None
+        try:
+            await self.layer.group_discard(self.group, self.channel)
+        except Exception:  # noqa: BLE001 - Redis away: the layer forgets the channel anyway
+            log.warning("%s: could not leave %s", self.what, self.group)
+
+    async def _read(self) -> None:
+        while True:
+            try:
+                if time.monotonic() - self.joined > REJOIN_S:
+                    await self.layer.group_add(self.group, self.channel)
+                    self.joined = time.monotonic()
+                message = await asyncio.wait_for(self.layer.receive(self.channel), REJOIN_S)
+            except TimeoutError:
+                continue
+            except Exception:  # noqa: BLE001 - the layer's server is away; try again
+                log.warning("%s: channel layer unavailable, retrying", self.what, exc_info=True)
+                await asyncio.sleep(1.0)
+                continue
+            self.on_message(message)
 
 
 def _send(group: str, message: dict) -> None:

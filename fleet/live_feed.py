@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import asyncio
 import itertools
-import logging
 import time
 import weakref
 from typing import Protocol
@@ -28,12 +27,10 @@ from channels.layers import get_channel_layer
 from django.conf import settings
 from django.utils import timezone
 
-from fleet.live import farm_group
+from fleet.live import GroupReader, farm_group
 from vehicles.models import iso_ms
 
 COALESCED = {"vehicle", "task"}
-REJOIN_S = 3600.0
-log = logging.getLogger(__name__)
 
 
 class Browser(Protocol):
@@ -50,50 +47,25 @@ class FarmFeed:
         self.last_flush = -1e9
         self.flush_timer: asyncio.TimerHandle | None = None
         self.release_timers: dict[tuple, asyncio.TimerHandle] = {}
-        self.channel = ""
-        self.reader: asyncio.Task | None = None
-        self.joined = 0.0
+        self.reader = GroupReader(farm_group(farm_id), self._on_message,
+                                  f"live feed of farm {farm_id}")
         self.serial = itertools.count()
 
     async def start(self) -> None:
-        layer = get_channel_layer()
-        # The default prefix: channels_redis pulls every process-local channel
-        # through one Redis list, named by the prefix and the process.
-        self.channel = await layer.new_channel()
-        await layer.group_add(farm_group(self.farm_id), self.channel)
-        self.joined = time.monotonic()
-        self.reader = asyncio.ensure_future(self._read(layer))
+        await self.reader.start(get_channel_layer())
 
     async def stop(self) -> None:
-        if self.reader:
-            self.reader.cancel()
         for timer in [self.flush_timer, *self.release_timers.values()]:
             if timer:
                 timer.cancel()
-        await get_channel_layer().group_discard(farm_group(self.farm_id), self.channel)
+        await self.reader.stop()
 
-    async def _read(self, layer) -> None:
-        """Take the farm's messages for as long as the feed lives: a lost Redis is
-        waited out, and the group is joined again before the channel layer forgets
-        its members (a day, in both layers), so a display left on stays live."""
-        while True:
-            try:
-                if time.monotonic() - self.joined > REJOIN_S:
-                    await layer.group_add(farm_group(self.farm_id), self.channel)
-                    self.joined = time.monotonic()
-                message = await asyncio.wait_for(layer.receive(self.channel), REJOIN_S)
-            except TimeoutError:
-                continue
-            except Exception:  # noqa: BLE001 - the layer's server is away; try again
-                log.warning("live feed of farm %s: channel layer unavailable, retrying",
-                            self.farm_id, exc_info=True)
-                await asyncio.sleep(1.0)
-                continue
-            # One message, or several sent together (fleet.live.send_soon).
-            batch = message.get("type") == "farm.batch"
-            for item in message.get("items", []) if batch else [message]:
-                if item.get("type") == "farm.message":
-                    self.take(item["kind"], item["payload"])
+    def _on_message(self, message: dict) -> None:
+        # One message, or several sent together (fleet.live.send_soon).
+        batch = message.get("type") == "farm.batch"
+        for item in message.get("items", []) if batch else [message]:
+            if item.get("type") == "farm.message":
+                self.take(item["kind"], item["payload"])
 
     def take(self, kind: str, payload: dict) -> None:
         message = {"type": kind, **payload}

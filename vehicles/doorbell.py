@@ -12,26 +12,23 @@ is lost, late or unreachable costs only the old report-period delay.
 One listener per server process takes every ring from the channel layer and
 wakes that vehicle's wait, so a thousand waiting vehicles are one channel, not a
 thousand, and a vehicle has at most one wait per process: a newer one answers
-the older (an agent that reconnected has given up on it anyway).
+the older (an agent that reconnected has given up on it anyway). The listener
+leaves the group when the last wait ends.
 """
 
 from __future__ import annotations
 
 import asyncio
-import logging
-import time
 import weakref
 
 from channels.db import database_sync_to_async
 from channels.layers import get_channel_layer
 
-from fleet.live import send_on_commit
+from fleet.live import GroupReader, send_on_commit
 from vehicles.models import Vehicle
 
 WAIT_S = 20.0  # well under the idle time-outs of proxies and mobile networks
 GROUP = "doorbell"
-REJOIN_S = 3600.0  # both channel layers forget a group's members after a day
-log = logging.getLogger(__name__)
 
 
 def ring(vehicle_id: int) -> None:
@@ -46,8 +43,8 @@ async def wait_for_command(vehicle_id: int, known_revision: int | None,
     after WAIT_S, or when the agent has gone (`gone` done); None if the vehicle no
     longer exists. It listens before it reads, so a command committed in between
     is never missed, and it reads again at the end, so a lost ring is caught."""
-    bells = await _bells()
-    rung = bells.expect(vehicle_id)
+    bells = _bells()
+    rung = await bells.expect(vehicle_id)
     try:
         revision = await _revision(vehicle_id)
         if revision is None or revision != known_revision:
@@ -56,7 +53,7 @@ async def wait_for_command(vehicle_id: int, known_revision: int | None,
                            return_when=asyncio.FIRST_COMPLETED)
         return await _revision(vehicle_id)
     finally:
-        bells.forget(vehicle_id, rung)
+        await bells.forget(vehicle_id, rung)
 
 
 @database_sync_to_async
@@ -69,58 +66,43 @@ class Bells:
 
     def __init__(self) -> None:
         self.waiting: dict[int, asyncio.Future] = {}
-        self.channel = ""
-        self.reader: asyncio.Task | None = None
-        self.joined = 0.0
+        self.reader = GroupReader(GROUP, self._ring, "doorbell")
         self.lock = asyncio.Lock()
 
-    async def listen(self) -> None:
-        """Join the doorbell group once per process (again if the reader ended)."""
+    async def expect(self, vehicle_id: int) -> asyncio.Future:
+        """A wait of `vehicle_id`, listening once this returns."""
         layer = get_channel_layer()
         async with self.lock:
-            if layer is None or (self.reader and not self.reader.done()):
-                return
-            self.channel = await layer.new_channel()
-            await layer.group_add(GROUP, self.channel)
-            self.joined = time.monotonic()
-            self.reader = asyncio.ensure_future(self._read(layer))
+            if layer is not None and not self.reader.running():
+                await self.reader.start(layer)
+            older = self.waiting.get(vehicle_id)
+            if older is not None and not older.done():
+                older.set_result(None)
+            self.waiting[vehicle_id] = asyncio.get_running_loop().create_future()
+            return self.waiting[vehicle_id]
 
-    def expect(self, vehicle_id: int) -> asyncio.Future:
-        older = self.waiting.get(vehicle_id)
-        if older is not None and not older.done():
-            older.set_result(None)
-        self.waiting[vehicle_id] = asyncio.get_running_loop().create_future()
-        return self.waiting[vehicle_id]
+    async def forget(self, vehicle_id: int, rung: asyncio.Future) -> None:
+        """The wait is over; the last one leaves the group, as a farm feed does when
+        its last browser leaves (a listener outliving its event loop would hold
+        channels_redis's receive lock on a closed loop)."""
+        async with self.lock:
+            if self.waiting.get(vehicle_id) is rung:
+                del self.waiting[vehicle_id]
+            if not self.waiting and self.reader.running():
+                await self.reader.stop()
 
-    def forget(self, vehicle_id: int, rung: asyncio.Future) -> None:
-        if self.waiting.get(vehicle_id) is rung:
-            del self.waiting[vehicle_id]
-
-    async def _read(self, layer) -> None:
-        while True:
-            try:
-                if time.monotonic() - self.joined > REJOIN_S:
-                    await layer.group_add(GROUP, self.channel)
-                    self.joined = time.monotonic()
-                message = await asyncio.wait_for(layer.receive(self.channel), REJOIN_S)
-            except TimeoutError:
-                continue
-            except Exception:  # noqa: BLE001 - the layer's server is away; waits time out
-                log.warning("doorbell: channel layer unavailable, retrying", exc_info=True)
-                await asyncio.sleep(1.0)
-                continue
-            rung = self.waiting.get(message.get("vehicle"))
-            if rung is not None and not rung.done():
-                rung.set_result(None)
+    def _ring(self, message: dict) -> None:
+        rung = self.waiting.get(message.get("vehicle"))
+        if rung is not None and not rung.done():
+            rung.set_result(None)
 
 
 _by_loop: weakref.WeakKeyDictionary[asyncio.AbstractEventLoop, Bells] = \
     weakref.WeakKeyDictionary()
 
 
-async def _bells() -> Bells:
+def _bells() -> Bells:
     loop = asyncio.get_running_loop()
     if loop not in _by_loop:
         _by_loop[loop] = Bells()
-    await _by_loop[loop].listen()
     return _by_loop[loop]

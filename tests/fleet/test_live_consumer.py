@@ -308,7 +308,7 @@ async def test_a_map_left_open_for_longer_than_the_layer_keeps_groups_stays_live
     if not hasattr(layer, "group_expiry"):
         pytest.skip("this channel layer keeps no group expiry to shorten")
     monkeypatch.setattr(layer, "group_expiry", 1)
-    monkeypatch.setattr("fleet.live_feed.REJOIN_S", 0.3)
+    monkeypatch.setattr("fleet.live.REJOIN_S", 0.3)
     socket, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
     await asyncio.sleep(2.0)
     await layer.group_send(farm_group(world.farm_a.id), vehicle_message(world.robot.id, 61.5))

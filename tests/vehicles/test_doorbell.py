@@ -117,7 +117,7 @@ async def test_an_agent_that_hangs_up_ends_its_wait_at_once(world):
     await asyncio.sleep(0.3)
     await call.send_input({"type": "http.disconnect"})
     await call.wait(timeout=3)  # not the 20 s the wait would take
-    assert not (await doorbell._bells()).waiting
+    assert not doorbell._bells().waiting
 
 
 async def test_a_second_wait_of_the_same_vehicle_answers_the_first(world):
