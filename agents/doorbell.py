@@ -17,7 +17,7 @@ import threading
 import time
 from collections.abc import Callable
 
-from agents.link import Backoff, HttpSession, json_body
+from agents.http_session import Backoff, HttpSession, json_body
 
 log = logging.getLogger(__name__)
 

@@ -175,7 +175,6 @@ class TelemetrySample(models.Model):
         return f"{self.vehicle_id}/{self.boot_id}/{self.seq}"
 
 
-
 class TrackHour(models.Model):
     """One vehicle's track of one closed hour, simplified at the map's finest tolerance.
 
@@ -196,6 +195,7 @@ class TrackHour(models.Model):
 
     def __str__(self) -> str:
         return f"{self.vehicle_id}/{self.hour:%Y-%m-%d %H}h"
+
 
 class CameraFrame(models.Model):
     """The latest roof-camera frame of a vehicle (one row per vehicle)."""

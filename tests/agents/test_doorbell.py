@@ -2,6 +2,8 @@
 
 import time
 
+import pytest
+
 import agents.doorbell
 from agents.clock import VirtualClock
 from agents.link import Link, SampleBuffer
@@ -12,10 +14,21 @@ from tests.agents.test_link import sample, wait_for
 IDLE_S = 60.0
 
 
-def idle_link(server, tmp_path, doorbell: bool = True) -> Link:
-    buffer = SampleBuffer(str(tmp_path / "buffer.sqlite3"))
-    return Link(server.url, server.key, VirtualClock(), buffer=buffer,
-                idle_interval_s=IDLE_S, doorbell=doorbell).start()
+@pytest.fixture
+def idle_link(fake_server, tmp_path):
+    """Links to the fake server that report only once per IDLE_S unless rung;
+    each is closed at the end of the test."""
+    opened: list[Link] = []
+
+    def open_link(doorbell: bool = True) -> Link:
+        buffer = SampleBuffer(str(tmp_path / f"buffer-{len(opened)}.sqlite3"))
+        opened.append(Link(fake_server.url, fake_server.key, VirtualClock(), buffer=buffer,
+                           idle_interval_s=IDLE_S, doorbell=doorbell).start())
+        return opened[-1]
+
+    yield open_link
+    for link in opened:
+        link.close()
 
 
 def first_report(server, link: Link) -> None:
@@ -34,74 +47,59 @@ def quiet(server, for_s: float = 0.3) -> None:
         time.sleep(for_s)
 
 
-def test_a_stop_rings_the_doorbell_and_the_next_report_brings_it(fake_server, tmp_path):
+def test_a_stop_rings_the_doorbell_and_the_next_report_brings_it(fake_server, idle_link):
     fake_server.doorbell, fake_server.wait_s = True, 30.0
-    link = idle_link(fake_server, tmp_path)
-    try:
-        first_report(fake_server, link)
-        reports = len(fake_server.reports)
-        fake_server.command(stop=True)
-        wait_for(lambda: link.latest_answer["stop"] is True, timeout_s=5.0)
-        wait_for(lambda: link.doorbell.rings == 2)
-        quiet(fake_server)
-        assert len(fake_server.reports) == reports + 1  # one report, sent for the ring
-    finally:
-        link.close()
+    link = idle_link()
+    first_report(fake_server, link)
+    reports = len(fake_server.reports)
+    fake_server.command(stop=True)
+    wait_for(lambda: link.latest_answer["stop"] is True, timeout_s=5.0)
+    wait_for(lambda: link.doorbell.rings == 2)
+    quiet(fake_server)
+    assert len(fake_server.reports) == reports + 1  # one report, sent for the ring
 
 
-def test_without_the_doorbell_the_stop_waits_for_the_next_report(fake_server, tmp_path):
+def test_without_the_doorbell_the_stop_waits_for_the_next_report(fake_server, idle_link):
     """The control for the test above: the same link, no doorbell, hears nothing."""
     fake_server.doorbell, fake_server.wait_s = True, 30.0
-    link = idle_link(fake_server, tmp_path, doorbell=False)
-    try:
-        link.submit(sample(0))
-        wait_for(lambda: link.latest_answer is not None)
-        fake_server.command(stop=True)
-        time.sleep(1.0)
-        assert link.latest_answer["stop"] is False and fake_server.waits == 0
-    finally:
-        link.close()
+    link = idle_link(doorbell=False)
+    link.submit(sample(0))
+    wait_for(lambda: link.latest_answer is not None)
+    fake_server.command(stop=True)
+    time.sleep(1.0)
+    assert link.latest_answer["stop"] is False and fake_server.waits == 0
 
 
-def test_a_wait_that_ends_with_nothing_new_does_not_ring(fake_server, tmp_path):
+def test_a_wait_that_ends_with_nothing_new_does_not_ring(fake_server, idle_link):
     fake_server.doorbell, fake_server.wait_s = True, 0.1
-    link = idle_link(fake_server, tmp_path)
-    try:
-        first_report(fake_server, link)
-        reports = len(fake_server.reports)
-        wait_for(lambda: fake_server.waits >= 4)
-        assert link.doorbell.rings == 1 and len(fake_server.reports) == reports
-    finally:
-        link.close()
+    link = idle_link()
+    first_report(fake_server, link)
+    reports = len(fake_server.reports)
+    wait_for(lambda: fake_server.waits >= 4)
+    assert link.doorbell.rings == 1 and len(fake_server.reports) == reports
 
 
 def test_a_server_without_the_doorbell_leaves_the_reports_to_bring_commands(
-        fake_server, tmp_path, monkeypatch):
+        fake_server, idle_link, monkeypatch):
     monkeypatch.setattr(agents.doorbell, "NO_DOORBELL_S", 0.5)
-    link = idle_link(fake_server, tmp_path)  # the fake answers the wait with 404
-    try:
-        wait_for(lambda: link.doorbell is not None and not link.doorbell.serving)
-        link.submit(sample(0))
-        wait_for(lambda: link.latest_answer is not None)
-        fake_server.stop = True
-        link.submit(sample(1))
-        wait_for(lambda: link.latest_answer["stop"] is True)
-        fake_server.doorbell = True  # the server gets one (a proxy mid-deploy said 404)
-        wait_for(lambda: link.doorbell.serving and link.doorbell.rings == 1)
-    finally:
-        link.close()
+    link = idle_link()  # the fake answers the wait with 404
+    wait_for(lambda: link.doorbell is not None and not link.doorbell.serving)
+    link.submit(sample(0))
+    wait_for(lambda: link.latest_answer is not None)
+    fake_server.stop = True
+    link.submit(sample(1))
+    wait_for(lambda: link.latest_answer["stop"] is True)
+    fake_server.doorbell = True  # the server gets one (a proxy mid-deploy said 404)
+    wait_for(lambda: link.doorbell.serving and link.doorbell.rings == 1)
 
 
 def test_an_unchanged_answer_that_comes_at_once_is_not_asked_again_at_once(
-        fake_server, tmp_path):
+        fake_server, idle_link):
     fake_server.doorbell, fake_server.wait_s = True, 0.0
-    link = idle_link(fake_server, tmp_path)
-    try:
-        wait_for(lambda: fake_server.waits >= 2)
-        time.sleep(2.0)
-        assert fake_server.waits <= 5  # about one a second, not a tight loop
-    finally:
-        link.close()
+    idle_link()
+    wait_for(lambda: fake_server.waits >= 2)
+    time.sleep(2.0)
+    assert fake_server.waits <= 5  # about one a second, not a tight loop
 
 
 def test_a_doorbell_that_cannot_reach_the_server_backs_off(tmp_path):
@@ -114,9 +112,9 @@ def test_a_doorbell_that_cannot_reach_the_server_backs_off(tmp_path):
         link.close()
 
 
-def test_closing_the_link_ends_a_doorbell_in_the_middle_of_its_wait(fake_server, tmp_path):
+def test_closing_the_link_ends_a_doorbell_in_the_middle_of_its_wait(fake_server, idle_link):
     fake_server.doorbell, fake_server.wait_s, fake_server.keep_alive = True, 30.0, True
-    link = idle_link(fake_server, tmp_path)
+    link = idle_link()
     first_report(fake_server, link)
     waits = fake_server.waits
     link.close()
