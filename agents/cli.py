@@ -74,8 +74,12 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--buffer-capacity", type=int, default=200_000)
     parser.add_argument("--m2m-host", default="127.0.0.1")
     parser.add_argument("--m2m-port", type=int, default=0, help="UDP port (0: any free one)")
-    parser.add_argument("--max-speed", type=float, default=demo_farm.ROBOT_MAX_SPEED_MPS,
-                        help="a simulated robot's top speed, m/s (match the server's record)")
+    parser.add_argument(
+        "--max-speed",
+        type=float,
+        default=demo_farm.ROBOT_MAX_SPEED_MPS,
+        help="a simulated robot's top speed, m/s (match the server's record)",
+    )
     parser.add_argument("--battery", type=float, default=100.0, help="start level, percent")
     parser.add_argument("--charge-rate", type=float, default=0.5, help="percent per second")
     parser.add_argument("--gnss", help="real NMEA input: tcp://H:P, udp://H:P, serial:///dev/X")

@@ -29,8 +29,9 @@ NO_DOORBELL_S = 600.0  # after a 404 (an older server, or a proxy mid-deploy): a
 
 class Doorbell:
     def __init__(self, server_url: str, key: str, on_ring: Callable[[], None]) -> None:
-        self._client = HttpSession(server_url, {"Authorization": f"Bearer {key}"},
-                                   timeout_s=SERVER_WAIT_S + 10.0)
+        self._client = HttpSession(
+            server_url, {"Authorization": f"Bearer {key}"}, timeout_s=SERVER_WAIT_S + 10.0
+        )
         self._on_ring = on_ring
         self._known: int | None = None
         self._stop = threading.Event()
@@ -61,8 +62,9 @@ class Doorbell:
         """One wait; how long to pause before the next (a back-off when it failed)."""
         asked_at = time.monotonic()
         try:
-            answer = self._client.post(WAIT_PATH, json_body({"revision": self._known}),
-                                       "application/json")
+            answer = self._client.post(
+                WAIT_PATH, json_body({"revision": self._known}), "application/json"
+            )
             if answer.status_code == 404:
                 if self.serving:
                     log.info("the server has no doorbell; commands come with report answers")

@@ -6,6 +6,7 @@ paper's θ (radians counter-clockwise from east). These helpers are the only
 place the two meet. They live in agents/ (which never imports Django) so the
 vehicles and the server share one implementation; fleet.geo re-exports them.
 """
+
 import math
 from functools import lru_cache
 

@@ -21,8 +21,9 @@ from bench.suite import BENCHMARKS
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench")
     parser.add_argument("--config", choices=["embedded", "services", "all"], default="all")
-    parser.add_argument("--only", default=",".join(BENCHMARKS),
-                        help=f"comma-separated, from {','.join(BENCHMARKS)}")
+    parser.add_argument(
+        "--only", default=",".join(BENCHMARKS), help=f"comma-separated, from {','.join(BENCHMARKS)}"
+    )
     parser.add_argument("--scale", default="1.0", help="run length factor (0.3 for a smoke run)")
     args = parser.parse_args(argv)
     failed = 0
@@ -33,9 +34,19 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\n#### {config.describe()}; load average {load_average()}", flush=True)
         try:
             failed += subprocess.call(
-                [sys.executable, "-m", "bench.suite", "--config", config.name,
-                 "--only", args.only, "--scale", args.scale],
-                env=os.environ | config.env)
+                [
+                    sys.executable,
+                    "-m",
+                    "bench.suite",
+                    "--config",
+                    config.name,
+                    "--only",
+                    args.only,
+                    "--scale",
+                    args.scale,
+                ],
+                env=os.environ | config.env,
+            )
         finally:
             discard(config)
     summary.main([])

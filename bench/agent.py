@@ -31,9 +31,26 @@ def run(ctx) -> dict | None:
         return None  # the agent is the same whatever the server stores in; measure it once
     robot = ctx.demo["Alsvinn"]
     buffer = ctx.tmp / "agent-buffer.sqlite3"
-    command = [sys.executable, "-m", "agents", "run", "--server", ctx.server.url,
-               "--key", robot.key, "--kind", "robot", "--name", robot.name,
-               "--buffer", str(buffer), "--m2m-port", "0", "--log-level", "WARNING"]
+    command = [
+        sys.executable,
+        "-m",
+        "agents",
+        "run",
+        "--server",
+        ctx.server.url,
+        "--key",
+        robot.key,
+        "--kind",
+        "robot",
+        "--name",
+        robot.name,
+        "--buffer",
+        str(buffer),
+        "--m2m-port",
+        "0",
+        "--log-level",
+        "WARNING",
+    ]
     # `python -m` puts the working directory first on the path, so its agents/ is the one run.
     agent_root = Path(os.environ.get("BENCH_AGENT_ROOT") or ROOT)
     agent = subprocess.Popen(command, cwd=agent_root)
@@ -63,26 +80,35 @@ def _measure(ctx, agent: subprocess.Popen, robot) -> dict:
         time.sleep(0.5)
     result = meter.result()
     reported = TelemetrySample.objects.filter(vehicle_id=robot.vehicle_id).count()
-    return {"command": "python -m agents run --kind robot (real time)", "window_s": WINDOW_S,
-            "task": moving, "threads": process.num_threads(),
-            "samples_per_s": round((reported - samples_before) / WINDOW_S, 1),
-            "cpu_pct_of_one_core": result["cpu_pct_of_one_core"],
-            "rss_max_mb": result["rss_max_mb"],
-            "uss_mb": round(process.memory_full_info().uss / 2**20, 1)}
+    return {
+        "command": "python -m agents run --kind robot (real time)",
+        "window_s": WINDOW_S,
+        "task": moving,
+        "threads": process.num_threads(),
+        "samples_per_s": round((reported - samples_before) / WINDOW_S, 1),
+        "cpu_pct_of_one_core": result["cpu_pct_of_one_core"],
+        "rss_max_mb": result["rss_max_mb"],
+        "uss_mb": round(process.memory_full_info().uss / 2**20, 1),
+    }
 
 
 def _give_work(ctx, vehicle_id: int) -> str:
     field_id = Field.objects.filter(farm__slug="apelsvoll").values_list("id", flat=True).first()
-    answer = httpx.post(f"{ctx.server.url}/api/v1/tasks/", headers=ctx.farmer.headers(),
-                        json={"vehicle": vehicle_id, "kind": "go_to_field",
-                              "params": {"field_id": field_id}}, timeout=30)
+    answer = httpx.post(
+        f"{ctx.server.url}/api/v1/tasks/",
+        headers=ctx.farmer.headers(),
+        json={"vehicle": vehicle_id, "kind": "go_to_field", "params": {"field_id": field_id}},
+        timeout=30,
+    )
     return "go_to_field" if answer.status_code == 201 else f"none ({answer.status_code})"
 
 
 def _show(f: dict) -> None:
-    rows = [("robot agent", "figure", "limit"),
-            ("resident memory, max MB", f["rss_max_mb"], LIMITS["agent_rss_mb"]),
-            ("unique memory (USS) MB", f["uss_mb"], ""),
-            ("CPU, % of one core", f["cpu_pct_of_one_core"], LIMITS["agent_cpu_pct"]),
-            ("samples reported per s", f["samples_per_s"], f"task: {f['task']}")]
+    rows = [
+        ("robot agent", "figure", "limit"),
+        ("resident memory, max MB", f["rss_max_mb"], LIMITS["agent_rss_mb"]),
+        ("unique memory (USS) MB", f["uss_mb"], ""),
+        ("CPU, % of one core", f["cpu_pct_of_one_core"], LIMITS["agent_cpu_pct"]),
+        ("samples reported per s", f["samples_per_s"], f"task: {f['task']}"),
+    ]
     print_table(f"Agent footprint over {f['window_s']:.0f} s", rows)

@@ -34,8 +34,12 @@ WARMUP_S = 2.0
 def run(ctx, seconds: float = 15.0) -> dict:
     agents = bench_vehicles("Live", VEHICLES)
     seconds = max(5.0, seconds * ctx.scale)
-    figures = {"vehicles": VEHICLES, "dashboards": DASHBOARDS, "rate_hz": RATE_HZ,
-               "seconds": seconds}
+    figures = {
+        "vehicles": VEHICLES,
+        "dashboards": DASHBOARDS,
+        "rate_hz": RATE_HZ,
+        "seconds": seconds,
+    }
     figures |= {"server_workers": ctx.server.workers}
     figures |= _measure(ctx, ctx.server, agents, seconds)
     figures["twenty_vehicles"] = _light(ctx, ctx.server, agents, seconds)
@@ -58,20 +62,22 @@ def _measure(ctx, server: Server, agents, seconds: float) -> dict:
     sent: dict[tuple[int, int], float] = {}
     runs = [AgentRun(agent) for agent in agents]
     meter = ProcessMeter(server.processes())
-    dashboards, measure_from = asyncio.run(
-        _drive(server, ctx.farmer, runs, sent, seconds, meter))
+    dashboards, measure_from = asyncio.run(_drive(server, ctx.farmer, runs, sent, seconds, meter))
     measured = sum(1 for at in sent.values() if at >= measure_from)
     return _account(runs, sent, dashboards, measure_from) | {
-        "server": meter.result(), "reports": spread(runs),
+        "server": meter.result(),
+        "reports": spread(runs),
         # Offered: 500 a second. Fewer means the server answered too slowly for 5 Hz.
-        "reports_per_s": round(measured / seconds, 1)}
+        "reports_per_s": round(measured / seconds, 1),
+    }
 
 
 async def _drive(server, farmer, runs, sent, seconds, meter) -> tuple[list[dict], float]:
     heard = [defaultdict(dict) for _ in range(DASHBOARDS)]
     stop = asyncio.Event()
-    listeners = [asyncio.create_task(_dashboard(server, farmer, heard[n], stop))
-                 for n in range(DASHBOARDS)]
+    listeners = [
+        asyncio.create_task(_dashboard(server, farmer, heard[n], stop)) for n in range(DASHBOARDS)
+    ]
     await asyncio.sleep(2.0)  # every dashboard connected and past its snapshot
 
     def on_send(run: AgentRun, at: float) -> None:
@@ -81,20 +87,33 @@ async def _drive(server, farmer, runs, sent, seconds, meter) -> tuple[list[dict]
     until = measure_from + seconds
     sampler = asyncio.create_task(_sample(meter, stop))
     async with asyncio.timeout(WARMUP_S + seconds + 60):
-        await asyncio.gather(*(_staggered(r, server.url, measure_from, until, n, on_send)
-                               for n, r in enumerate(runs)))
+        await asyncio.gather(
+            *(
+                _staggered(r, server.url, measure_from, until, n, on_send)
+                for n, r in enumerate(runs)
+            )
+        )
     await asyncio.sleep(DRAIN_S)
     stop.set()
     await asyncio.gather(*listeners, sampler, return_exceptions=True)
     return heard, measure_from
 
 
-async def _staggered(run: AgentRun, url: str, measure_from: float, until: float, index: int,
-                     on_send) -> None:
+async def _staggered(
+    run: AgentRun, url: str, measure_from: float, until: float, index: int, on_send
+) -> None:
     # Real vehicles do not report in lockstep: spread the first reports over one period.
     await asyncio.sleep(random.random() / RATE_HZ)
-    await run_agent(run, url, batch=1, until=until, measure_from=measure_from,
-                    interval_s=1 / RATE_HZ, index=index, on_send=on_send)
+    await run_agent(
+        run,
+        url,
+        batch=1,
+        until=until,
+        measure_from=measure_from,
+        interval_s=1 / RATE_HZ,
+        index=index,
+        on_send=on_send,
+    )
 
 
 async def _sample(meter: ProcessMeter, stop: asyncio.Event) -> None:
@@ -107,8 +126,9 @@ async def _dashboard(server, farmer, heard: dict, stop: asyncio.Event) -> None:
     """One browser: every vehicle message's arrival time by (vehicle, seq)."""
     uri = f"ws://127.0.0.1:{server.port}/ws/farms/{FARM_SLUG}/live/"
     headers = {"Cookie": f"sessionid={farmer.session}"}
-    async with connect(uri, additional_headers=headers, origin=server.url,
-                       max_queue=None, compression=None) as socket:
+    async with connect(
+        uri, additional_headers=headers, origin=server.url, max_queue=None, compression=None
+    ) as socket:
         while not stop.is_set():
             try:
                 raw = await asyncio.wait_for(socket.recv(), timeout=0.5)
@@ -121,8 +141,7 @@ async def _dashboard(server, farmer, heard: dict, stop: asyncio.Event) -> None:
                     heard[message["id"]][round(message["speed"] * 1000)] = arrived
 
 
-def _account(runs: list[AgentRun], sent: dict, dashboards: list[dict],
-             measure_from: float) -> dict:
+def _account(runs: list[AgentRun], sent: dict, dashboards: list[dict], measure_from: float) -> dict:
     """Every report's fate on every dashboard; latencies of the warm-up kept apart."""
     by_vehicle: dict[int, list[int]] = defaultdict(list)
     for vehicle_id, seq in sent:
@@ -141,29 +160,67 @@ def _account(runs: list[AgentRun], sent: dict, dashboards: list[dict],
                     coalesced += 1
                 else:
                     dropped += 1
-    return {"reports_sent": len(sent), "expected_messages": len(sent) * len(dashboards),
-            "delivered": delivered, "coalesced": coalesced, "dropped": dropped,
-            "latency": latency_summary(latencies), "warmup_s": WARMUP_S,
-            "warmup_latency": latency_summary(warmup),
-            "report_latency": latency_summary([x for r in runs for x in r.latencies])}
+    return {
+        "reports_sent": len(sent),
+        "expected_messages": len(sent) * len(dashboards),
+        "delivered": delivered,
+        "coalesced": coalesced,
+        "dropped": dropped,
+        "latency": latency_summary(latencies),
+        "warmup_s": WARMUP_S,
+        "warmup_latency": latency_summary(warmup),
+        "report_latency": latency_summary([x for r in runs for x in r.latencies]),
+    }
 
 
 def _show(config: str, f: dict) -> None:
-    rows = [("live map", "workers", "reports/s", "report p50 ms", "p50 ms", "p99 ms", "max ms",
-             "cold start p99 ms", "delivered", "coalesced", "dropped", "server CPU %", "RSS MB",
-             "limit")]
+    rows = [
+        (
+            "live map",
+            "workers",
+            "reports/s",
+            "report p50 ms",
+            "p50 ms",
+            "p99 ms",
+            "max ms",
+            "cold start p99 ms",
+            "delivered",
+            "coalesced",
+            "dropped",
+            "server CPU %",
+            "RSS MB",
+            "limit",
+        )
+    ]
     light = f.get("twenty_vehicles", {})
-    for label, part, workers in (("100 vehicles", f, f["server_workers"]),
-                                 ("100 vehicles", f.get("two_workers"), 2),
-                                 ("20 vehicles", light, light.get("workers"))):
+    for label, part, workers in (
+        ("100 vehicles", f, f["server_workers"]),
+        ("100 vehicles", f.get("two_workers"), 2),
+        ("20 vehicles", light, light.get("workers")),
+    ):
         if not part:
             continue
         lat, server = part["latency"], part["server"]
-        rows.append((label, workers, part["reports_per_s"], part["report_latency"]["p50_ms"],
-                     lat["p50_ms"], lat["p99_ms"],
-                     lat["max_ms"], part["warmup_latency"]["p99_ms"],
-                     part["delivered"], part["coalesced"], part["dropped"],
-                     server["cpu_pct_of_one_core"], server["rss_max_mb"],
-                     f"p99 {LIMITS['live_p99_ms']}"))
-    print_table(f"Live latency ({config}): {f['vehicles']} vehicles x {f['rate_hz']:g} Hz, "
-                f"{f['dashboards']} dashboards, report send -> browser message", rows)
+        rows.append(
+            (
+                label,
+                workers,
+                part["reports_per_s"],
+                part["report_latency"]["p50_ms"],
+                lat["p50_ms"],
+                lat["p99_ms"],
+                lat["max_ms"],
+                part["warmup_latency"]["p99_ms"],
+                part["delivered"],
+                part["coalesced"],
+                part["dropped"],
+                server["cpu_pct_of_one_core"],
+                server["rss_max_mb"],
+                f"p99 {LIMITS['live_p99_ms']}",
+            )
+        )
+    print_table(
+        f"Live latency ({config}): {f['vehicles']} vehicles x {f['rate_hz']:g} Hz, "
+        f"{f['dashboards']} dashboards, report send -> browser message",
+        rows,
+    )

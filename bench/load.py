@@ -29,16 +29,25 @@ def iso(moment: datetime) -> str:
 def sample(seq: int, moment: datetime, vehicle_index: int = 0) -> dict:
     # A slow drift inside the farm; `speed` carries seq/1000 so the live benchmark
     # can tell which report a map message shows (speed must stay under 50 m/s).
-    return {"seq": seq, "t": iso(moment), "lat": FARM_LAT + vehicle_index * 1e-5 + seq * 1e-7,
-            "lon": FARM_LON + seq * 1e-7, "heading": (seq * 7) % 360, "speed": seq / 1000,
-            "battery": 80.0, "state": "driving"}
+    return {
+        "seq": seq,
+        "t": iso(moment),
+        "lat": FARM_LAT + vehicle_index * 1e-5 + seq * 1e-7,
+        "lon": FARM_LON + seq * 1e-7,
+        "heading": (seq * 7) % 360,
+        "speed": seq / 1000,
+        "battery": 80.0,
+        "state": "driving",
+    }
 
 
 def report_body(boot_id: str, first_seq: int, count: int, vehicle_index: int = 0) -> bytes:
     """`count` samples, seq first_seq.., the newest stamped now and each 0.1 s before it."""
     now = datetime.now(UTC)
-    samples = [sample(first_seq + n, now - timedelta(seconds=0.1 * (count - 1 - n)),
-                      vehicle_index) for n in range(count)]
+    samples = [
+        sample(first_seq + n, now - timedelta(seconds=0.1 * (count - 1 - n)), vehicle_index)
+        for n in range(count)
+    ]
     return orjson.dumps({"boot_id": boot_id, "samples": samples, "task_status": []})
 
 
@@ -68,9 +77,18 @@ class AgentRun:
         return {"Authorization": f"Bearer {self.agent.key}", "Content-Type": "application/json"}
 
 
-async def run_agent(run: AgentRun, url: str, *, batch: int, until: float, measure_from: float,
-                    interval_s: float = 0.0, path: str = REPORT_PATH, index: int = 0,
-                    on_send=None) -> None:
+async def run_agent(
+    run: AgentRun,
+    url: str,
+    *,
+    batch: int,
+    until: float,
+    measure_from: float,
+    interval_s: float = 0.0,
+    path: str = REPORT_PATH,
+    index: int = 0,
+    on_send=None,
+) -> None:
     """Report until `until` (monotonic); latencies count only after `measure_from`."""
     where = urlsplit(url)
     connection = await Connection(where.hostname, where.port).open()
@@ -109,6 +127,9 @@ def spread(runs: list[AgentRun]) -> dict:
     for run in runs:
         for status, n in run.errors.items():
             errors[str(status)] = errors.get(str(status), 0) + n
-    return {"accepted_samples": sum(r.accepted for r in runs),
-            "refused_samples": sum(r.refused for r in runs),
-            "acked_mismatch": sum(r.acked_mismatch for r in runs), "errors": errors}
+    return {
+        "accepted_samples": sum(r.accepted for r in runs),
+        "refused_samples": sum(r.refused for r in runs),
+        "acked_mismatch": sum(r.acked_mismatch for r in runs),
+        "errors": errors,
+    }

@@ -31,8 +31,10 @@ class Farmer:
     csrf: str
 
     def headers(self) -> dict[str, str]:
-        return {"Cookie": f"sessionid={self.session}; csrftoken={self.csrf}",
-                "X-CSRFToken": self.csrf}
+        return {
+            "Cookie": f"sessionid={self.session}; csrftoken={self.csrf}",
+            "X-CSRFToken": self.csrf,
+        }
 
 
 def demo_farm(tmp: Path) -> dict[str, Agent]:
@@ -51,7 +53,8 @@ def bench_vehicles(prefix: str, count: int, kind: str = "manned_tractor") -> lis
     agents = []
     for n in range(count):
         vehicle, _ = Vehicle.objects.get_or_create(
-            farm=farm, name=f"{prefix} {n:03d}", defaults={"kind": kind})
+            farm=farm, name=f"{prefix} {n:03d}", defaults={"kind": kind}
+        )
         _, secret = VehicleKey.issue(vehicle, label="bench")
         agents.append(Agent(vehicle.id, vehicle.name, secret))
     return agents

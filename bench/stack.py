@@ -44,8 +44,9 @@ class Config:
 
 def embedded_config() -> Config:
     tmp = Path(tempfile.mkdtemp(prefix="fleet-bench-"))
-    return Config("embedded", tmp, _base_env(tmp) | {
-        "DATABASE_URL": f"sqlite:///{tmp / 'db.sqlite3'}"})
+    return Config(
+        "embedded", tmp, _base_env(tmp) | {"DATABASE_URL": f"sqlite:///{tmp / 'db.sqlite3'}"}
+    )
 
 
 def services_config() -> Config | None:
@@ -62,13 +63,21 @@ def services_config() -> Config | None:
         print(f"bench: PostgreSQL+Redis not available ({problem}); skipping that column")
         return None
     tmp = Path(tempfile.mkdtemp(prefix="fleet-bench-"))
-    return Config("services", tmp, _base_env(tmp) | {
-        "DATABASE_URL": f"{PG_URL}/{name}", "REDIS_URL": REDIS_URL}, pg_database=name)
+    return Config(
+        "services",
+        tmp,
+        _base_env(tmp) | {"DATABASE_URL": f"{PG_URL}/{name}", "REDIS_URL": REDIS_URL},
+        pg_database=name,
+    )
 
 
 def _base_env(tmp: Path) -> dict[str, str]:
-    return {"FLEET_PROFILE": "dev", "FLEET_VAR_DIR": str(tmp),
-            "DJANGO_SETTINGS_MODULE": "bench.settings", "LOG_LEVEL": "ERROR"}
+    return {
+        "FLEET_PROFILE": "dev",
+        "FLEET_VAR_DIR": str(tmp),
+        "DJANGO_SETTINGS_MODULE": "bench.settings",
+        "LOG_LEVEL": "ERROR",
+    }
 
 
 def discard(config: Config) -> None:
@@ -99,10 +108,27 @@ class Server:
         return f"http://127.0.0.1:{self.port}"
 
     def start(self) -> Server:
-        command = [sys.executable, "-m", "uvicorn", "fleet.asgi:application",
-                   "--host", "127.0.0.1", "--port", str(self.port),
-                   "--workers", str(self.workers), "--loop", "uvloop", "--http", "httptools",
-                   "--ws", "websockets-sansio", "--log-level", "warning", "--no-access-log"]
+        command = [
+            sys.executable,
+            "-m",
+            "uvicorn",
+            "fleet.asgi:application",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(self.port),
+            "--workers",
+            str(self.workers),
+            "--loop",
+            "uvloop",
+            "--http",
+            "httptools",
+            "--ws",
+            "websockets-sansio",
+            "--log-level",
+            "warning",
+            "--no-access-log",
+        ]
         self.process = subprocess.Popen(command, cwd=ROOT, env=os.environ.copy())
         self._wait_ready()
         return self
@@ -177,5 +203,8 @@ class ProcessMeter:
     def result(self) -> dict:
         self.sample()
         wall = time.monotonic() - self._wall_start
-        return {"cpu_pct_of_one_core": round(100 * (self._cpu() - self._cpu_start) / wall, 1),
-                "rss_max_mb": round(self.rss_max_mb, 1), "processes": len(self.processes)}
+        return {
+            "cpu_pct_of_one_core": round(100 * (self._cpu() - self._cpu_start) / wall, 1),
+            "rss_max_mb": round(self.rss_max_mb, 1),
+            "processes": len(self.processes),
+        }

@@ -35,12 +35,17 @@ def run(ctx) -> dict:
     rounds = max(5, round(ROUNDS * ctx.scale))
     server = ctx.server
     latencies, stop_requests = asyncio.run(
-        _drive(ctx, server, robot, others, field_id, rounds, True))
+        _drive(ctx, server, robot, others, field_id, rounds, True)
+    )
     polled, _ = asyncio.run(_drive(ctx, server, robot, others, field_id, rounds, False))
-    figures = {"rounds": rounds, "report_period_s": PERIOD_S, "server_workers": server.workers,
-               "latency": latency_summary(latencies),
-               "stop_request": latency_summary(stop_requests),
-               "reports_only": latency_summary(polled)}
+    figures = {
+        "rounds": rounds,
+        "report_period_s": PERIOD_S,
+        "server_workers": server.workers,
+        "latency": latency_summary(latencies),
+        "stop_request": latency_summary(stop_requests),
+        "reports_only": latency_summary(polled),
+    }
     _show(ctx.config_name, figures)
     return figures
 
@@ -61,14 +66,16 @@ class Robot:
         try:
             while (sent_at := time.monotonic()) < until:
                 body = report_body(self.run.boot_id, self.run.next_seq, 1)
-                status, answer = await connection.request("POST", "/api/agent/v1/report", body,
-                                                          self.run.headers())
+                status, answer = await connection.request(
+                    "POST", "/api/agent/v1/report", body, self.run.headers()
+                )
                 self.run.next_seq += 1
                 if status == 200:
                     self._hear(orjson.loads(answer)["stop"])
                 with contextlib.suppress(TimeoutError):
-                    await asyncio.wait_for(self.rung.wait(),
-                                           max(0.0, sent_at + PERIOD_S - time.monotonic()))
+                    await asyncio.wait_for(
+                        self.rung.wait(), max(0.0, sent_at + PERIOD_S - time.monotonic())
+                    )
                 self.rung.clear()
         finally:
             await connection.close()
@@ -81,8 +88,11 @@ class Robot:
         try:
             while True:
                 status, answer = await connection.request(
-                    "POST", "/api/agent/v1/wait", orjson.dumps({"revision": known}),
-                    self.run.headers())
+                    "POST",
+                    "/api/agent/v1/wait",
+                    orjson.dumps({"revision": known}),
+                    self.run.headers(),
+                )
                 if status != 200:
                     raise RuntimeError(f"the doorbell answered {status}: {answer[:200]!r}")
                 revision = orjson.loads(answer)["revision"]
@@ -100,16 +110,27 @@ class Robot:
         self.stop = stop
 
 
-async def _drive(ctx, server: Server, robot_agent, others, field_id: int, rounds: int,
-                 doorbell: bool):
+async def _drive(
+    ctx, server: Server, robot_agent, others, field_id: int, rounds: int, doorbell: bool
+):
     robot = Robot(robot_agent)
     until = time.monotonic() + rounds * 2.0 + 30
     loops = [asyncio.create_task(robot.loop(server.url, until))]
     if doorbell:
         loops.append(asyncio.create_task(robot.doorbell(server.url)))
-    loops += [asyncio.create_task(run_agent(AgentRun(a), server.url, batch=1, until=until,
-                                            measure_from=until, interval_s=PERIOD_S))
-              for a in others]
+    loops += [
+        asyncio.create_task(
+            run_agent(
+                AgentRun(a),
+                server.url,
+                batch=1,
+                until=until,
+                measure_from=until,
+                interval_s=PERIOD_S,
+            )
+        )
+        for a in others
+    ]
     farmer = Connection("127.0.0.1", server.port)
     headers = ctx.farmer.headers() | {"Content-Type": "application/json"}
     latencies, requests = [], []
@@ -135,7 +156,8 @@ async def _one_stop(robot: Robot, farmer: Connection, headers: dict, vehicle_id:
     robot.stopped_at = None
     asked_at = time.monotonic()
     status, answer = await farmer.request(
-        "POST", "/api/v1/tasks/", orjson.dumps({"vehicle": vehicle_id, "kind": "stop"}), headers)
+        "POST", "/api/v1/tasks/", orjson.dumps({"vehicle": vehicle_id, "kind": "stop"}), headers
+    )
     answered_at = time.monotonic()
     if status != 200:
         raise RuntimeError(f"Stop answered {status}: {answer[:200]!r}")
@@ -145,12 +167,14 @@ async def _one_stop(robot: Robot, farmer: Connection, headers: dict, vehicle_id:
     return robot.stopped_at - asked_at, answered_at - asked_at
 
 
-async def _lift(robot: Robot, farmer: Connection, headers: dict, vehicle_id: int,
-                field_id: int) -> None:
+async def _lift(
+    robot: Robot, farmer: Connection, headers: dict, vehicle_id: int, field_id: int
+) -> None:
     """Another command lifts the Stop (the protocol's rule); wait until the robot hears it."""
     robot.lifted.clear()
-    body = orjson.dumps({"vehicle": vehicle_id, "kind": "go_to_field",
-                         "params": {"field_id": field_id}})
+    body = orjson.dumps(
+        {"vehicle": vehicle_id, "kind": "go_to_field", "params": {"field_id": field_id}}
+    )
     status, answer = await farmer.request("POST", "/api/v1/tasks/", body, headers)
     if status != 201:
         raise RuntimeError(f"Go to field answered {status}: {answer[:200]!r}")
@@ -160,11 +184,26 @@ async def _lift(robot: Robot, farmer: Connection, headers: dict, vehicle_id: int
 
 def _show(config: str, f: dict) -> None:
     lat, req, polled = f["latency"], f["stop_request"], f["reports_only"]
-    rows = [("stop latency", "p50 ms", "p99 ms", "max ms", "limit"),
-            ("Stop request -> robot hears stop", lat["p50_ms"], lat["p99_ms"], lat["max_ms"],
-             LIMITS["stop_latency_ms"]),
-            ("of which the Stop request itself", req["p50_ms"], req["p99_ms"], req["max_ms"], ""),
-            ("the same, report answers only (no doorbell)", polled["p50_ms"], polled["p99_ms"],
-             polled["max_ms"], LIMITS["stop_latency_ms"])]
-    print_table(f"Stop latency ({config}): {f['rounds']} Stops, robot reporting every "
-                f"{f['report_period_s'] * 1000:.0f} ms", rows)
+    rows = [
+        ("stop latency", "p50 ms", "p99 ms", "max ms", "limit"),
+        (
+            "Stop request -> robot hears stop",
+            lat["p50_ms"],
+            lat["p99_ms"],
+            lat["max_ms"],
+            LIMITS["stop_latency_ms"],
+        ),
+        ("of which the Stop request itself", req["p50_ms"], req["p99_ms"], req["max_ms"], ""),
+        (
+            "the same, report answers only (no doorbell)",
+            polled["p50_ms"],
+            polled["p99_ms"],
+            polled["max_ms"],
+            LIMITS["stop_latency_ms"],
+        ),
+    ]
+    print_table(
+        f"Stop latency ({config}): {f['rounds']} Stops, robot reporting every "
+        f"{f['report_period_s'] * 1000:.0f} ms",
+        rows,
+    )

@@ -63,5 +63,6 @@ def _one(name: str, ctx: Context) -> None:
         path = write_result(name, ctx.config_name, figures, before)
         print(f"   written to bench/results/{path.name}", flush=True)
 
+
 if __name__ == "__main__":
     sys.exit(main())

@@ -15,20 +15,35 @@ HEADLINES = [
     ("Samples/s in batches of 50", "ingest", "batch_50.samples_per_s", "batch_samples_per_s"),
     ("  p50 / p99 ms", "ingest", "batch_50.latency.p50_ms|batch_50.latency.p99_ms", None),
     ("Trivial view requests/s", "ingest", "trivial_view.requests_per_s", None),
-    ("Raw inserts rows/s (1 / 50 per commit)", "ingest",
-     "raw_inserts_1_per_commit.rows_per_s|raw_inserts_50_per_commit.rows_per_s", None),
-    ("Lost / duplicated samples", "ingest",
-     "single.stored.lost|single.stored.duplicated", None),
-    ("Live p50 / p99 / max ms", "live", "latency.p50_ms|latency.p99_ms|latency.max_ms",
-     "live_p99_ms"),
+    (
+        "Raw inserts rows/s (1 / 50 per commit)",
+        "ingest",
+        "raw_inserts_1_per_commit.rows_per_s|raw_inserts_50_per_commit.rows_per_s",
+        None,
+    ),
+    ("Lost / duplicated samples", "ingest", "single.stored.lost|single.stored.duplicated", None),
+    (
+        "Live p50 / p99 / max ms",
+        "live",
+        "latency.p50_ms|latency.p99_ms|latency.max_ms",
+        "live_p99_ms",
+    ),
     ("  cold start (first 2 s) p99 ms", "live", "warmup_latency.p99_ms", None),
     ("Live coalesced / dropped", "live", "coalesced|dropped", None),
     ("Simplified day track ms", "track", "simplified.median_ms", "track_simplified_ms"),
     ("Full-day GPX export ms", "track", "gpx.median_ms", None),
-    ("Stop latency p50 / p99 / max ms", "stop",
-     "latency.p50_ms|latency.p99_ms|latency.max_ms", "stop_latency_ms"),
-    ("  without the doorbell p50 / p99 ms", "stop",
-     "reports_only.p50_ms|reports_only.p99_ms", None),
+    (
+        "Stop latency p50 / p99 / max ms",
+        "stop",
+        "latency.p50_ms|latency.p99_ms|latency.max_ms",
+        "stop_latency_ms",
+    ),
+    (
+        "  without the doorbell p50 / p99 ms",
+        "stop",
+        "reports_only.p50_ms|reports_only.p99_ms",
+        None,
+    ),
     ("Robot agent RSS MB", "agent", "rss_max_mb", "agent_rss_mb"),
     ("Robot agent CPU % of a core", "agent", "cpu_pct_of_one_core", "agent_cpu_pct"),
 ]
@@ -50,8 +65,9 @@ def _value(figures: dict, dotted: str):
         value = figures
         for part in one.split("."):
             value = value.get(part) if isinstance(value, dict) else None
-        values.append("—" if value is None else f"{value:,}" if isinstance(value, int | float)
-                      else str(value))
+        values.append(
+            "—" if value is None else f"{value:,}" if isinstance(value, int | float) else str(value)
+        )
     return " / ".join(values)
 
 
@@ -60,8 +76,10 @@ def main(argv: list[str]) -> int:
     print("\n| figure | embedded | PostgreSQL+Redis | limit |")
     print("| --- | --- | --- | --- |")
     for label, bench, dotted, limit in HEADLINES:
-        cells = [_value(found[(bench, c)]["figures"], dotted) if (bench, c) in found else "—"
-                 for c in CONFIGS]
+        cells = [
+            _value(found[(bench, c)]["figures"], dotted) if (bench, c) in found else "—"
+            for c in CONFIGS
+        ]
         print(f"| {label} | {cells[0]} | {cells[1]} | {LIMITS.get(limit, '')} |")
     return 0
 

@@ -44,13 +44,17 @@ def run(ctx) -> dict:
     day = datetime.now(UTC).replace(hour=0, minute=0, second=0, microsecond=0) - timedelta(days=1)
     written_s = _write_day(vehicle, day)
     start, end = day, day + timedelta(days=1)
-    figures = {"samples": SAMPLES, "rate_hz": RATE_HZ, "max_points": MAX_POINTS,
-               "write_seconds": round(written_s, 1),
-               "pieces_job": _time_job(vehicle, day),
-               "simplified_api": _time_api(ctx, vehicle, start, end),
-               "simplified": _time_in_process(vehicle, start, end),
-               "simplified_cold": _time_cold(vehicle, start, end),
-               "gpx": _time_gpx(ctx, vehicle, start, end)}
+    figures = {
+        "samples": SAMPLES,
+        "rate_hz": RATE_HZ,
+        "max_points": MAX_POINTS,
+        "write_seconds": round(written_s, 1),
+        "pieces_job": _time_job(vehicle, day),
+        "simplified_api": _time_api(ctx, vehicle, start, end),
+        "simplified": _time_in_process(vehicle, start, end),
+        "simplified_cold": _time_cold(vehicle, start, end),
+        "gpx": _time_gpx(ctx, vehicle, start, end),
+    }
     _show(ctx.config_name, figures)
     return figures
 
@@ -72,8 +76,18 @@ def _day_rows(vehicle_id: int, day: datetime):
         lon = lon0 + (east + rng.gauss(0, NOISE_M)) / m_per_deg_lon
         heading = 0.0 if strip % 2 == 0 else 180.0
         moment = day + timedelta(seconds=seq / RATE_HZ)
-        yield (vehicle_id, "trackday", seq, adapt(moment), lat, lon, heading, SPEED_MPS,
-               80.0, "following_waypoints")
+        yield (
+            vehicle_id,
+            "trackday",
+            seq,
+            adapt(moment),
+            lat,
+            lon,
+            heading,
+            SPEED_MPS,
+            80.0,
+            "following_waypoints",
+        )
 
 
 def _write_day(vehicle: Vehicle, day: datetime) -> float:
@@ -86,15 +100,18 @@ def _write_day(vehicle: Vehicle, day: datetime) -> float:
                 for row in _day_rows(vehicle.id, day):
                     copy.write_row(row)
         else:
-            cursor.executemany(f"INSERT INTO vehicles_telemetrysample ({columns}) VALUES "
-                               "(%s, %s, %s, %s, %s, %s, %s, %s, %s, %s)",
-                               _day_rows(vehicle.id, day))
+            cursor.executemany(
+                f"INSERT INTO vehicles_telemetrysample ({columns}) VALUES "
+                "(%s, %s, %s, %s, %s, %s, %s, %s, %s, %s)",
+                _day_rows(vehicle.id, day),
+            )
     if connection.vendor == "postgresql":
         with connection.cursor() as cursor:
             cursor.execute("ANALYZE vehicles_telemetrysample")
     # As ingest leaves it: the vehicle heard from, its newest sample the day's last.
     Vehicle.objects.filter(pk=vehicle.id).update(
-        last_seen=timezone.now(), sample_time=day + timedelta(seconds=(SAMPLES - 1) / RATE_HZ))
+        last_seen=timezone.now(), sample_time=day + timedelta(seconds=(SAMPLES - 1) / RATE_HZ)
+    )
     return time.monotonic() - started
 
 
@@ -106,12 +123,17 @@ def _time_job(vehicle: Vehicle, day: datetime) -> dict:
     result = jobs.build_track_hours.apply()
     took = time.monotonic() - began
     result.get()
-    pieces = TrackHour.objects.filter(vehicle=vehicle, hour__gte=day,
-                                      hour__lt=day + timedelta(days=1))
+    pieces = TrackHour.objects.filter(
+        vehicle=vehicle, hour__gte=day, hour__lt=day + timedelta(days=1)
+    )
     sizes = pieces.aggregate(points=Sum(Length("points")))
-    return {"ms": _ms(took), "pieces_written": result.result, "pieces_of_the_day": pieces.count(),
-            "points": (sizes["points"] or 0) // track_hours.POINT.itemsize,
-            "kilobytes": round((sizes["points"] or 0) / 1024, 1)}
+    return {
+        "ms": _ms(took),
+        "pieces_written": result.result,
+        "pieces_of_the_day": pieces.count(),
+        "points": (sizes["points"] or 0) // track_hours.POINT.itemsize,
+        "kilobytes": round((sizes["points"] or 0) / 1024, 1),
+    }
 
 
 def _time_api(ctx, vehicle: Vehicle, start: datetime, end: datetime, runs: int = 3) -> dict:
@@ -126,8 +148,12 @@ def _time_api(ctx, vehicle: Vehicle, start: datetime, end: datetime, runs: int =
             times.append(time.monotonic() - began)
             answer.raise_for_status()
             points = len(answer.json())
-    return {"runs": runs, "median_ms": _ms(statistics.median(times)),
-            "min_ms": _ms(min(times)), "points": points}
+    return {
+        "runs": runs,
+        "median_ms": _ms(statistics.median(times)),
+        "min_ms": _ms(min(times)),
+        "points": points,
+    }
 
 
 def _time_in_process(vehicle: Vehicle, start: datetime, end: datetime, runs: int = 3) -> dict:
@@ -144,9 +170,18 @@ def _time_in_process(vehicle: Vehicle, start: datetime, end: datetime, runs: int
     read = time.monotonic()
     keep = track_hours.simplified_indexes(np.column_stack((joined.lon, joined.lat)), MAX_POINTS)
     simplified = time.monotonic()
-    return {"runs": runs, "median_ms": _ms(statistics.median(totals)), "points": points,
-            "parts_ms": {"pieces_read": _ms(read - began), "simplify": _ms(simplified - read),
-                         "pieces": len(parts), "piece_points": len(joined), "kept": len(keep)}}
+    return {
+        "runs": runs,
+        "median_ms": _ms(statistics.median(totals)),
+        "points": points,
+        "parts_ms": {
+            "pieces_read": _ms(read - began),
+            "simplify": _ms(simplified - read),
+            "pieces": len(parts),
+            "piece_points": len(joined),
+            "kept": len(keep),
+        },
+    }
 
 
 def _time_cold(vehicle: Vehicle, start: datetime, end: datetime) -> dict:
@@ -155,8 +190,11 @@ def _time_cold(vehicle: Vehicle, start: datetime, end: datetime) -> dict:
     began = time.monotonic()
     points = len(tracks.track(vehicle, start, end, MAX_POINTS))
     took = time.monotonic() - began
-    return {"ms": _ms(took), "points": points,
-            "pieces_built": TrackHour.objects.filter(vehicle=vehicle).count()}
+    return {
+        "ms": _ms(took),
+        "points": points,
+        "pieces_built": TrackHour.objects.filter(vehicle=vehicle).count(),
+    }
 
 
 def _time_gpx(ctx, vehicle: Vehicle, start: datetime, end: datetime) -> dict:
@@ -184,8 +222,10 @@ def _time_gpx(ctx, vehicle: Vehicle, start: datetime, end: datetime) -> dict:
     first_byte, tail = None, b""
     began = time.monotonic()
     try:
-        with httpx.Client(headers=ctx.farmer.headers(), timeout=300) as client, \
-                client.stream("GET", url, params=params) as answer:
+        with (
+            httpx.Client(headers=ctx.farmer.headers(), timeout=300) as client,
+            client.stream("GET", url, params=params) as answer,
+        ):
             answer.raise_for_status()
             for chunk in answer.iter_raw():
                 if first_byte is None:
@@ -197,10 +237,14 @@ def _time_gpx(ctx, vehicle: Vehicle, start: datetime, end: datetime) -> dict:
         took = time.monotonic() - began
         done.set()
         watcher.join()
-    return {"median_ms": _ms(took), "runs": 1, "first_byte_ms": _ms(first_byte or took),
-            "points": points, "megabytes": round(size / 2**20, 1),
-            "server_rss_mb": {"before": round(rss_before, 1),
-                              "peak": round(meter.rss_max_mb, 1)}}
+    return {
+        "median_ms": _ms(took),
+        "runs": 1,
+        "first_byte_ms": _ms(first_byte or took),
+        "points": points,
+        "megabytes": round(size / 2**20, 1),
+        "server_rss_mb": {"before": round(rss_before, 1), "peak": round(meter.rss_max_mb, 1)},
+    }
 
 
 def _ms(seconds: float) -> float:
@@ -208,21 +252,52 @@ def _ms(seconds: float) -> float:
 
 
 def _show(config: str, f: dict) -> None:
-    job, api, local, cold, gpx = (f["pieces_job"], f["simplified_api"], f["simplified"],
-                                  f["simplified_cold"], f["gpx"])
+    job, api, local, cold, gpx = (
+        f["pieces_job"],
+        f["simplified_api"],
+        f["simplified"],
+        f["simplified_cold"],
+        f["gpx"],
+    )
     rss = gpx["server_rss_mb"]
-    rows = [("track query (864,000 samples)", "ms", "points", "parts", "limit"),
-            ("the job builds the day's pieces", job["ms"], job["points"],
-             f"{job['pieces_of_the_day']} pieces, {job['kilobytes']} kB "
-             f"({job['pieces_written']} written)", ""),
-            ("simplified, farmer API (median)", api["median_ms"], api["points"], "",
-             LIMITS["track_simplified_ms"]),
-            ("simplified, in process (median)", local["median_ms"], local["points"],
-             ", ".join(f"{k} {v}" for k, v in local["parts_ms"].items()),
-             LIMITS["track_simplified_ms"]),
-            ("simplified, no pieces yet (builds them)", cold["ms"], cold["points"],
-             f"{cold['pieces_built']} pieces built", ""),
-            ("full day as GPX, farmer API (streamed)", gpx["median_ms"], gpx["points"],
-             f"{gpx['megabytes']} MB, first byte {gpx['first_byte_ms']} ms, server RSS "
-             f"{rss['before']} -> {rss['peak']} MB", "")]
+    rows = [
+        ("track query (864,000 samples)", "ms", "points", "parts", "limit"),
+        (
+            "the job builds the day's pieces",
+            job["ms"],
+            job["points"],
+            f"{job['pieces_of_the_day']} pieces, {job['kilobytes']} kB "
+            f"({job['pieces_written']} written)",
+            "",
+        ),
+        (
+            "simplified, farmer API (median)",
+            api["median_ms"],
+            api["points"],
+            "",
+            LIMITS["track_simplified_ms"],
+        ),
+        (
+            "simplified, in process (median)",
+            local["median_ms"],
+            local["points"],
+            ", ".join(f"{k} {v}" for k, v in local["parts_ms"].items()),
+            LIMITS["track_simplified_ms"],
+        ),
+        (
+            "simplified, no pieces yet (builds them)",
+            cold["ms"],
+            cold["points"],
+            f"{cold['pieces_built']} pieces built",
+            "",
+        ),
+        (
+            "full day as GPX, farmer API (streamed)",
+            gpx["median_ms"],
+            gpx["points"],
+            f"{gpx['megabytes']} MB, first byte {gpx['first_byte_ms']} ms, server RSS "
+            f"{rss['before']} -> {rss['peak']} MB",
+            "",
+        ),
+    ]
     print_table(f"Track query ({config})", rows)

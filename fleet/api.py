@@ -26,4 +26,3 @@ class PlaceViewSet(FarmScopedViewSet):
     model = Place
     create_roles = CAN_MANAGE
     write_roles = CAN_MANAGE
-

@@ -34,8 +34,10 @@ class FarmScopedViewSet(viewsets.ModelViewSet):
         self._save(serializer)
 
     def perform_update(self, serializer):
-        if "farm" in serializer.validated_data and \
-                serializer.validated_data["farm"] != serializer.instance.farm:
+        if (
+            "farm" in serializer.validated_data
+            and serializer.validated_data["farm"] != serializer.instance.farm
+        ):
             raise serializers.ValidationError({"farm": "cannot be moved to another farm"})
         self._save(serializer)
 

@@ -18,6 +18,9 @@ def exception_handler(exc, context):
         else:
             field, messages = next(iter(response.data.items()))
             message = messages[0] if isinstance(messages, list) and messages else messages
-            response.data = {"error": f"{field}: {message}", "field": field,
-                             "problems": response.data}
+            response.data = {
+                "error": f"{field}: {message}",
+                "field": field,
+                "problems": response.data,
+            }
     return response

@@ -14,8 +14,12 @@ from channels.security.websocket import AllowedHostsOriginValidator  # noqa: E40
 from fleet.routing import websocket_urlpatterns  # noqa: E402
 from vehicles.agent_asgi import with_fast_reports  # noqa: E402
 
-application = ProtocolTypeRouter({
-    # Agents' reports take a lean route in front of Django (vehicles/agent_asgi.py).
-    "http": with_fast_reports(django_asgi_app),
-    "websocket": AllowedHostsOriginValidator(AuthMiddlewareStack(URLRouter(websocket_urlpatterns))),
-})
+application = ProtocolTypeRouter(
+    {
+        # Agents' reports take a lean route in front of Django (vehicles/agent_asgi.py).
+        "http": with_fast_reports(django_asgi_app),
+        "websocket": AllowedHostsOriginValidator(
+            AuthMiddlewareStack(URLRouter(websocket_urlpatterns))
+        ),
+    }
+)

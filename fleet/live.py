@@ -26,8 +26,7 @@ def farm_group(farm_id: int) -> str:
 
 def send_to_farm(farm_id: int, kind: str, payload: dict) -> None:
     """Queue a live message for the farm's group, sent when the transaction commits."""
-    send_on_commit(farm_group(farm_id), {"type": "farm.message", "kind": kind,
-                                         "payload": payload})
+    send_on_commit(farm_group(farm_id), {"type": "farm.message", "kind": kind, "payload": payload})
 
 
 def send_on_commit(group: str, message: dict) -> None:
@@ -79,8 +78,10 @@ def _flush(loop: asyncio.AbstractEventLoop) -> None:
             farms.setdefault(group, []).append(message)
         else:
             others.append((group, message))
-    batches = [(group, items[0] if len(items) == 1 else {"type": "farm.batch", "items": items})
-               for group, items in farms.items()]
+    batches = [
+        (group, items[0] if len(items) == 1 else {"type": "farm.batch", "items": items})
+        for group, items in farms.items()
+    ]
     sending = asyncio.ensure_future(send_held(batches + others))
     _sending.add(sending)  # the loop keeps only weak references to its tasks
     sending.add_done_callback(_sending.discard)

@@ -47,8 +47,9 @@ class FarmFeed:
         self.last_flush = -1e9
         self.flush_timer: asyncio.TimerHandle | None = None
         self.release_timers: dict[tuple, asyncio.TimerHandle] = {}
-        self.reader = GroupReader(farm_group(farm_id), self._on_message,
-                                  f"live feed of farm {farm_id}")
+        self.reader = GroupReader(
+            farm_group(farm_id), self._on_message, f"live feed of farm {farm_id}"
+        )
         self.serial = itertools.count()
 
     async def start(self) -> None:
@@ -103,8 +104,13 @@ class FarmFeed:
         # Forget what no longer holds anything back (a farm sees new tasks all day).
         horizon = self.last_flush - settings.LIVE_MIN_INTERVAL
         self.last_sent = {k: t for k, t in self.last_sent.items() if t > horizon}
-        frame = orjson.dumps({"type": "batch", "server_time": iso_ms(timezone.now()),
-                              "messages": list(self.pending.values())}).decode()
+        frame = orjson.dumps(
+            {
+                "type": "batch",
+                "server_time": iso_ms(timezone.now()),
+                "messages": list(self.pending.values()),
+            }
+        ).decode()
         self.pending = {}
         for browser in list(self.browsers):
             browser.offer(frame)

@@ -135,8 +135,9 @@ def area_ha(shape, frame: geo.UtmFrame | None) -> float:
     if frame is None:
         point = shape.representative_point()
         frame = geo.UtmFrame.around(point.y, point.x)
-    metric = shapely.transform(shape, lambda lonlat: np.column_stack(
-        frame.many_to_xy(lonlat[:, 1], lonlat[:, 0])))
+    metric = shapely.transform(
+        shape, lambda lonlat: np.column_stack(frame.many_to_xy(lonlat[:, 1], lonlat[:, 0]))
+    )
     return metric.area / 10_000.0
 
 
@@ -184,8 +185,9 @@ class NotificationPreference(models.Model):
     class Meta:
         ordering = ["membership", "event_kind"]
         constraints = [
-            models.UniqueConstraint(fields=["membership", "event_kind"],
-                                    name="one_preference_per_kind"),
+            models.UniqueConstraint(
+                fields=["membership", "event_kind"], name="one_preference_per_kind"
+            ),
         ]
 
     def __str__(self) -> str:

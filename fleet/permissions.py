@@ -19,8 +19,9 @@ def farms_of(user):
 def role_in(user, farm_id: int) -> str | None:
     if not user.is_authenticated:
         return None
-    return Membership.objects.filter(user=user, farm_id=farm_id).values_list(
-        "role", flat=True).first()
+    return (
+        Membership.objects.filter(user=user, farm_id=farm_id).values_list("role", flat=True).first()
+    )
 
 
 def require_role(user, farm_id: int, allowed: set[str], doing: str) -> str:

@@ -39,8 +39,13 @@ class Rows:
             pairs = []
             for field in self.fields:
                 expression = Col(self.table, field)
-                pairs.append((expression, connection.ops.get_db_converters(expression)
-                              + expression.get_db_converters(connection)))
+                pairs.append(
+                    (
+                        expression,
+                        connection.ops.get_db_converters(expression)
+                        + expression.get_db_converters(connection),
+                    )
+                )
             self._converters = pairs
         return self._converters
 
@@ -49,4 +54,3 @@ class Rows:
             cursor.execute(sql, params)
             row = cursor.fetchone()
         return None if row is None else self.instance(row)
-

@@ -32,8 +32,18 @@ class FieldSerializer(serializers.ModelSerializer):
     class Meta:
         model = Field
         validators: list = []  # a duplicate name is answered from the database's constraint
-        fields = ["id", "farm", "name", "boundary", "area_ha", "headland_m",
-                  "entry_lat", "entry_lon", "exit_lat", "exit_lon"]
+        fields = [
+            "id",
+            "farm",
+            "name",
+            "boundary",
+            "area_ha",
+            "headland_m",
+            "entry_lat",
+            "entry_lon",
+            "exit_lat",
+            "exit_lon",
+        ]
         read_only_fields = ["area_ha"]
 
     def validate_boundary(self, value):

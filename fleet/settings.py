@@ -93,7 +93,10 @@ def _database() -> dict:
     config = dj_database_url.parse(url, conn_max_age=0)
     if config["ENGINE"].endswith("postgresql"):
         config.setdefault("OPTIONS", {})["pool"] = {
-            "min_size": 1, "max_size": env_int("DB_POOL_SIZE", 8, 1), "timeout": 10}
+            "min_size": 1,
+            "max_size": env_int("DB_POOL_SIZE", 8, 1),
+            "timeout": 10,
+        }
     if config["ENGINE"].endswith("sqlite3"):
         # WAL lets the map read while reports write; IMMEDIATE avoids the
         # lock-upgrade deadlock two concurrent writers hit in DEFERRED mode.
@@ -117,8 +120,9 @@ if REDIS_URL:
             "CONFIG": {"hosts": [REDIS_URL], "capacity": 1000, "expiry": 10},
         }
     }
-    CACHES = {"default": {"BACKEND": "django.core.cache.backends.redis.RedisCache",
-                          "LOCATION": REDIS_URL}}
+    CACHES = {
+        "default": {"BACKEND": "django.core.cache.backends.redis.RedisCache", "LOCATION": REDIS_URL}
+    }
 else:
     CHANNEL_LAYERS = {"default": {"BACKEND": "channels.layers.InMemoryChannelLayer"}}
     CACHES = {"default": {"BACKEND": "django.core.cache.backends.locmem.LocMemCache"}}
@@ -143,8 +147,12 @@ CELERY_WORKER_PREFETCH_MULTIPLIER = 1
 CELERY_BROKER_CONNECTION_RETRY_ON_STARTUP = True
 # Jobs are sent after a report's data committed: with Redis gone, give up within about
 # a second (logged by fleet.jobs.send_on_commit) instead of holding the vehicle's answer.
-CELERY_TASK_PUBLISH_RETRY_POLICY = {"max_retries": 2, "interval_start": 0,
-                                    "interval_step": 0.2, "interval_max": 0.5}
+CELERY_TASK_PUBLISH_RETRY_POLICY = {
+    "max_retries": 2,
+    "interval_start": 0,
+    "interval_step": 0.2,
+    "interval_max": 0.5,
+}
 
 AUTH_PASSWORD_VALIDATORS = [
     {"NAME": "django.contrib.auth.password_validation.MinimumLengthValidator"},
@@ -201,13 +209,20 @@ LEAFLET_CONFIG = {
     "DEFAULT_CENTER": (60.8707, 10.6108),
     "DEFAULT_ZOOM": 15,
     "TILES": [
-        ("Street map", env_str("MAP_STREET_TILES",
-                               "https://tile.openstreetmap.org/{z}/{x}/{y}.png"),
-         {"attribution": "© OpenStreetMap contributors", "maxZoom": 19}),
-        ("Aerial", env_str("MAP_AERIAL_TILES",
-                           "https://server.arcgisonline.com/ArcGIS/rest/services/"
-                           "World_Imagery/MapServer/tile/{z}/{y}/{x}"),
-         {"attribution": "Imagery © Esri", "maxZoom": 19}),
+        (
+            "Street map",
+            env_str("MAP_STREET_TILES", "https://tile.openstreetmap.org/{z}/{x}/{y}.png"),
+            {"attribution": "© OpenStreetMap contributors", "maxZoom": 19},
+        ),
+        (
+            "Aerial",
+            env_str(
+                "MAP_AERIAL_TILES",
+                "https://server.arcgisonline.com/ArcGIS/rest/services/"
+                "World_Imagery/MapServer/tile/{z}/{y}/{x}",
+            ),
+            {"attribution": "Imagery © Esri", "maxZoom": 19},
+        ),
     ],
 }
 

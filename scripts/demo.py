@@ -41,18 +41,35 @@ def main() -> None:
     url = f"http://{HOST}:{PORT}/"
     # The access log (several lines a second per vehicle) goes to a file, so the
     # console keeps what a person needs to read.
-    server = subprocess.Popen([PY, "-m", "daphne", "-b", HOST, "-p", str(PORT),
-                               "--access-log", str(VAR / "access.log"),
-                               "fleet.asgi:application"], cwd=ROOT)
+    server = subprocess.Popen(
+        [
+            PY,
+            "-m",
+            "daphne",
+            "-b",
+            HOST,
+            "-p",
+            str(PORT),
+            "--access-log",
+            str(VAR / "access.log"),
+            "fleet.asgi:application",
+        ],
+        cwd=ROOT,
+    )
     # Without Redis there is no Celery beat: run_jobs runs the same schedule in-process.
     children = [server, subprocess.Popen([PY, "manage.py", "run_jobs"], cwd=ROOT)]
     try:
         wait_for_server(url)
-        fleet = subprocess.Popen([PY, "-m", "agents", "fleet", "--server", url.rstrip("/"),
-                                  "--keys-file", str(KEYS)], cwd=ROOT)
+        fleet = subprocess.Popen(
+            [PY, "-m", "agents", "fleet", "--server", url.rstrip("/"), "--keys-file", str(KEYS)],
+            cwd=ROOT,
+        )
         children.append(fleet)
-        print(f"\n  Demo farm on {url}  (log in as farmer / apelsvoll)\n"
-              f"  Admin: {url}admin/   API docs: {url}api/docs/   Ctrl-C stops.\n", flush=True)
+        print(
+            f"\n  Demo farm on {url}  (log in as farmer / apelsvoll)\n"
+            f"  Admin: {url}admin/   API docs: {url}api/docs/   Ctrl-C stops.\n",
+            flush=True,
+        )
         while all(child.poll() is None for child in children):
             time.sleep(0.5)
     except KeyboardInterrupt:

@@ -5,8 +5,15 @@ from tasks.models import Route, Task, TaskEvent
 
 @admin.register(Route)
 class RouteAdmin(admin.ModelAdmin):
-    list_display = ["name", "farm", "purpose", "waypoint_count", "length_m", "source_format",
-                    "created_at"]
+    list_display = [
+        "name",
+        "farm",
+        "purpose",
+        "waypoint_count",
+        "length_m",
+        "source_format",
+        "created_at",
+    ]
     list_filter = ["farm", "purpose", "source_format"]
     search_fields = ["name", "source_name"]
     readonly_fields = ["length_m", "created_at"]
@@ -27,8 +34,17 @@ class TaskEventInline(admin.TabularInline):
 class TaskAdmin(admin.ModelAdmin):
     """Tasks change only through dispatch, so the admin shows them read-only."""
 
-    list_display = ["id", "vehicle", "kind", "state", "progress", "revision", "created_by",
-                    "created_at", "finished_at"]
+    list_display = [
+        "id",
+        "vehicle",
+        "kind",
+        "state",
+        "progress",
+        "revision",
+        "created_by",
+        "created_at",
+        "finished_at",
+    ]
     list_filter = ["state", "kind", "vehicle__farm"]
     search_fields = ["vehicle__name", "message"]
     inlines = [TaskEventInline]

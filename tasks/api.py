@@ -22,8 +22,12 @@ from vehicles.models import Vehicle
 from vehicles.report_writer import farmers_turn
 
 
-class RouteViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, mixins.DestroyModelMixin,
-                   viewsets.GenericViewSet):
+class RouteViewSet(
+    mixins.ListModelMixin,
+    mixins.RetrieveModelMixin,
+    mixins.DestroyModelMixin,
+    viewsets.GenericViewSet,
+):
     serializer_class = RouteSerializer
     permission_classes = [IsAuthenticated, FarmRole]
     write_roles = CAN_COMMAND
@@ -45,10 +49,16 @@ class TaskViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.Gen
     serializer_class = TaskSerializer
 
     def get_queryset(self):
-        tasks = (Task.objects.filter(vehicle__farm__in=farms_of(self.request.user))
-                 .select_related("vehicle", "created_by").prefetch_related("history__by"))
-        for name, lookup in (("farm", "vehicle__farm__slug"), ("vehicle", "vehicle_id"),
-                             ("state", "state")):
+        tasks = (
+            Task.objects.filter(vehicle__farm__in=farms_of(self.request.user))
+            .select_related("vehicle", "created_by")
+            .prefetch_related("history__by")
+        )
+        for name, lookup in (
+            ("farm", "vehicle__farm__slug"),
+            ("vehicle", "vehicle_id"),
+            ("state", "state"),
+        ):
             value = self.request.query_params.get(name)
             if value:
                 tasks = tasks.filter(**{lookup: value})
@@ -62,14 +72,20 @@ class TaskViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.Gen
         command = CommandSerializer(data=request.data)
         command.is_valid(raise_exception=True)
         data = command.validated_data
-        vehicle = Vehicle.objects.filter(farm__in=farms_of(request.user),
-                                         pk=data["vehicle"]).first()
+        vehicle = Vehicle.objects.filter(
+            farm__in=farms_of(request.user), pk=data["vehicle"]
+        ).first()
         if vehicle is None:
             raise NotFound("no such vehicle")
         require_command(request.user, vehicle.farm_id)
         with farmers_turn():
-            task = services.dispatch(vehicle=vehicle, kind=data["kind"], params=data["params"],
-                                     by=request.user, queue=data["queue"])
+            task = services.dispatch(
+                vehicle=vehicle,
+                kind=data["kind"],
+                params=data["params"],
+                by=request.user,
+                queue=data["queue"],
+            )
         if task is None:
             return Response({"stopped": 1}, status=status.HTTP_200_OK)
         return Response(TaskSerializer(task).data, status=status.HTTP_201_CREATED)

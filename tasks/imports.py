@@ -119,8 +119,9 @@ def _failure_recorded(farm: Farm, filename: str, by):
     try:
         yield
     except FileProblem as problem:
-        rules.import_failed(farm_id=farm.id, file_name=PurePath(filename).name,
-                            problem=str(problem), by=by)
+        rules.import_failed(
+            farm_id=farm.id, file_name=PurePath(filename).name, problem=str(problem), by=by
+        )
         raise
 
 

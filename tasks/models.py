@@ -23,7 +23,11 @@ class Route(models.Model):
     name = models.CharField(max_length=100)
     purpose = models.CharField(max_length=24, choices=Purpose.choices, default=Purpose.WORK)
     field = models.ForeignKey(
-        Field, null=True, blank=True, on_delete=models.SET_NULL, related_name="routes",
+        Field,
+        null=True,
+        blank=True,
+        on_delete=models.SET_NULL,
+        related_name="routes",
         help_text="The field this route leads to or works",
     )
     points = models.JSONField(help_text="[[lat, lon], ...] in driving order")
@@ -69,10 +73,22 @@ FINISHED_STATES = [s for s in State.values if s not in OPEN_STATES]
 
 # The task state machine: every change goes through Task.advance().
 TRANSITIONS: dict[str, set[str]] = {
-    State.QUEUED: {State.SENT, State.RUNNING, State.CANCELLED, State.SUPERSEDED, State.EXPIRED,
-                   State.FAILED},
-    State.SENT: {State.RUNNING, State.SUCCEEDED, State.FAILED, State.CANCELLED,
-                 State.SUPERSEDED, State.EXPIRED},
+    State.QUEUED: {
+        State.SENT,
+        State.RUNNING,
+        State.CANCELLED,
+        State.SUPERSEDED,
+        State.EXPIRED,
+        State.FAILED,
+    },
+    State.SENT: {
+        State.RUNNING,
+        State.SUCCEEDED,
+        State.FAILED,
+        State.CANCELLED,
+        State.SUPERSEDED,
+        State.EXPIRED,
+    },
     State.RUNNING: {State.SUCCEEDED, State.FAILED, State.CANCELLED, State.SUPERSEDED},
 }
 

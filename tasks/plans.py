@@ -14,8 +14,9 @@ from vehicles.models import Vehicle
 
 
 def route_to_field(vehicle: Vehicle, field: Field) -> list[list[float]]:
-    route = Route.objects.filter(farm_id=field.farm_id, purpose=Purpose.TO_FIELD,
-                                 field=field).first()
+    route = Route.objects.filter(
+        farm_id=field.farm_id, purpose=Purpose.TO_FIELD, field=field
+    ).first()
     if route is not None:
         return route.points
     target = field.entry() or field.centre()
@@ -28,8 +29,9 @@ def route_to_station(vehicle: Vehicle, station_at: tuple[float, float]) -> list[
     field = field_under(vehicle)
     if field is not None and field.exit() is not None:
         points.append(list(field.exit()))
-    route = Route.objects.filter(farm_id=vehicle.farm_id,
-                                 purpose=Purpose.TO_CHARGING_STATION).first()
+    route = Route.objects.filter(
+        farm_id=vehicle.farm_id, purpose=Purpose.TO_CHARGING_STATION
+    ).first()
     if route is not None:
         points.extend(route.points)
     if not points or points[-1] != list(station_at):
@@ -40,8 +42,7 @@ def route_to_station(vehicle: Vehicle, station_at: tuple[float, float]) -> list[
 def station_position(station: Vehicle) -> tuple[float, float] | None:
     if station.lat is not None:
         return station.lat, station.lon
-    place = Place.objects.filter(farm_id=station.farm_id,
-                                 kind=PlaceKind.CHARGING_STATION).first()
+    place = Place.objects.filter(farm_id=station.farm_id, kind=PlaceKind.CHARGING_STATION).first()
     return (place.lat, place.lon) if place else None
 
 

@@ -12,8 +12,20 @@ class RouteSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = Route
-        fields = ["id", "farm", "name", "purpose", "field", "points", "speeds", "length_m",
-                  "waypoint_count", "source_name", "source_format", "created_at"]
+        fields = [
+            "id",
+            "farm",
+            "name",
+            "purpose",
+            "field",
+            "points",
+            "speeds",
+            "length_m",
+            "waypoint_count",
+            "source_name",
+            "source_format",
+            "created_at",
+        ]
         read_only_fields = fields
 
 
@@ -32,9 +44,28 @@ class TaskSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = Task
-        fields = ["id", "vehicle", "vehicle_name", "kind", "params", "route", "field", "leader",
-                  "station", "state", "revision", "progress", "message", "created_by",
-                  "created_at", "sent_at", "started_at", "finished_at", "expires_at", "history"]
+        fields = [
+            "id",
+            "vehicle",
+            "vehicle_name",
+            "kind",
+            "params",
+            "route",
+            "field",
+            "leader",
+            "station",
+            "state",
+            "revision",
+            "progress",
+            "message",
+            "created_by",
+            "created_at",
+            "sent_at",
+            "started_at",
+            "finished_at",
+            "expires_at",
+            "history",
+        ]
         read_only_fields = fields
 
 
@@ -44,8 +75,11 @@ class CommandSerializer(serializers.Serializer):
     vehicle = serializers.IntegerField()
     kind = serializers.ChoiceField(choices=Command.choices)
     params = serializers.DictField(required=False, default=dict)
-    queue = serializers.BooleanField(required=False, default=False,
-                                     help_text="Run after the current task instead of replacing it")
+    queue = serializers.BooleanField(
+        required=False,
+        default=False,
+        help_text="Run after the current task instead of replacing it",
+    )
 
 
 class StopAllSerializer(serializers.Serializer):

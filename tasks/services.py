@@ -29,8 +29,9 @@ class Refused(Exception):
         self.field = field
 
 
-def dispatch(*, vehicle: Vehicle, kind: str, params: dict | None = None, by=None,
-             queue: bool = False) -> Task | None:
+def dispatch(
+    *, vehicle: Vehicle, kind: str, params: dict | None = None, by=None, queue: bool = False
+) -> Task | None:
     """Give `vehicle` the command `kind`; Stop returns None (it is a flag, not a task)."""
     params = params or {}
     if not accepts(vehicle.kind, kind):
@@ -126,13 +127,23 @@ def _farm_object(model, farm_id: int, value, field: str, what: str, **filters):
 def _go_to_field(vehicle: Vehicle, params: dict) -> Task:
     field = _farm_object(Field, vehicle.farm_id, params.get("field_id"), "field_id", "field")
     waypoints = plans.route_to_field(vehicle, field)
-    return Task(vehicle=vehicle, kind=Command.GO_TO_FIELD, field=field, params={
-        "field_id": field.id, "field_name": field.name, "waypoints": waypoints})
+    return Task(
+        vehicle=vehicle,
+        kind=Command.GO_TO_FIELD,
+        field=field,
+        params={"field_id": field.id, "field_name": field.name, "waypoints": waypoints},
+    )
 
 
 def _follow_leader(vehicle: Vehicle, params: dict) -> Task:
-    leader = _farm_object(Vehicle, vehicle.farm_id, params.get("leader_id"), "leader_id",
-                          "leader tractor", kind=Kind.MANNED_TRACTOR)
+    leader = _farm_object(
+        Vehicle,
+        vehicle.farm_id,
+        params.get("leader_id"),
+        "leader_id",
+        "leader tractor",
+        kind=Kind.MANNED_TRACTOR,
+    )
     mode = params.get("mode", "right")
     if mode not in FOLLOW_MODES:
         raise Refused("mode must be back, left or right", field="mode")
@@ -140,9 +151,19 @@ def _follow_leader(vehicle: Vehicle, params: dict) -> Task:
     controller = params.get("controller", "default")
     if controller not in CONTROLLERS:
         raise Refused("controller must be default or paper", field="controller")
-    return Task(vehicle=vehicle, kind=Command.FOLLOW_LEADER, leader=leader, params={
-        "leader_id": leader.id, "leader_name": leader.name, "leader_m2m": leader.m2m(),
-        "mode": mode, "lambda_m": lambda_m, "controller": controller})
+    return Task(
+        vehicle=vehicle,
+        kind=Command.FOLLOW_LEADER,
+        leader=leader,
+        params={
+            "leader_id": leader.id,
+            "leader_name": leader.name,
+            "leader_m2m": leader.m2m(),
+            "mode": mode,
+            "lambda_m": lambda_m,
+            "controller": controller,
+        },
+    )
 
 
 def _follow_waypoints(vehicle: Vehicle, params: dict) -> Task:
@@ -156,28 +177,56 @@ def _follow_waypoints(vehicle: Vehicle, params: dict) -> Task:
 def _go_to_charging_station(vehicle: Vehicle, params: dict) -> Task:
     station_id = params.get("station_id")
     if station_id is None:
-        station = Vehicle.objects.filter(farm_id=vehicle.farm_id,
-                                         kind=Kind.CHARGING_STATION).first()
+        station = Vehicle.objects.filter(
+            farm_id=vehicle.farm_id, kind=Kind.CHARGING_STATION
+        ).first()
         station_id = station.id if station else None
-    station = _farm_object(Vehicle, vehicle.farm_id, station_id, "station_id",
-                           "charging station", kind=Kind.CHARGING_STATION)
+    station = _farm_object(
+        Vehicle,
+        vehicle.farm_id,
+        station_id,
+        "station_id",
+        "charging station",
+        kind=Kind.CHARGING_STATION,
+    )
     at = plans.station_position(station)
     if at is None:
         raise Refused("the charging station has not reported its position yet", "station_id")
-    return Task(vehicle=vehicle, kind=Command.GO_TO_CHARGING_STATION, station=station, params={
-        "station_id": station.id, "station_name": station.name, "station_m2m": station.m2m(),
-        "station_lat": at[0], "station_lon": at[1],
-        "waypoints": plans.route_to_station(vehicle, at)})
+    return Task(
+        vehicle=vehicle,
+        kind=Command.GO_TO_CHARGING_STATION,
+        station=station,
+        params={
+            "station_id": station.id,
+            "station_name": station.name,
+            "station_m2m": station.m2m(),
+            "station_lat": at[0],
+            "station_lon": at[1],
+            "waypoints": plans.route_to_station(vehicle, at),
+        },
+    )
 
 
 def _plug_cable(vehicle: Vehicle, params: dict) -> Task:
     robot = None
     if params.get("robot_id") is not None:
-        robot = _farm_object(Vehicle, vehicle.farm_id, params["robot_id"], "robot_id",
-                             "robot tractor", kind=Kind.ROBOT_TRACTOR)
-    return Task(vehicle=vehicle, kind=Command.PLUG_CABLE, params={
-        "robot_id": robot.id if robot else None, "robot_name": robot.name if robot else None,
-        "robot_m2m": robot.m2m() if robot else None})
+        robot = _farm_object(
+            Vehicle,
+            vehicle.farm_id,
+            params["robot_id"],
+            "robot_id",
+            "robot tractor",
+            kind=Kind.ROBOT_TRACTOR,
+        )
+    return Task(
+        vehicle=vehicle,
+        kind=Command.PLUG_CABLE,
+        params={
+            "robot_id": robot.id if robot else None,
+            "robot_name": robot.name if robot else None,
+            "robot_m2m": robot.m2m() if robot else None,
+        },
+    )
 
 
 def _unplug_cable(vehicle: Vehicle, params: dict) -> Task:

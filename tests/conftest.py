@@ -16,8 +16,12 @@ FARM_A_LAT, FARM_A_LON = 60.8707, 10.6108
 
 
 def square(lat: float, lon: float, half_deg: float = 0.001) -> dict:
-    ring = [[lon - half_deg, lat - half_deg], [lon + half_deg, lat - half_deg],
-            [lon + half_deg, lat + half_deg], [lon - half_deg, lat + half_deg]]
+    ring = [
+        [lon - half_deg, lat - half_deg],
+        [lon + half_deg, lat - half_deg],
+        [lon + half_deg, lat + half_deg],
+        [lon - half_deg, lat + half_deg],
+    ]
     return {"type": "Polygon", "coordinates": [ring + [ring[0]]]}
 
 
@@ -63,31 +67,59 @@ def _user(name: str):
 
 @pytest.fixture
 def world(db) -> World:
-    farm_a = Farm.objects.create(name="Farm A", slug="farm-a", lat=FARM_A_LAT, lon=FARM_A_LON,
-                                 boundary=square(FARM_A_LAT, FARM_A_LON, 0.01))
+    farm_a = Farm.objects.create(
+        name="Farm A",
+        slug="farm-a",
+        lat=FARM_A_LAT,
+        lon=FARM_A_LON,
+        boundary=square(FARM_A_LAT, FARM_A_LON, 0.01),
+    )
     farm_b = Farm.objects.create(name="Farm B", slug="farm-b", lat=59.66, lon=10.78)
-    owner, operator, viewer, outsider = (_user(n) for n in
-                                         ("owner", "operator", "viewer", "outsider"))
+    owner, operator, viewer, outsider = (
+        _user(n) for n in ("owner", "operator", "viewer", "outsider")
+    )
     for user, role in ((owner, Role.OWNER), (operator, Role.OPERATOR), (viewer, Role.VIEWER)):
         Membership.objects.create(user=user, farm=farm_a, role=role)
     Membership.objects.create(user=outsider, farm=farm_b, role=Role.OWNER)
-    robot = Vehicle.objects.create(farm=farm_a, name="Alsvinn", kind="robot_tractor",
-                                   lat=FARM_A_LAT, lon=FARM_A_LON)
+    robot = Vehicle.objects.create(
+        farm=farm_a, name="Alsvinn", kind="robot_tractor", lat=FARM_A_LAT, lon=FARM_A_LON
+    )
     tractor = Vehicle.objects.create(farm=farm_a, name="Arvaker", kind="manned_tractor")
-    charger = Vehicle.objects.create(farm=farm_a, name="ACS", kind="charging_station",
-                                     lat=FARM_A_LAT + 0.0005, lon=FARM_A_LON)
+    charger = Vehicle.objects.create(
+        farm=farm_a, name="ACS", kind="charging_station", lat=FARM_A_LAT + 0.0005, lon=FARM_A_LON
+    )
     robot_b = Vehicle.objects.create(farm=farm_b, name="Robbie", kind="robot_tractor")
-    field = Field(farm=farm_a, name="Storåker", boundary=square(FARM_A_LAT + 0.003, FARM_A_LON),
-                  entry_lat=FARM_A_LAT + 0.002, entry_lon=FARM_A_LON,
-                  exit_lat=FARM_A_LAT + 0.002, exit_lon=FARM_A_LON + 0.0005)
+    field = Field(
+        farm=farm_a,
+        name="Storåker",
+        boundary=square(FARM_A_LAT + 0.003, FARM_A_LON),
+        entry_lat=FARM_A_LAT + 0.002,
+        entry_lon=FARM_A_LON,
+        exit_lat=FARM_A_LAT + 0.002,
+        exit_lon=FARM_A_LON + 0.0005,
+    )
     field.clean()
     field.save()
     points = [[FARM_A_LAT, FARM_A_LON], [FARM_A_LAT + 0.001, FARM_A_LON + 0.001]]
     route = Route.objects.create(farm=farm_a, name="Row 1", points=points, length_m=125.0)
     route_b = Route.objects.create(farm=farm_b, name="B row", points=points, length_m=125.0)
     keys = [VehicleKey.issue(v)[1] for v in (robot, tractor, charger, robot_b)]
-    return World(farm_a, farm_b, owner, operator, viewer, outsider, robot, tractor, charger,
-                 robot_b, *keys, field, route, route_b)
+    return World(
+        farm_a,
+        farm_b,
+        owner,
+        operator,
+        viewer,
+        outsider,
+        robot,
+        tractor,
+        charger,
+        robot_b,
+        *keys,
+        field,
+        route,
+        route_b,
+    )
 
 
 @pytest.fixture(autouse=True)

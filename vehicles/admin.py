@@ -16,13 +16,36 @@ class KeyInline(admin.TabularInline):
 
 @admin.register(Vehicle)
 class VehicleAdmin(admin.ModelAdmin):
-    list_display = ["name", "kind", "farm", "state", "battery", "online", "last_seen",
-                    "stop_requested"]
+    list_display = [
+        "name",
+        "kind",
+        "farm",
+        "state",
+        "battery",
+        "online",
+        "last_seen",
+        "stop_requested",
+    ]
     list_filter = ["kind", "farm", "online", "state"]
     search_fields = ["name", "model"]
-    readonly_fields = ["lat", "lon", "heading", "speed", "battery", "state", "extras",
-                       "last_seen", "sample_time", "online", "boot_id", "acked_seq", "m2m_host",
-                       "m2m_port", "revision", "stop_requested"]
+    readonly_fields = [
+        "lat",
+        "lon",
+        "heading",
+        "speed",
+        "battery",
+        "state",
+        "extras",
+        "last_seen",
+        "sample_time",
+        "online",
+        "boot_id",
+        "acked_seq",
+        "m2m_host",
+        "m2m_port",
+        "revision",
+        "stop_requested",
+    ]
     inlines = [KeyInline]
     actions = ["create_key"]
 
@@ -30,8 +53,11 @@ class VehicleAdmin(admin.ModelAdmin):
     def create_key(self, request, queryset):
         for vehicle in queryset:
             _, secret = VehicleKey.issue(vehicle, label=f"admin: {request.user}")
-            self.message_user(request, f"New key for {vehicle}: {secret} — copy it now, it is "
-                              "not shown again.", messages.WARNING)
+            self.message_user(
+                request,
+                f"New key for {vehicle}: {secret} — copy it now, it is not shown again.",
+                messages.WARNING,
+            )
 
 
 @admin.register(VehicleKey)

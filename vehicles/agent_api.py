@@ -103,8 +103,11 @@ async def answer_report(secret: str | None, raw: bytes) -> tuple[int, dict]:
     samples = len(parsed.samples) if parsed else 0
     try:
         rows = sample_rows(parsed) if parsed else []
-        answer = await _on_report_thread(ingest_for_key, secret, parsed, rows, samples=samples) \
-            if secret else None
+        answer = (
+            await _on_report_thread(ingest_for_key, secret, parsed, rows, samples=samples)
+            if secret
+            else None
+        )
     except (DatabaseError, OSError):
         # Nothing of the report was stored; the agent keeps it and sends it again.
         logger.exception("a report could not be stored")
@@ -114,13 +117,15 @@ async def answer_report(secret: str | None, raw: bytes) -> tuple[int, dict]:
     return refusal or (200, answer)
 
 
-async def answer_wait(secret: str | None, raw: bytes,
-                      gone: asyncio.Future | None = None) -> tuple[int, dict]:
+async def answer_wait(
+    secret: str | None, raw: bytes, gone: asyncio.Future | None = None
+) -> tuple[int, dict]:
     """(status, JSON body) for the doorbell (vehicles/doorbell.py): the vehicle's
     command revision, as soon as it differs from the one the agent sent."""
     try:
-        vehicle = await database_sync_to_async(vehicle_for_key)(secret, touch=False) \
-            if secret else None
+        vehicle = (
+            await database_sync_to_async(vehicle_for_key)(secret, touch=False) if secret else None
+        )
         if vehicle is None:
             return 401, UNAUTHORISED
         known, problem = _known_revision(raw)
@@ -149,8 +154,10 @@ def _known_revision(raw: bytes) -> tuple[int | None, dict | None]:
     known = body["revision"]
     if known is None or (isinstance(known, int) and not isinstance(known, bool) and known >= 0):
         return known, None
-    return None, {"field": "revision",
-                  "message": f"must be a whole number of 0 or more, or null; got {known!r}"}
+    return None, {
+        "field": "revision",
+        "message": f"must be a whole number of 0 or more, or null; got {known!r}",
+    }
 
 
 def _read(raw: bytes) -> tuple[tuple[int, dict] | None, Report | None]:
@@ -158,14 +165,22 @@ def _read(raw: bytes) -> tuple[tuple[int, dict] | None, Report | None]:
     try:
         body = _parse(raw)
     except ValueError as problem:
-        return (400, {"error": "invalid report", "problems": [
-            {"sample": None, "field": "body", "message": f"not JSON: {problem}"}]}), None
-    limits = Limits(settings.MAX_SAMPLES_PER_REPORT, settings.MAX_SAMPLE_AGE_DAYS,
-                    settings.MAX_SAMPLE_FUTURE_S)
+        return (
+            400,
+            {
+                "error": "invalid report",
+                "problems": [{"sample": None, "field": "body", "message": f"not JSON: {problem}"}],
+            },
+        ), None
+    limits = Limits(
+        settings.MAX_SAMPLES_PER_REPORT, settings.MAX_SAMPLE_AGE_DAYS, settings.MAX_SAMPLE_FUTURE_S
+    )
     parsed = read_report(body, limits, timezone.now())
     if parsed.problems:
-        return (400, {"error": "invalid report",
-                      "problems": [p.as_dict() for p in parsed.problems]}), None
+        return (
+            400,
+            {"error": "invalid report", "problems": [p.as_dict() for p in parsed.problems]},
+        ), None
     return None, parsed
 
 

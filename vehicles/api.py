@@ -78,10 +78,12 @@ def _streamed(request, chunks):
 
 def gpx_download(request, vehicle: Vehicle, start, end) -> StreamingHttpResponse:
     """The recorded track as a streamed GPX file (also tasks/uploads.py's GPX export)."""
-    response = StreamingHttpResponse(_streamed(request, tracks.gpx(vehicle, start, end)),
-                                     content_type=GPXRenderer.media_type)
-    response["Content-Disposition"] = \
+    response = StreamingHttpResponse(
+        _streamed(request, tracks.gpx(vehicle, start, end)), content_type=GPXRenderer.media_type
+    )
+    response["Content-Disposition"] = (
         f'attachment; filename="{tracks.gpx_filename(vehicle, start)}"'
+    )
     return response
 
 
@@ -95,8 +97,9 @@ class VehicleViewSet(FarmScopedViewSet):
     def get_queryset(self):
         return super().get_queryset().select_related("farm")
 
-    @extend_schema(request=None, responses={200: VehicleKeySerializer(many=True),
-                                            201: NewKeySerializer})
+    @extend_schema(
+        request=None, responses={200: VehicleKeySerializer(many=True), 201: NewKeySerializer}
+    )
     @action(detail=True, methods=["get", "post"])
     def keys(self, request, pk=None):
         """List the vehicle's keys, or create one (its secret is shown this once)."""
@@ -120,18 +123,34 @@ class VehicleViewSet(FarmScopedViewSet):
         return Response(VehicleKeySerializer(key).data)
 
     @extend_schema(
-        parameters=[OpenApiParameter("start", OpenApiTypes.DATETIME),
-                    OpenApiParameter("end", OpenApiTypes.DATETIME),
-                    OpenApiParameter("max_points", OpenApiTypes.INT,
-                                     description="2 to 100000, default 5000 (not for GPX)"),
-                    OpenApiParameter("format", OpenApiTypes.STR, enum=["json", "gpx"],
-                                     description="gpx: every recorded position with its "
-                                     "speed, as a GPX 1.0 file (also at track.gpx)")],
-        responses={(200, "application/json"): TrackPointSerializer(many=True),
-                   (200, "application/gpx+xml"): OpenApiTypes.BINARY})
-    @action(detail=True, methods=["get"], pagination_class=None,  # a plain list, as always
-            renderer_classes=[*api_settings.DEFAULT_RENDERER_CLASSES, GPXRenderer],
-            content_negotiation_class=FormatNamed)
+        parameters=[
+            OpenApiParameter("start", OpenApiTypes.DATETIME),
+            OpenApiParameter("end", OpenApiTypes.DATETIME),
+            OpenApiParameter(
+                "max_points",
+                OpenApiTypes.INT,
+                description="2 to 100000, default 5000 (not for GPX)",
+            ),
+            OpenApiParameter(
+                "format",
+                OpenApiTypes.STR,
+                enum=["json", "gpx"],
+                description="gpx: every recorded position with its "
+                "speed, as a GPX 1.0 file (also at track.gpx)",
+            ),
+        ],
+        responses={
+            (200, "application/json"): TrackPointSerializer(many=True),
+            (200, "application/gpx+xml"): OpenApiTypes.BINARY,
+        },
+    )
+    @action(
+        detail=True,
+        methods=["get"],
+        pagination_class=None,  # a plain list, as always
+        renderer_classes=[*api_settings.DEFAULT_RENDERER_CLASSES, GPXRenderer],
+        content_negotiation_class=FormatNamed,
+    )
     def track(self, request, pk=None, **kwargs):
         """The recorded track in a time range, simplified to at most max_points; as GPX
         every recorded position, streamed."""
@@ -152,7 +171,8 @@ class VehicleViewSet(FarmScopedViewSet):
     def finalize_response(self, request, response, *args, **kwargs):
         # An error of the GPX export (400, 404) is JSON, as everywhere in the API.
         if isinstance(response, Response) and isinstance(
-                getattr(request, "accepted_renderer", None), GPXRenderer):
+            getattr(request, "accepted_renderer", None), GPXRenderer
+        ):
             request.accepted_renderer = JSONRenderer()
             request.accepted_media_type = JSONRenderer.media_type
         return super().finalize_response(request, response, *args, **kwargs)
@@ -175,7 +195,8 @@ class EventViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.Ge
 
     def get_queryset(self):
         events = Event.objects.filter(farm__in=farms_of(self.request.user)).select_related(
-            "farm", "vehicle")
+            "farm", "vehicle"
+        )
         farm = self.request.query_params.get("farm")
         if farm:
             events = events.filter(farm__slug=farm)
@@ -191,4 +212,3 @@ class EventViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.Ge
         event.acknowledge(request.user)
         send_to_farm(event.farm_id, "event", event.as_message())
         return Response(EventSerializer(event).data)
-

@@ -37,8 +37,9 @@ def ring(vehicle_id: int) -> None:
     send_on_commit(GROUP, {"type": "vehicle.ring", "vehicle": vehicle_id})
 
 
-async def wait_for_command(vehicle_id: int, known_revision: int | None,
-                           gone: asyncio.Future | None = None) -> int | None:
+async def wait_for_command(
+    vehicle_id: int, known_revision: int | None, gone: asyncio.Future | None = None
+) -> int | None:
     """The vehicle's command revision once it differs from `known_revision`, or
     after WAIT_S, or when the agent has gone (`gone` done); None if the vehicle no
     longer exists. It listens before it reads, so a command committed in between
@@ -49,8 +50,9 @@ async def wait_for_command(vehicle_id: int, known_revision: int | None,
         revision = await _revision(vehicle_id)
         if revision is None or revision != known_revision:
             return revision
-        await asyncio.wait([rung, *([gone] if gone else [])], timeout=WAIT_S,
-                           return_when=asyncio.FIRST_COMPLETED)
+        await asyncio.wait(
+            [rung, *([gone] if gone else [])], timeout=WAIT_S, return_when=asyncio.FIRST_COMPLETED
+        )
         return await _revision(vehicle_id)
     finally:
         await bells.forget(vehicle_id, rung)
@@ -97,8 +99,7 @@ class Bells:
             rung.set_result(None)
 
 
-_by_loop: weakref.WeakKeyDictionary[asyncio.AbstractEventLoop, Bells] = \
-    weakref.WeakKeyDictionary()
+_by_loop: weakref.WeakKeyDictionary[asyncio.AbstractEventLoop, Bells] = weakref.WeakKeyDictionary()
 
 
 def _bells() -> Bells:

@@ -37,25 +37,56 @@ VEHICLE_FOR_KEY = (
     f" JOIN {FARM_ROWS.table} f ON f.id = v.farm_id"
     " WHERE k.hashed = %s AND k.revoked_at IS NULL"
 )
-SAMPLE_COLUMNS = ("vehicle_id", "boot_id", "seq", "t", "lat", "lon", "heading", "speed",
-                  "battery", "state", "extras")
+SAMPLE_COLUMNS = (
+    "vehicle_id",
+    "boot_id",
+    "seq",
+    "t",
+    "lat",
+    "lon",
+    "heading",
+    "speed",
+    "battery",
+    "state",
+    "extras",
+)
 # What a report changes in the vehicle's row; everything else (stop, revision)
 # belongs to the farmer's commands and is never written back from here.
-REPORTED = ("lat", "lon", "heading", "speed", "battery", "state", "extras", "last_seen",
-            "sample_time", "online", "boot_id", "acked_seq", "m2m_host", "m2m_port")
+REPORTED = (
+    "lat",
+    "lon",
+    "heading",
+    "speed",
+    "battery",
+    "state",
+    "extras",
+    "last_seen",
+    "sample_time",
+    "online",
+    "boot_id",
+    "acked_seq",
+    "m2m_host",
+    "m2m_port",
+)
 # A re-sent sample hits the unique (vehicle, boot_id, seq) and is skipped.
-INSERT_SAMPLE = (f"INSERT INTO {TelemetrySample._meta.db_table} ({', '.join(SAMPLE_COLUMNS)})"
-                 f" VALUES ({', '.join(['%s'] * len(SAMPLE_COLUMNS))}) ON CONFLICT DO NOTHING")
+INSERT_SAMPLE = (
+    f"INSERT INTO {TelemetrySample._meta.db_table} ({', '.join(SAMPLE_COLUMNS)})"
+    f" VALUES ({', '.join(['%s'] * len(SAMPLE_COLUMNS))}) ON CONFLICT DO NOTHING"
+)
 REPORTED_FIELDS = [Vehicle._meta.get_field(name) for name in REPORTED]
-UPDATE_REPORTED = (f"UPDATE {VEHICLE_ROWS.table} SET "
-                   + ", ".join(f"{name} = %s" for name in REPORTED) + " WHERE id = %s")
+UPDATE_REPORTED = (
+    f"UPDATE {VEHICLE_ROWS.table} SET "
+    + ", ".join(f"{name} = %s" for name in REPORTED)
+    + " WHERE id = %s"
+)
 
 _key_touched: dict[str, float] = {}  # by the key's hash, never reused
 _stations: dict[int, tuple[float, dict]] = {}  # farm id: (kept until, station)
 
 
-def ingest_for_key(secret: str, report: Report | None, rows: list[list] | None = None,
-                   now=None) -> dict | None:
+def ingest_for_key(
+    secret: str, report: Report | None, rows: list[list] | None = None, now=None
+) -> dict | None:
     """Store a report and answer it: None for an unknown or revoked key, {} when
     there is only a key to check (the report was refused), else the answer.
 
@@ -139,8 +170,7 @@ def _ingest(vehicle: Vehicle, report: Report, samples: list[list], now) -> dict:
 
 
 def _save_reported(vehicle: Vehicle) -> None:
-    values = [f.get_db_prep_save(getattr(vehicle, f.attname), connection)
-              for f in REPORTED_FIELDS]
+    values = [f.get_db_prep_save(getattr(vehicle, f.attname), connection) for f in REPORTED_FIELDS]
     with connection.cursor() as cursor:
         cursor.execute(UPDATE_REPORTED, [*values, vehicle.id])
 
@@ -149,10 +179,21 @@ def sample_rows(report: Report) -> list[list]:
     """The samples' columns after vehicle_id, adapted as the ORM would (times, JSON)."""
     ops = connection.ops
     adapt_time, adapt_json = ops.adapt_datetimefield_value, ops.adapt_json_value
-    return [[report.boot_id, s["seq"], adapt_time(s["t"]), s["lat"], s["lon"], s["heading"],
-             s["speed"], s["battery"], s["state"],
-             None if s["extras"] is None else adapt_json(s["extras"], None)]
-            for s in report.samples]
+    return [
+        [
+            report.boot_id,
+            s["seq"],
+            adapt_time(s["t"]),
+            s["lat"],
+            s["lon"],
+            s["heading"],
+            s["speed"],
+            s["battery"],
+            s["state"],
+            None if s["extras"] is None else adapt_json(s["extras"], None),
+        ]
+        for s in report.samples
+    ]
 
 
 def _store_samples(vehicle_id: int, samples: list[list]) -> None:
@@ -202,7 +243,8 @@ def agent_config(vehicle: Vehicle) -> dict:
         "battery_target_pct": settings.BATTERY_TARGET,
         "max_speed_mps": vehicle.max_speed_mps,
         "farm_boundary": vehicle.farm.boundary_ring(),
-        "charging_station": charging_station(vehicle) if vehicle.kind == Kind.ROBOT_TRACTOR
+        "charging_station": charging_station(vehicle)
+        if vehicle.kind == Kind.ROBOT_TRACTOR
         else None,
     }
 
@@ -221,11 +263,17 @@ def charging_station(robot: Vehicle) -> dict | None:
     kept = _stations.get(robot.farm_id)
     if kept is not None and time.monotonic() < kept[0]:
         return kept[1] or None
-    station = (Vehicle.objects.filter(farm_id=robot.farm_id, kind=Kind.CHARGING_STATION)
-               .order_by("id").first())
+    station = (
+        Vehicle.objects.filter(farm_id=robot.farm_id, kind=Kind.CHARGING_STATION)
+        .order_by("id")
+        .first()
+    )
     at = station_position(station) if station else None
-    found = {"name": station.name, "lat": at[0], "lon": at[1], "m2m": station.m2m()} \
-        if station and at else {}
+    found = (
+        {"name": station.name, "lat": at[0], "lon": at[1], "m2m": station.m2m()}
+        if station and at
+        else {}
+    )
     # A station that has not reported its endpoint yet is asked again sooner: a
     # robot told "no endpoint" cannot plug in.
     keep_s = STATION_CACHE_S if not station or found.get("m2m") else STATION_UNKNOWN_S

@@ -14,8 +14,12 @@ THINNED_UNTIL = "telemetry:thinned-until"
 # going back a day each night catches most of them at little cost.
 THIN_OVERLAP = timedelta(days=1)
 # The long periodic jobs retry a lost connection with back-off; the next run redoes the rest.
-RETRIED = {"autoretry_for": (OSError,), "retry_backoff": True, "max_retries": 3,
-           "ignore_result": True}
+RETRIED = {
+    "autoretry_for": (OSError,),
+    "retry_backoff": True,
+    "max_retries": 3,
+    "ignore_result": True,
+}
 
 
 @shared_task(soft_time_limit=20, time_limit=30, ignore_result=True)

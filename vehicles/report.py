@@ -166,8 +166,15 @@ def _task_statuses(raw, problems: list[Problem]) -> list[dict]:
             problems.append(Problem(None, where, "progress must be between 0 and 1"))
         else:
             message = str(item.get("message", ""))[:500]
-            statuses.append({"task_id": task_id, "revision": revision, "status": status,
-                             "progress": float(progress), "message": message})
+            statuses.append(
+                {
+                    "task_id": task_id,
+                    "revision": revision,
+                    "status": status,
+                    "progress": float(progress),
+                    "message": message,
+                }
+            )
     return statuses
 
 
@@ -176,8 +183,13 @@ def _m2m(raw, problems: list[Problem]) -> dict | None:
         return None
     port = raw.get("port") if isinstance(raw, dict) else None
     host = raw.get("host") if isinstance(raw, dict) else None
-    if not isinstance(host, str) or not host or len(host) > 100 or not isinstance(port, int) \
-            or not 0 < port < 65536:
+    if (
+        not isinstance(host, str)
+        or not host
+        or len(host) > 100
+        or not isinstance(port, int)
+        or not 0 < port < 65536
+    ):
         problems.append(Problem(None, "m2m", "must be {host: text, port: 1-65535}"))
         return None
     return {"host": host, "port": port}

@@ -68,8 +68,9 @@ class ReportWriter:
         with self.lock:
             if not self.started:
                 for n in range(self.threads):
-                    threading.Thread(target=self._serve, name=f"agent-reports-{n}",
-                                     daemon=True).start()
+                    threading.Thread(
+                        target=self._serve, name=f"agent-reports-{n}", daemon=True
+                    ).start()
                 self.started = True
 
     def _serve(self) -> None:

@@ -15,11 +15,35 @@ class VehicleSerializer(serializers.ModelSerializer):
     class Meta:
         model = Vehicle
         validators: list = []  # a duplicate name is answered from the database's constraint
-        fields = ["id", "farm", "name", "kind", "model", "max_speed_mps", "lat", "lon",
-                  "heading", "speed", "battery", "state", "extras", "online", "stop",
-                  "last_seen", "commands"]
-        read_only_fields = ["lat", "lon", "heading", "speed", "battery", "state", "extras",
-                            "last_seen"]
+        fields = [
+            "id",
+            "farm",
+            "name",
+            "kind",
+            "model",
+            "max_speed_mps",
+            "lat",
+            "lon",
+            "heading",
+            "speed",
+            "battery",
+            "state",
+            "extras",
+            "online",
+            "stop",
+            "last_seen",
+            "commands",
+        ]
+        read_only_fields = [
+            "lat",
+            "lon",
+            "heading",
+            "speed",
+            "battery",
+            "state",
+            "extras",
+            "last_seen",
+        ]
 
     def get_online(self, vehicle: Vehicle) -> bool:
         return vehicle.is_online()
@@ -61,8 +85,17 @@ class EventSerializer(serializers.ModelSerializer):
 
     class Meta:
         model = Event
-        fields = ["id", "farm", "vehicle", "vehicle_name", "kind", "message", "time",
-                  "acknowledged", "acknowledged_at"]
+        fields = [
+            "id",
+            "farm",
+            "vehicle",
+            "vehicle_name",
+            "kind",
+            "message",
+            "time",
+            "acknowledged",
+            "acknowledged_at",
+        ]
 
     def get_acknowledged(self, event: Event) -> bool:
         return event.acknowledged_at is not None

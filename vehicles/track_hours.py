@@ -93,9 +93,12 @@ class Points:
     def as_json(self) -> list[dict]:
         """The API's points: {"t", "lat", "lon"}, times ISO 8601 UTC with milliseconds."""
         times = np.datetime_as_string(self.ms.astype("datetime64[ms]"), unit="ms")
-        return [{"t": f"{t}Z", "lat": lat, "lon": lon}
-                for t, lat, lon in zip(times.tolist(), self.lat.tolist(), self.lon.tolist(),
-                                       strict=True)]
+        return [
+            {"t": f"{t}Z", "lat": lat, "lon": lon}
+            for t, lat, lon in zip(
+                times.tolist(), self.lat.tolist(), self.lon.tolist(), strict=True
+            )
+        ]
 
 
 def epoch_ms(moment: datetime) -> int:
@@ -123,8 +126,9 @@ def hours(first: datetime, until: datetime) -> list[datetime]:
 # --- simplification ------------------------------------------------------------------
 
 
-def simplified_indexes(coords: np.ndarray, max_points: int | None = None,
-                       tolerance: float = SIMPLIFY_START_DEG) -> np.ndarray:
+def simplified_indexes(
+    coords: np.ndarray, max_points: int | None = None, tolerance: float = SIMPLIFY_START_DEG
+) -> np.ndarray:
     """Indexes of the points (lon, lat) Douglas-Peucker keeps at `tolerance`, the
     tolerance doubled until at most `max_points` are left (if given)."""
     if len(coords) <= 2:
@@ -158,16 +162,16 @@ def simplified_samples(samples) -> tuple[Points, int]:
     ids = kept[:, 0].astype(np.int64).tolist()
     times: dict[int, datetime] = {}
     for first in range(0, len(ids), ID_CHUNK):
-        chunk = ids[first:first + ID_CHUNK]
+        chunk = ids[first : first + ID_CHUNK]
         times.update(TelemetrySample.objects.filter(id__in=chunk).values_list("id", "t"))
     ms = np.array([epoch_ms(times[i]) for i in ids], dtype=np.int64)
     return Points(ms, kept[:, 2].copy(), kept[:, 1].copy()), len(rows)
 
 
 def _hour_samples(vehicle_id: int, hour: datetime):
-    return (TelemetrySample.objects
-            .filter(vehicle_id=vehicle_id, lat__isnull=False, t__gte=hour, t__lt=hour + HOUR)
-            .order_by("t", "id"))
+    return TelemetrySample.objects.filter(
+        vehicle_id=vehicle_id, lat__isnull=False, t__gte=hour, t__lt=hour + HOUR
+    ).order_by("t", "id")
 
 
 # --- pieces ----------------------------------------------------------------------------
@@ -182,12 +186,16 @@ def encode(hour: datetime, points: Points) -> bytes:
 
 def decode(piece: TrackHour) -> Points:
     packed = np.frombuffer(bytes(piece.points), POINT)
-    return Points(packed["ms"].astype(np.int64) + epoch_ms(piece.hour),
-                  packed["lat"].copy(), packed["lon"].copy())
+    return Points(
+        packed["ms"].astype(np.int64) + epoch_ms(piece.hour),
+        packed["lat"].copy(),
+        packed["lon"].copy(),
+    )
 
 
-def build(vehicle_id: int, closed_hours: Iterable[datetime], *, quiet: bool = False
-          ) -> dict[datetime, tuple[Points, int]]:
+def build(
+    vehicle_id: int, closed_hours: Iterable[datetime], *, quiet: bool = False
+) -> dict[datetime, tuple[Points, int]]:
     """Build (or rebuild) the pieces of closed hours from the raw samples and store them.
 
     quiet: a query building what it needs answers even if the pieces cannot be stored
@@ -197,14 +205,24 @@ def build(vehicle_id: int, closed_hours: Iterable[datetime], *, quiet: bool = Fa
     for hour in closed_hours:
         points, count = simplified_samples(_hour_samples(vehicle_id, hour))
         built[hour] = points, count
-        pieces.append(TrackHour(vehicle_id=vehicle_id, hour=hour, samples=count,
-                                points=encode(hour, points), built_at=now))
+        pieces.append(
+            TrackHour(
+                vehicle_id=vehicle_id,
+                hour=hour,
+                samples=count,
+                points=encode(hour, points),
+                built_at=now,
+            )
+        )
     if pieces:
         try:
             with transaction.atomic():
                 TrackHour.objects.bulk_create(
-                    pieces, update_conflicts=True, unique_fields=["vehicle", "hour"],
-                    update_fields=["samples", "points", "built_at"])
+                    pieces,
+                    update_conflicts=True,
+                    unique_fields=["vehicle", "hour"],
+                    update_fields=["samples", "points", "built_at"],
+                )
         except DatabaseError:
             if not quiet:
                 raise
@@ -212,20 +230,19 @@ def build(vehicle_id: int, closed_hours: Iterable[datetime], *, quiet: bool = Fa
     return built
 
 
-def pieces_between(vehicle_id: int, first: datetime, until: datetime
-                   ) -> list[tuple[Points, int]]:
+def pieces_between(vehicle_id: int, first: datetime, until: datetime) -> list[tuple[Points, int]]:
     """The pieces of the closed hours from `first` up to `until`, each with its sample
     count; the missing ones are built here."""
     wanted = hours(first, until)
-    stored = {p.hour: p for p in TrackHour.objects.filter(
-        vehicle_id=vehicle_id, hour__gte=first, hour__lt=until)}
+    stored = {
+        p.hour: p
+        for p in TrackHour.objects.filter(vehicle_id=vehicle_id, hour__gte=first, hour__lt=until)
+    }
     built = build(vehicle_id, [h for h in wanted if h not in stored], quiet=True)
-    return [(decode(stored[h]), stored[h].samples) if h in stored else built[h]
-            for h in wanted]
+    return [(decode(stored[h]), stored[h].samples) if h in stored else built[h] for h in wanted]
 
 
-def samples_stored(vehicle_id: int, times: Iterable[datetime], now: datetime | None = None
-                   ) -> None:
+def samples_stored(vehicle_id: int, times: Iterable[datetime], now: datetime | None = None) -> None:
     """For ingest, after it stored samples at `times`: the pieces of closed hours that
     received some are stale, so they are dropped (the next query or run rebuilds them).
     Samples of the open hours, the usual case, cost no query."""
@@ -259,18 +276,25 @@ def build_due(now: datetime | None = None) -> int:
     # built from fewer (or more) samples than the table holds now.
     active = Vehicle.objects.filter(Q(last_seen__gte=since) | Q(sample_time__gte=since))
     for vehicle_id in active.values_list("id", flat=True):
-        built = dict(TrackHour.objects.filter(vehicle_id=vehicle_id, hour__gte=since,
-                                              hour__lt=closed).values_list("hour", "samples"))
+        built = dict(
+            TrackHour.objects.filter(
+                vehicle_id=vehicle_id, hour__gte=since, hour__lt=closed
+            ).values_list("hour", "samples")
+        )
         for hour in hours(since, closed):
             if built.get(hour) != _hour_samples(vehicle_id, hour).count():
                 due.setdefault(vehicle_id, set()).add(hour)
     # Older hours that received samples since the run before last (one run of overlap:
     # a transaction may commit an id lower than one already seen).
     if mark is not None:
-        late = (TelemetrySample.objects
-                .filter(id__gt=mark["previous"], id__lte=top, t__lt=since, lat__isnull=False)
-                .annotate(hour=Trunc("t", "hour", tzinfo=UTC))
-                .values_list("vehicle_id", "hour").distinct())
+        late = (
+            TelemetrySample.objects.filter(
+                id__gt=mark["previous"], id__lte=top, t__lt=since, lat__isnull=False
+            )
+            .annotate(hour=Trunc("t", "hour", tzinfo=UTC))
+            .values_list("vehicle_id", "hour")
+            .distinct()
+        )
         for vehicle_id, hour in late:
             due.setdefault(vehicle_id, set()).add(hour)
     written = 0

@@ -20,8 +20,9 @@ __all__ = ["SIMPLIFY_START_DEG", "gpx", "track"]
 GPX_ROWS, GPX_POINTS = 5000, 2000
 
 
-def track(vehicle: Vehicle, start: datetime | None, end: datetime | None,
-          max_points: int = 5000) -> list[dict]:
+def track(
+    vehicle: Vehicle, start: datetime | None, end: datetime | None, max_points: int = 5000
+) -> list[dict]:
     """At most `max_points` points (lat, lon, t), the shape kept by simplification.
 
     Closed hours come from their pieces (vehicles.track_hours: simplified at the finest
@@ -83,9 +84,13 @@ def gpx(vehicle: Vehicle, start: datetime | None, end: datetime | None) -> Itera
         '<gpx version="1.0" creator="Farm fleet manager" '
         'xmlns="http://www.topografix.com/GPX/1/0">\n'
         f"<name>{name}</name>\n"
-        f"<trk><name>{name}</name><trkseg>\n").encode()
-    rows = (TelemetrySample.objects.for_track(vehicle, start, end)
-            .values_list(IsoMs("t"), "lat", "lon", "speed").iterator(chunk_size=GPX_ROWS))
+        f"<trk><name>{name}</name><trkseg>\n"
+    ).encode()
+    rows = (
+        TelemetrySample.objects.for_track(vehicle, start, end)
+        .values_list(IsoMs("t"), "lat", "lon", "speed")
+        .iterator(chunk_size=GPX_ROWS)
+    )
     chunk: list[str] = []
     for t, lat, lon, speed in rows:
         # GPX speeds are never negative: a robot reversing reports its speed below 0.
@@ -107,12 +112,19 @@ class IsoMs(Func):
     def as_sqlite(self, compiler, connection, **extra):
         # '%' twice: once for the template, once for the driver's parameters.
         spec = "%%%%Y-%%%%m-%%%%dT%%%%H:%%%%M:%%%%fZ"
-        return self.as_sql(compiler, connection, **extra,
-                           template=f"strftime('{spec}', %(expressions)s)")
+        return self.as_sql(
+            compiler, connection, **extra, template=f"strftime('{spec}', %(expressions)s)"
+        )
 
     def as_postgresql(self, compiler, connection, **extra):
-        return self.as_sql(compiler, connection, **extra, template=(
-            "to_char(%(expressions)s AT TIME ZONE 'UTC', 'YYYY-MM-DD\"T\"HH24:MI:SS.MS\"Z\"')"))
+        return self.as_sql(
+            compiler,
+            connection,
+            **extra,
+            template=(
+                "to_char(%(expressions)s AT TIME ZONE 'UTC', 'YYYY-MM-DD\"T\"HH24:MI:SS.MS\"Z\"')"
+            ),
+        )
 
 
 def gpx_filename(vehicle: Vehicle, start: datetime | None) -> str:

@@ -22,8 +22,16 @@ def idle_link(fake_server, tmp_path):
 
     def open_link(doorbell: bool = True) -> Link:
         buffer = SampleBuffer(str(tmp_path / f"buffer-{len(opened)}.sqlite3"))
-        opened.append(Link(fake_server.url, fake_server.key, VirtualClock(), buffer=buffer,
-                           idle_interval_s=IDLE_S, doorbell=doorbell).start())
+        opened.append(
+            Link(
+                fake_server.url,
+                fake_server.key,
+                VirtualClock(),
+                buffer=buffer,
+                idle_interval_s=IDLE_S,
+                doorbell=doorbell,
+            ).start()
+        )
         return opened[-1]
 
     yield open_link
@@ -80,7 +88,8 @@ def test_a_wait_that_ends_with_nothing_new_does_not_ring(fake_server, idle_link)
 
 
 def test_a_server_without_the_doorbell_leaves_the_reports_to_bring_commands(
-        fake_server, idle_link, monkeypatch):
+    fake_server, idle_link, monkeypatch
+):
     monkeypatch.setattr(agents.doorbell, "NO_DOORBELL_S", 0.5)
     link = idle_link()  # the fake answers the wait with 404
     wait_for(lambda: link.doorbell is not None and not link.doorbell.serving)
@@ -93,8 +102,7 @@ def test_a_server_without_the_doorbell_leaves_the_reports_to_bring_commands(
     wait_for(lambda: link.doorbell.serving and link.doorbell.rings == 1)
 
 
-def test_an_unchanged_answer_that_comes_at_once_is_not_asked_again_at_once(
-        fake_server, idle_link):
+def test_an_unchanged_answer_that_comes_at_once_is_not_asked_again_at_once(fake_server, idle_link):
     fake_server.doorbell, fake_server.wait_s = True, 0.0
     idle_link()
     wait_for(lambda: fake_server.waits >= 2)

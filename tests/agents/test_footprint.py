@@ -36,7 +36,10 @@ print(" ".join(m for m in sys.argv[2:] if m in sys.modules))
 def loaded_after_a_few_steps(kind: str) -> set[str]:
     result = subprocess.run(
         [sys.executable, "-c", SCRIPT, kind, *NOT_FOR_A_ROBOT],
-        cwd=ROOT, capture_output=True, text=True, timeout=60,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
     assert result.returncode == 0, result.stderr
     return set(result.stdout.split())

@@ -34,8 +34,7 @@ def sample(i: int) -> dict:
 def make_link(server: FakeFleetServer, tmp_path, doorbell: bool = False, **kwargs) -> Link:
     """A link; its doorbell is tested in tests/agents/test_doorbell.py."""
     buffer = SampleBuffer(str(tmp_path / "buffer.sqlite3"), **kwargs)
-    return Link(server.url, server.key, VirtualClock(), buffer=buffer,
-                doorbell=doorbell).start()
+    return Link(server.url, server.key, VirtualClock(), buffer=buffer, doorbell=doorbell).start()
 
 
 def test_samples_reach_the_server_with_boot_id_and_increasing_seq(fake_server, tmp_path):
@@ -284,8 +283,12 @@ def test_a_refused_connection_backs_off_and_never_ends_the_sender(tmp_path):
 
 def test_a_server_behind_a_path_is_posted_to_under_that_path(fake_server, tmp_path):
     fake_server.prefix = "/fleet"
-    link = Link(fake_server.url + "/fleet/", fake_server.key, VirtualClock(),
-                buffer=SampleBuffer(str(tmp_path / "b.sqlite3"))).start()
+    link = Link(
+        fake_server.url + "/fleet/",
+        fake_server.key,
+        VirtualClock(),
+        buffer=SampleBuffer(str(tmp_path / "b.sqlite3")),
+    ).start()
     try:
         link.submit(sample(0))
         wait_for(lambda: len(fake_server.samples) == 1)

@@ -293,15 +293,29 @@ def test_a_follower_never_drives_into_its_leader(rig):
     """Its slot is on the far side of the tractor: the straight way there is through it."""
     leader = M2MSocket("Arvaker")
     try:
-        params = {"leader_id": 1, "leader_name": "Arvaker", "leader_m2m": leader.endpoint,
-                  "mode": "back", "lambda_m": 5.0, "controller": "default"}
+        params = {
+            "leader_id": 1,
+            "leader_name": "Arvaker",
+            "leader_m2m": leader.endpoint,
+            "mode": "back",
+            "lambda_m": 5.0,
+            "controller": "default",
+        }
         rig.robot.on_answer(answer(directive(8, "follow_leader", params)))
         closest, halted = math.inf, False
         # A standing tractor 8 m ahead facing the robot: its back slot is 13 m ahead.
         lat, lon = rig.latlon(8.0, 0.0)
         for _ in range(150):
-            leader.send(rig.sock.address, "pose", lat=lat, lon=lon, heading=270.0, speed=0.0,
-                        yaw_rate=0.0, in_field=False)
+            leader.send(
+                rig.sock.address,
+                "pose",
+                lat=lat,
+                lon=lon,
+                heading=270.0,
+                speed=0.0,
+                yaw_rate=0.0,
+                in_field=False,
+            )
             time.sleep(0.001)
             rig.run(0.1)
             east, north = rig.offset_m()

@@ -27,8 +27,9 @@ def test_a_round_trip_returns_the_same_point():
     assert x2 == pytest.approx(x + 100.0, abs=1e-6)
 
 
-@pytest.mark.parametrize("compass, theta", [(0, math.pi / 2), (90, 0.0), (180, -math.pi / 2),
-                                            (270, math.pi)])
+@pytest.mark.parametrize(
+    "compass, theta", [(0, math.pi / 2), (90, 0.0), (180, -math.pi / 2), (270, math.pi)]
+)
 def test_compass_and_theta_convert_both_ways(compass, theta):
     assert compass_to_theta(compass) == pytest.approx(theta)
     assert theta_to_compass(theta) == pytest.approx(compass % 360)

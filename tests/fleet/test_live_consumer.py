@@ -238,8 +238,12 @@ async def test_report_groups_of_one_turn_of_the_loop_go_to_the_layer_as_one_mess
     await layer.group_add(farm_group(world.farm_a.id), channel)
     group_a, group_b = farm_group(world.farm_a.id), farm_group(world.farm_b.id)
     send_soon([(group_a, vehicle_message(world.robot.id, 61.0))])
-    send_soon([(group_a, vehicle_message(world.tractor.id, 62.0)),
-               (group_b, vehicle_message(world.robot_b.id, 63.0))])
+    send_soon(
+        [
+            (group_a, vehicle_message(world.tractor.id, 62.0)),
+            (group_b, vehicle_message(world.robot_b.id, 63.0)),
+        ]
+    )
     message = await asyncio.wait_for(layer.receive(channel), 2)
     assert message["type"] == "farm.batch"
     assert [item["payload"]["lat"] for item in message["items"]] == [61.0, 62.0]
@@ -247,16 +251,17 @@ async def test_report_groups_of_one_turn_of_the_loop_go_to_the_layer_as_one_mess
         await asyncio.wait_for(layer.receive(channel), 0.3)
 
 
-async def test_messages_sent_together_reach_the_browser_each_in_its_place(
-    world, cookies, sockets
-):
+async def test_messages_sent_together_reach_the_browser_each_in_its_place(world, cookies, sockets):
     socket, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
     items = [vehicle_message(world.robot.id, 61.0), vehicle_message(world.tractor.id, 62.0)]
-    await get_channel_layer().group_send(farm_group(world.farm_a.id),
-                                         {"type": "farm.batch", "items": items})
+    await get_channel_layer().group_send(
+        farm_group(world.farm_a.id), {"type": "farm.batch", "items": items}
+    )
     received = await messages_until(socket, 2)
-    assert [(m["id"], m["lat"]) for m in received] == [(world.robot.id, 61.0),
-                                                      (world.tractor.id, 62.0)]
+    assert [(m["id"], m["lat"]) for m in received] == [
+        (world.robot.id, 61.0),
+        (world.tractor.id, 62.0),
+    ]
 
 
 def test_a_browser_that_falls_behind_is_sent_a_snapshot_not_the_backlog():

@@ -13,17 +13,30 @@ def test_it_builds_the_demo_farm_and_running_twice_changes_nothing(db, tmp_path)
     keys_file = tmp_path / "keys.json"
     call_command("seed_demo", "--keys-file", str(keys_file))
     first_keys = json.loads(keys_file.read_text())
-    counts = (Farm.objects.count(), Field.objects.count(), Place.objects.count(),
-              Vehicle.objects.count(), VehicleKey.objects.count())
+    counts = (
+        Farm.objects.count(),
+        Field.objects.count(),
+        Place.objects.count(),
+        Vehicle.objects.count(),
+        VehicleKey.objects.count(),
+    )
     call_command("seed_demo", "--keys-file", str(keys_file))
     assert json.loads(keys_file.read_text()) == first_keys
-    assert counts == (Farm.objects.count(), Field.objects.count(), Place.objects.count(),
-                      Vehicle.objects.count(), VehicleKey.objects.count())
+    assert counts == (
+        Farm.objects.count(),
+        Field.objects.count(),
+        Place.objects.count(),
+        Vehicle.objects.count(),
+        VehicleKey.objects.count(),
+    )
     farm = Farm.objects.get(slug="apelsvoll")
     assert abs(farm.lat - 60.8707) < 1e-9 and farm.utm_zone == 32
     kinds = dict(Vehicle.objects.values_list("name", "kind"))
-    assert kinds == {"Arvaker": "manned_tractor", "Alsvinn": "robot_tractor",
-                     "ACS": "charging_station"}
+    assert kinds == {
+        "Arvaker": "manned_tractor",
+        "Alsvinn": "robot_tractor",
+        "ACS": "charging_station",
+    }
     assert set(first_keys) == set(kinds)
     assert all(f.area_ha > 1 and f.entry() and f.exit() for f in Field.objects.all())
 

@@ -11,16 +11,29 @@ from fleet.env import BadSetting, env_bool, env_float, env_url
 
 def start(**env) -> subprocess.CompletedProcess:
     full = {k: v for k, v in os.environ.items() if k not in {"FLEET_PROFILE", "SECRET_KEY"}}
-    return subprocess.run([sys.executable, "-c", "import django; from django.conf import "
-                           "settings; settings.INSTALLED_APPS; print(settings.OFFLINE_AFTER)"],
-                          env=full | {"DJANGO_SETTINGS_MODULE": "fleet.settings"} | env,
-                          capture_output=True, text=True, timeout=60)
+    return subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import django; from django.conf import "
+            "settings; settings.INSTALLED_APPS; print(settings.OFFLINE_AFTER)",
+        ],
+        env=full | {"DJANGO_SETTINGS_MODULE": "fleet.settings"} | env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
 
 
-@pytest.mark.parametrize("name, value", [
-    ("OFFLINE_AFTER", "soon"), ("DEBUG", "maybe"), ("DATABASE_URL", "mysql2://x"),
-    ("REDIS_URL", "localhost:6379"),
-])
+@pytest.mark.parametrize(
+    "name, value",
+    [
+        ("OFFLINE_AFTER", "soon"),
+        ("DEBUG", "maybe"),
+        ("DATABASE_URL", "mysql2://x"),
+        ("REDIS_URL", "localhost:6379"),
+    ],
+)
 def test_a_bad_value_names_the_variable(name, value):
     result = start(FLEET_PROFILE="dev", **{name: value})
     assert result.returncode != 0

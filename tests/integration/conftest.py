@@ -41,6 +41,8 @@ PYTHON = sys.executable
 
 def daphne_command(port: int) -> list[str]:
     return [PYTHON, "-m", "daphne", "-b", "127.0.0.1", "-p", str(port), "fleet.asgi:application"]
+
+
 FARMER = ("farmer", "apelsvoll")
 
 

@@ -155,12 +155,24 @@ def test_a_follow_leader_session_ended_by_stop_is_analysed_too(
     analysis = types.ModuleType("tasks.analysis")
     analysis.analyse_session = lambda task: analysed.append(task.id) or {"task": task.id}
     monkeypatch.setitem(sys.modules, "tasks.analysis", analysis)
-    task = services.dispatch(vehicle=world.robot, kind="follow_leader",
-                             params={"leader_id": world.tractor.id, "mode": "right"})
+    task = services.dispatch(
+        vehicle=world.robot,
+        kind="follow_leader",
+        params={"leader_id": world.tractor.id, "mode": "right"},
+    )
     services.current_directive(world.robot)
-    services.apply_task_status(world.robot, [{"task_id": task.id, "revision": task.revision,
-                                              "status": "running", "progress": 0.0,
-                                              "message": ""}])
+    services.apply_task_status(
+        world.robot,
+        [
+            {
+                "task_id": task.id,
+                "revision": task.revision,
+                "status": "running",
+                "progress": 0.0,
+                "message": "",
+            }
+        ],
+    )
     with django_capture_on_commit_callbacks(execute=True):
         services.stop(vehicle=world.robot)
     assert analysed == [task.id]

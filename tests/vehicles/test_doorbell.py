@@ -62,9 +62,23 @@ async def test_the_farmers_stop_rings_the_waiting_vehicle_and_its_next_report_he
     assert await farmer_says(world, {"vehicle": world.robot.id, "kind": "stop"}) == 200
     status, answer = await asyncio.wait_for(pending, 5)
     assert status == 200 and answer["revision"] == before + 1
-    report = orjson.dumps({"boot_id": "boot-0001", "samples": [
-        {"seq": 1, "t": now_iso(), "lat": 60.8707, "lon": 10.6108, "heading": 0.0,
-         "speed": 0.0, "battery": 80.0, "state": "idle"}]})
+    report = orjson.dumps(
+        {
+            "boot_id": "boot-0001",
+            "samples": [
+                {
+                    "seq": 1,
+                    "t": now_iso(),
+                    "lat": 60.8707,
+                    "lon": 10.6108,
+                    "heading": 0.0,
+                    "speed": 0.0,
+                    "battery": 80.0,
+                    "state": "idle",
+                }
+            ],
+        }
+    )
     heard = await _request(REPORT_URL, world.robot_key, report).get_response(timeout=5)
     assert orjson.loads(heard["body"])["stop"] is True
 
@@ -93,7 +107,8 @@ async def test_a_revision_the_agent_missed_is_answered_without_waiting(world):
 
 
 async def test_another_vehicles_command_does_not_ring_and_the_wait_ends_unchanged(
-        world, monkeypatch):
+    world, monkeypatch
+):
     monkeypatch.setattr(doorbell, "WAIT_S", 1.0)
     before = await revision_of(world.robot)
     started = time.monotonic()
@@ -105,15 +120,19 @@ async def test_another_vehicles_command_does_not_ring_and_the_wait_ends_unchange
 
 
 async def test_an_agent_that_hangs_up_ends_its_wait_at_once(world):
-    request = {"type": "http", "method": "POST", "path": WAIT_URL, "query_string": b"",
-               "headers": [(b"authorization", f"Bearer {world.robot_key}".encode())]}
+    request = {
+        "type": "http",
+        "method": "POST",
+        "path": WAIT_URL,
+        "query_string": b"",
+        "headers": [(b"authorization", f"Bearer {world.robot_key}".encode())],
+    }
     call = ApplicationCommunicator(application, request)
     await call.send_input({"type": "http.request", "body": b'{"revision": null}'})
     await call.receive_output(5)  # the first answer: the revision, at once
     revision = await revision_of(world.robot)
     call = ApplicationCommunicator(application, request)
-    await call.send_input({"type": "http.request",
-                           "body": orjson.dumps({"revision": revision})})
+    await call.send_input({"type": "http.request", "body": orjson.dumps({"revision": revision})})
     await asyncio.sleep(0.3)
     await call.send_input({"type": "http.disconnect"})
     await call.wait(timeout=3)  # not the 20 s the wait would take
@@ -166,8 +185,9 @@ async def test_a_revision_that_is_not_a_whole_number_is_a_400_naming_it(world, r
     assert status == 400 and answer["problems"][0]["field"] == "revision"
 
 
-@pytest.mark.parametrize(("body", "field"), [
-    (b"{not json", "body"), (b"[1]", "body"), (b"{}", "revision")])
+@pytest.mark.parametrize(
+    ("body", "field"), [(b"{not json", "body"), (b"[1]", "body"), (b"{}", "revision")]
+)
 async def test_a_body_that_is_not_a_wait_is_a_400_naming_what_is_wrong(world, body, field):
     answer = await _request(WAIT_URL, world.robot_key, body).get_response(timeout=5)
     assert answer["status"] == 400

@@ -4,8 +4,12 @@ from vehicles.models import Event
 
 
 def test_members_list_and_acknowledge_their_farms_events(world):
-    event = Event.objects.create(farm=world.farm_a, vehicle=world.robot, kind="battery_low",
-                                 message="Alsvinn battery at 20 %")
+    event = Event.objects.create(
+        farm=world.farm_a,
+        vehicle=world.robot,
+        kind="battery_low",
+        message="Alsvinn battery at 20 %",
+    )
     Event.objects.create(farm=world.farm_b, kind="offline", message="B's robot")
     listing = world.client(world.viewer).get("/api/v1/events/").json()["results"]
     assert [e["message"] for e in listing] == ["Alsvinn battery at 20 %"]

@@ -15,8 +15,16 @@ URL = "/api/agent/v1/report"
 
 
 def sample(seq: int, **overrides) -> dict:
-    base = {"seq": seq, "t": now_iso(), "lat": 60.8707, "lon": 10.6108, "heading": 90.0,
-            "speed": 1.2, "battery": 80.0, "state": "idle"}
+    base = {
+        "seq": seq,
+        "t": now_iso(),
+        "lat": 60.8707,
+        "lon": 10.6108,
+        "heading": 90.0,
+        "speed": 1.2,
+        "battery": 80.0,
+        "state": "idle",
+    }
     return base | overrides
 
 
@@ -44,8 +52,11 @@ def test_it_rejects_a_revoked_key(world):
 
 
 def test_it_stores_samples_and_acks_the_highest_seq(world):
-    response = post(world, world.robot_key,
-                    {"boot_id": "boot-0001", "samples": [sample(1), sample(2), sample(3)]})
+    response = post(
+        world,
+        world.robot_key,
+        {"boot_id": "boot-0001", "samples": [sample(1), sample(2), sample(3)]},
+    )
     assert response.status_code == 200
     assert response.json()["acked_seq"] == 3
     assert TelemetrySample.objects.filter(vehicle=world.robot).count() == 3
@@ -75,21 +86,27 @@ def test_acked_seq_follows_the_boot_of_each_report(world):
     assert again.json()["acked_seq"] == 9
 
 
-@pytest.mark.parametrize("bad, field", [
-    ({"lat": 91.0}, "lat"),
-    ({"speed": math.nan}, "speed"),
-    ({"battery": 120.0}, "battery"),
-    ({"seq": None}, "seq"),
-    ({"t": "1970-01-01T00:00:00.000Z"}, "t"),
-    ({"t": "yesterday"}, "t"),
-    ({"heading": -5}, "heading"),
-])
+@pytest.mark.parametrize(
+    "bad, field",
+    [
+        ({"lat": 91.0}, "lat"),
+        ({"speed": math.nan}, "speed"),
+        ({"battery": 120.0}, "battery"),
+        ({"seq": None}, "seq"),
+        ({"t": "1970-01-01T00:00:00.000Z"}, "t"),
+        ({"t": "yesterday"}, "t"),
+        ({"heading": -5}, "heading"),
+    ],
+)
 def test_a_batch_with_one_bad_sample_stores_nothing_and_names_it(world, bad, field):
     samples = [sample(1), sample(2) | bad, sample(3)]
     body = {"boot_id": "boot-0001", "samples": samples}
     # Python's json writes NaN; the server must still say which sample carried it.
-    raw = orjson.dumps(body) if not any(isinstance(v, float) and math.isnan(v)
-                                        for v in bad.values()) else None
+    raw = (
+        orjson.dumps(body)
+        if not any(isinstance(v, float) and math.isnan(v) for v in bad.values())
+        else None
+    )
     if raw is None:
         import json
 
@@ -97,8 +114,9 @@ def test_a_batch_with_one_bad_sample_stores_nothing_and_names_it(world, bad, fie
     response = post(world, world.robot_key, raw)
     assert response.status_code == 400
     problems = response.json()["problems"]
-    assert {"sample": 1, "field": field} in [{k: p[k] for k in ("sample", "field")}
-                                             for p in problems]
+    assert {"sample": 1, "field": field} in [
+        {k: p[k] for k in ("sample", "field")} for p in problems
+    ]
     assert TelemetrySample.objects.count() == 0
 
 
@@ -109,8 +127,12 @@ def test_a_body_that_is_not_json_is_a_400(world):
 
 
 def test_the_answer_carries_the_current_directive_once_per_revision(world):
-    task = services.dispatch(vehicle=world.robot, kind="follow_waypoints",
-                             params={"route_id": world.route.id}, by=world.operator)
+    task = services.dispatch(
+        vehicle=world.robot,
+        kind="follow_waypoints",
+        params={"route_id": world.route.id},
+        by=world.operator,
+    )
     answer = post(world, world.robot_key, {"boot_id": "boot-0001", "samples": []}).json()
     assert answer["directive"]["task_id"] == task.id
     assert answer["directive"]["revision"] == task.revision
@@ -120,18 +142,56 @@ def test_the_answer_carries_the_current_directive_once_per_revision(world):
 
 
 def test_task_status_moves_the_task_and_only_for_its_revision(world):
-    task = services.dispatch(vehicle=world.robot, kind="follow_waypoints",
-                             params={"route_id": world.route.id}, by=world.operator)
-    post(world, world.robot_key, {"boot_id": "boot-0001", "task_status": [
-        {"task_id": task.id, "revision": task.revision - 1, "status": "failed"}]})
+    task = services.dispatch(
+        vehicle=world.robot,
+        kind="follow_waypoints",
+        params={"route_id": world.route.id},
+        by=world.operator,
+    )
+    post(
+        world,
+        world.robot_key,
+        {
+            "boot_id": "boot-0001",
+            "task_status": [
+                {"task_id": task.id, "revision": task.revision - 1, "status": "failed"}
+            ],
+        },
+    )
     task.refresh_from_db()
     assert task.state != State.FAILED
-    post(world, world.robot_key, {"boot_id": "boot-0001", "task_status": [
-        {"task_id": task.id, "revision": task.revision, "status": "running", "progress": 0.5}]})
+    post(
+        world,
+        world.robot_key,
+        {
+            "boot_id": "boot-0001",
+            "task_status": [
+                {
+                    "task_id": task.id,
+                    "revision": task.revision,
+                    "status": "running",
+                    "progress": 0.5,
+                }
+            ],
+        },
+    )
     task.refresh_from_db()
     assert (task.state, task.progress) == (State.RUNNING, 0.5)
-    post(world, world.robot_key, {"boot_id": "boot-0001", "task_status": [
-        {"task_id": task.id, "revision": task.revision, "status": "succeeded", "progress": 1}]})
+    post(
+        world,
+        world.robot_key,
+        {
+            "boot_id": "boot-0001",
+            "task_status": [
+                {
+                    "task_id": task.id,
+                    "revision": task.revision,
+                    "status": "succeeded",
+                    "progress": 1,
+                }
+            ],
+        },
+    )
     task.refresh_from_db()
     assert task.state == State.SUCCEEDED
     answer = post(world, world.robot_key, {"boot_id": "boot-0001"}).json()
@@ -139,10 +199,20 @@ def test_task_status_moves_the_task_and_only_for_its_revision(world):
 
 
 def test_stop_preempts_a_running_task_and_the_next_report_carries_it(world):
-    task = services.dispatch(vehicle=world.robot, kind="follow_waypoints",
-                             params={"route_id": world.route.id}, by=world.operator)
-    post(world, world.robot_key, {"boot_id": "boot-0001", "task_status": [
-        {"task_id": task.id, "revision": task.revision, "status": "running"}]})
+    task = services.dispatch(
+        vehicle=world.robot,
+        kind="follow_waypoints",
+        params={"route_id": world.route.id},
+        by=world.operator,
+    )
+    post(
+        world,
+        world.robot_key,
+        {
+            "boot_id": "boot-0001",
+            "task_status": [{"task_id": task.id, "revision": task.revision, "status": "running"}],
+        },
+    )
     services.stop(vehicle=world.robot, by=world.operator)
     answer = post(world, world.robot_key, {"boot_id": "boot-0001"}).json()
     assert answer["stop"] is True and answer["directive"] is None
@@ -151,8 +221,12 @@ def test_stop_preempts_a_running_task_and_the_next_report_carries_it(world):
 
 
 def test_an_expired_directive_is_never_sent(world):
-    task = services.dispatch(vehicle=world.robot, kind="follow_waypoints",
-                             params={"route_id": world.route.id}, by=world.operator)
+    task = services.dispatch(
+        vehicle=world.robot,
+        kind="follow_waypoints",
+        params={"route_id": world.route.id},
+        by=world.operator,
+    )
     Task.objects.filter(pk=task.pk).update(expires_at=datetime.now(UTC) - timedelta(seconds=1))
     answer = post(world, world.robot_key, {"boot_id": "boot-0001"}).json()
     assert answer["directive"] is None
@@ -161,10 +235,20 @@ def test_an_expired_directive_is_never_sent(world):
 
 
 def test_a_key_cannot_move_another_vehicles_task(world):
-    task = services.dispatch(vehicle=world.robot, kind="follow_waypoints",
-                             params={"route_id": world.route.id}, by=world.operator)
-    post(world, world.robot_b_key, {"boot_id": "boot-0001", "task_status": [
-        {"task_id": task.id, "revision": task.revision, "status": "succeeded"}]})
+    task = services.dispatch(
+        vehicle=world.robot,
+        kind="follow_waypoints",
+        params={"route_id": world.route.id},
+        by=world.operator,
+    )
+    post(
+        world,
+        world.robot_b_key,
+        {
+            "boot_id": "boot-0001",
+            "task_status": [{"task_id": task.id, "revision": task.revision, "status": "succeeded"}],
+        },
+    )
     task.refresh_from_db()
     assert task.state == State.QUEUED
     answer = post(world, world.robot_b_key, {"boot_id": "boot-0001"}).json()
@@ -181,8 +265,11 @@ def test_the_answer_gives_the_config_with_the_farm_fence(world):
 def test_an_older_backlog_does_not_move_the_vehicle_back(world):
     post(world, world.robot_key, {"boot_id": "boot-0001", "samples": [sample(5, lat=60.9)]})
     old_time = (datetime.now(UTC) - timedelta(minutes=5)).isoformat()
-    post(world, world.robot_key, {"boot_id": "boot-0001",
-                                  "samples": [sample(1, lat=60.8, t=old_time)]})
+    post(
+        world,
+        world.robot_key,
+        {"boot_id": "boot-0001", "samples": [sample(1, lat=60.8, t=old_time)]},
+    )
     world.robot.refresh_from_db()
     assert world.robot.lat == 60.9
     assert TelemetrySample.objects.filter(vehicle=world.robot).count() == 2
@@ -195,9 +282,12 @@ def test_a_robot_is_told_where_its_charging_station_is(world):
     world.charger.m2m_host, world.charger.m2m_port = "127.0.0.1", 47010
     world.charger.save()
     config = post(world, world.robot_key, {"boot_id": "boot-0001"}).json()["config"]
-    assert config["charging_station"] == {"name": "ACS", "lat": world.charger.lat,
-                                          "lon": world.charger.lon,
-                                          "m2m": {"host": "127.0.0.1", "port": 47010}}
+    assert config["charging_station"] == {
+        "name": "ACS",
+        "lat": world.charger.lat,
+        "lon": world.charger.lon,
+        "m2m": {"host": "127.0.0.1", "port": 47010},
+    }
     tractor = post(world, world.tractor_key, {"boot_id": "boot-0001"}).json()["config"]
     assert tractor["charging_station"] is None
 
@@ -208,7 +298,10 @@ def test_a_robot_hears_the_station_endpoint_as_soon_as_the_station_reports_it(wo
     ingest.forget_charging_stations()
     before = post(world, world.robot_key, {"boot_id": "boot-0001"}).json()["config"]
     assert before["charging_station"]["m2m"] is None  # the station has not reported yet
-    post(world, world.charger_key, {"boot_id": "boot-acs1",
-                                    "m2m": {"host": "127.0.0.1", "port": 47011}})
+    post(
+        world,
+        world.charger_key,
+        {"boot_id": "boot-acs1", "m2m": {"host": "127.0.0.1", "port": 47011}},
+    )
     after = post(world, world.robot_key, {"boot_id": "boot-0001"}).json()["config"]
     assert after["charging_station"]["m2m"] == {"host": "127.0.0.1", "port": 47011}

@@ -16,14 +16,23 @@ async def post(key: str | None, body: bytes) -> tuple[int, dict, dict]:
     headers = [(b"content-type", b"application/json")]
     if key:
         headers.append((b"authorization", f"Bearer {key}".encode()))
-    answer = await HttpCommunicator(application, "POST", URL, body=body,
-                                    headers=headers).get_response()
+    answer = await HttpCommunicator(
+        application, "POST", URL, body=body, headers=headers
+    ).get_response()
     return answer["status"], orjson.loads(answer["body"]), dict(answer["headers"])
 
 
 def sample(seq: int, **overrides) -> dict:
-    return {"seq": seq, "t": now_iso(), "lat": 60.8707, "lon": 10.6108, "heading": 90.0,
-            "speed": 1.0, "battery": 80.0, "state": "idle"} | overrides
+    return {
+        "seq": seq,
+        "t": now_iso(),
+        "lat": 60.8707,
+        "lon": 10.6108,
+        "heading": 90.0,
+        "speed": 1.0,
+        "battery": 80.0,
+        "state": "idle",
+    } | overrides
 
 
 async def test_it_stores_a_report_and_answers_with_the_protocol(world):
@@ -43,12 +52,12 @@ async def test_a_bad_sample_is_a_400_naming_it_and_nothing_is_stored(world):
     body = orjson.dumps({"boot_id": "boot-0001", "samples": [sample(1), sample(2, lat=91)]})
     status, answer, _ = await post(world.robot_key, body)
     assert status == 400
-    assert answer["problems"][0] | {"message": ""} == {"sample": 1, "field": "lat",
-                                                       "message": ""}
+    assert answer["problems"][0] | {"message": ""} == {"sample": 1, "field": "lat", "message": ""}
     assert await TelemetrySample.objects.acount() == 0
 
 
 async def test_other_paths_still_go_to_django(world):
-    answer = await HttpCommunicator(application, "GET", "/api/v1/farms/",
-                                    headers=[(b"host", b"testserver")]).get_response()
+    answer = await HttpCommunicator(
+        application, "GET", "/api/v1/farms/", headers=[(b"host", b"testserver")]
+    ).get_response()
     assert answer["status"] == 403  # Django REST framework's answer to an anonymous caller

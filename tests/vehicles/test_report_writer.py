@@ -28,21 +28,37 @@ def writer_thread(settings):
 
 async def post(key: str, body: dict) -> tuple[int, dict]:
     headers = [(b"content-type", b"application/json"), (b"authorization", f"Bearer {key}".encode())]
-    answer = await HttpCommunicator(application, "POST", URL, body=orjson.dumps(body),
-                                    headers=headers).get_response(timeout=10)
+    answer = await HttpCommunicator(
+        application, "POST", URL, body=orjson.dumps(body), headers=headers
+    ).get_response(timeout=10)
     return answer["status"], orjson.loads(answer["body"])
 
 
 def report(boot_id: str, *seqs: int) -> dict:
-    return {"boot_id": boot_id, "samples": [
-        {"seq": seq, "t": now_iso(), "lat": 60.8707, "lon": 10.6108, "heading": 90.0,
-         "speed": 1.0, "battery": 80.0, "state": "idle"} for seq in seqs]}
+    return {
+        "boot_id": boot_id,
+        "samples": [
+            {
+                "seq": seq,
+                "t": now_iso(),
+                "lat": 60.8707,
+                "lon": 10.6108,
+                "heading": 90.0,
+                "speed": 1.0,
+                "battery": 80.0,
+                "state": "idle",
+            }
+            for seq in seqs
+        ],
+    }
 
 
 async def test_concurrent_reports_of_several_vehicles_are_all_stored(world, writer_thread):
-    sends = [post(key, report(f"boot-{name}", *range(seq * 5, seq * 5 + 5)))
-             for seq in range(8) for name, key in (("robot", world.robot_key),
-                                                   ("tractor", world.tractor_key))]
+    sends = [
+        post(key, report(f"boot-{name}", *range(seq * 5, seq * 5 + 5)))
+        for seq in range(8)
+        for name, key in (("robot", world.robot_key), ("tractor", world.tractor_key))
+    ]
     sends.append(post("fk_not_a_key", report("boot-nobody", 1)))
     answers = await asyncio.gather(*sends)
     assert [status for status, _ in answers] == [200] * 16 + [401]
@@ -66,8 +82,9 @@ async def test_a_report_that_fails_is_rolled_back_alone_and_the_group_commits(wo
 
     first = asyncio.ensure_future(writer.run(note, "first"))
     await asyncio.sleep(0.2)
-    rest = [asyncio.ensure_future(writer.run(note, name, name == "bad"))
-            for name in ("a", "bad", "b")]
+    rest = [
+        asyncio.ensure_future(writer.run(note, name, name == "bad")) for name in ("a", "bad", "b")
+    ]
     await asyncio.sleep(0.2)
     gate.set()
     assert await first == "first"
@@ -79,8 +96,9 @@ async def test_a_report_that_fails_is_rolled_back_alone_and_the_group_commits(wo
     assert texts == ["a", "b", "first"]
 
 
-async def test_a_database_failure_is_a_503_that_asks_to_send_again(world, writer_thread,
-                                                                   monkeypatch):
+async def test_a_database_failure_is_a_503_that_asks_to_send_again(
+    world, writer_thread, monkeypatch
+):
     def locked(*args, **kwargs):
         raise OperationalError("database is locked")
 

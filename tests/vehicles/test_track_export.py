@@ -20,13 +20,28 @@ START = datetime(2026, 12, 12, 8, 0, tzinfo=UTC)
 
 
 def drive(vehicle, count: int, start: datetime = START) -> None:
-    TelemetrySample.objects.bulk_create([
-        TelemetrySample(vehicle=vehicle, boot_id="boot-0001", seq=n,
-                        t=start + timedelta(milliseconds=100 * n),
-                        lat=60.87 + n * 1e-6, lon=10.61 + (n % 50) * 1e-6, speed=1.5)
-        for n in range(count)])
-    TelemetrySample.objects.create(vehicle=vehicle, boot_id="boot-0001", seq=count,
-                                   t=start + timedelta(hours=2), lat=None, lon=None)
+    TelemetrySample.objects.bulk_create(
+        [
+            TelemetrySample(
+                vehicle=vehicle,
+                boot_id="boot-0001",
+                seq=n,
+                t=start + timedelta(milliseconds=100 * n),
+                lat=60.87 + n * 1e-6,
+                lon=10.61 + (n % 50) * 1e-6,
+                speed=1.5,
+            )
+            for n in range(count)
+        ]
+    )
+    TelemetrySample.objects.create(
+        vehicle=vehicle,
+        boot_id="boot-0001",
+        seq=count,
+        t=start + timedelta(hours=2),
+        lat=None,
+        lon=None,
+    )
 
 
 def body_of(response) -> str:
@@ -40,19 +55,21 @@ def test_a_viewer_exports_the_range_as_gpx_that_gpxpy_reads_back(world):
     start, end = START + timedelta(seconds=10), START + timedelta(seconds=309.95)
 
     response = world.client(world.viewer).get(
-        f"{URL}{world.robot.id}/track.gpx", {"start": start.isoformat(), "end": end.isoformat()})
+        f"{URL}{world.robot.id}/track.gpx", {"start": start.isoformat(), "end": end.isoformat()}
+    )
 
     assert response.status_code == 200 and response.streaming
     assert response["Content-Type"] == "application/gpx+xml"
-    assert response["Content-Disposition"] == \
-        'attachment; filename="als-vinn-2-20261212-0800.gpx"'
+    assert response["Content-Disposition"] == 'attachment; filename="als-vinn-2-20261212-0800.gpx"'
     gpx = gpxpy.parse(body_of(response))
     assert gpx.name == 'Als & <vinn> "2"' and gpx.tracks[0].name == gpx.name
     points = gpx.tracks[0].segments[0].points
     assert len(points) == 3000  # 10 Hz from 8:00:10 to 8:05:09.9, both ends included
     assert points[0].time == start and points[-1].time == START + timedelta(seconds=309.9)
-    assert all(b.time - a.time == timedelta(milliseconds=100)
-               for a, b in zip(points, points[1:], strict=False))
+    assert all(
+        b.time - a.time == timedelta(milliseconds=100)
+        for a, b in zip(points, points[1:], strict=False)
+    )
     first = TelemetrySample.objects.get(vehicle=world.robot, seq=100)
     assert (points[0].latitude, points[0].longitude) == (first.lat, first.lon)
 
@@ -89,13 +106,16 @@ def test_another_farms_vehicle_is_a_404_as_gpx_and_as_json(world):
         assert "error" in response.json()
 
 
-@pytest.mark.parametrize(("query", "field"), [
-    ({"start": "yesterday"}, "start"),
-    ({"end": "2026-12-12T08:00:00"}, "end"),  # no zone
-    ({"start": "2026-12-12T09:00:00Z", "end": "2026-12-12T08:00:00Z"}, "end"),
-    ({"max_points": "many"}, "max_points"),
-    ({"format": "kml"}, "format"),
-])
+@pytest.mark.parametrize(
+    ("query", "field"),
+    [
+        ({"start": "yesterday"}, "start"),
+        ({"end": "2026-12-12T08:00:00"}, "end"),  # no zone
+        ({"start": "2026-12-12T09:00:00Z", "end": "2026-12-12T08:00:00Z"}, "end"),
+        ({"max_points": "many"}, "max_points"),
+        ({"format": "kml"}, "format"),
+    ],
+)
 def test_a_bad_parameter_is_a_400_that_names_it(world, query, field):
     path = "track/" if "format" in query else "track.gpx"
     response = world.client(world.viewer).get(f"{URL}{world.robot.id}/{path}", query)
@@ -124,12 +144,22 @@ async def test_under_asgi_the_file_goes_out_in_chunks_as_rows_are_read(world):
     session[BACKEND_SESSION_KEY] = "django.contrib.auth.backends.ModelBackend"
     session[HASH_SESSION_KEY] = world.viewer.get_session_auth_hash()
     await sync_to_async(session.create)()
-    scope = {"type": "http", "http_version": "1.1", "method": "GET", "scheme": "http",
-             "path": f"{URL}{world.robot.id}/track.gpx", "raw_path": b"", "query_string": b"",
-             "root_path": "", "server": ("testserver", 80), "client": ("127.0.0.1", 1),
-             "headers": [(b"host", b"testserver"),
-                         (b"cookie", f"{settings.SESSION_COOKIE_NAME}={session.session_key}"
-                          .encode())]}
+    scope = {
+        "type": "http",
+        "http_version": "1.1",
+        "method": "GET",
+        "scheme": "http",
+        "path": f"{URL}{world.robot.id}/track.gpx",
+        "raw_path": b"",
+        "query_string": b"",
+        "root_path": "",
+        "server": ("testserver", 80),
+        "client": ("127.0.0.1", 1),
+        "headers": [
+            (b"host", b"testserver"),
+            (b"cookie", f"{settings.SESSION_COOKIE_NAME}={session.session_key}".encode()),
+        ],
+    }
     app = ApplicationCommunicator(application, scope)
     await app.send_input({"type": "http.request", "body": b"", "more_body": False})
     start = await app.receive_output(timeout=10)

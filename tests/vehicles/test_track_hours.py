@@ -30,8 +30,9 @@ def no_mark():
     cache.clear()
 
 
-def mow(start: datetime, seconds: int, *, boot="boot-0001", first_seq=0, east_m=0.0,
-        skip=None) -> list[TelemetrySample]:
+def mow(
+    start: datetime, seconds: int, *, boot="boot-0001", first_seq=0, east_m=0.0, skip=None
+) -> list[TelemetrySample]:
     """A robot mowing 100 m strips 3 m apart at 1.5 m/s, 1 Hz, 2 cm noise."""
     rng = random.Random(first_seq)
     rows = []
@@ -42,10 +43,16 @@ def mow(start: datetime, seconds: int, *, boot="boot-0001", first_seq=0, east_m=
         strip, along = divmod(n * 1.5, 100.0)
         north = along if int(strip) % 2 == 0 else 100.0 - along
         east = east_m + (int(strip) % 20) * 3.0
-        rows.append(TelemetrySample(
-            vehicle_id=0, boot_id=boot, seq=first_seq + n, t=t,
-            lat=LAT0 + (north + rng.gauss(0, 0.02)) / M_PER_DEG_LAT,
-            lon=LON0 + (east + rng.gauss(0, 0.02)) / M_PER_DEG_LON))
+        rows.append(
+            TelemetrySample(
+                vehicle_id=0,
+                boot_id=boot,
+                seq=first_seq + n,
+                t=t,
+                lat=LAT0 + (north + rng.gauss(0, 0.02)) / M_PER_DEG_LAT,
+                lon=LON0 + (east + rng.gauss(0, 0.02)) / M_PER_DEG_LON,
+            )
+        )
     return rows
 
 
@@ -94,8 +101,10 @@ def test_the_track_from_pieces_has_the_shape_of_the_raw_samples(world, day, max_
     # Every raw sample is as close to the answer as simplification allows: the raw
     # samples' own tolerance, once more for the pieces' finest one and one doubling.
     tolerance = reference_tolerance(coords, max_points)
-    assert line_of(answer).hausdorff_distance(LineString(coords)) <= 2 * tolerance + \
-        2 * SIMPLIFY_START_DEG
+    assert (
+        line_of(answer).hausdorff_distance(LineString(coords))
+        <= 2 * tolerance + 2 * SIMPLIFY_START_DEG
+    )
     times = [p["t"] for p in answer]
     assert times == sorted(times)
     everything = TelemetrySample.objects.for_track(world.robot)
@@ -121,8 +130,10 @@ def test_a_range_that_starts_and_ends_mid_hour_keeps_to_it(world, day):
     assert all(tracks.iso_ms(start) <= p["t"] <= tracks.iso_ms(end) for p in answer)
     coords = raw_coords(world.robot, start, end)
     tolerance = reference_tolerance(coords, 100)
-    assert line_of(answer).hausdorff_distance(LineString(coords)) <= 2 * tolerance + \
-        2 * SIMPLIFY_START_DEG
+    assert (
+        line_of(answer).hausdorff_distance(LineString(coords))
+        <= 2 * tolerance + 2 * SIMPLIFY_START_DEG
+    )
 
 
 def test_a_small_range_is_every_sample_as_before(world, day):
@@ -146,8 +157,15 @@ def test_the_open_hour_comes_from_the_raw_samples(world):
 
 def test_a_vehicle_that_stood_still_for_an_hour(world):
     start = hour_of(timezone.now()) - timedelta(hours=5)
-    store(world.robot, [TelemetrySample(vehicle_id=0, boot_id="b", seq=n, lat=LAT0, lon=LON0,
-                                        t=start + timedelta(seconds=n)) for n in range(3600)])
+    store(
+        world.robot,
+        [
+            TelemetrySample(
+                vehicle_id=0, boot_id="b", seq=n, lat=LAT0, lon=LON0, t=start + timedelta(seconds=n)
+            )
+            for n in range(3600)
+        ],
+    )
     answer = tracks.track(world.robot, None, None, 10)
     assert 1 <= len(answer) <= 10
     assert {(p["lat"], p["lon"]) for p in answer} == {(LAT0, LON0)}
@@ -159,9 +177,16 @@ def detour(base: datetime) -> tuple[list[TelemetrySample], tuple[float, float]]:
     rows = []
     for n in range(600):
         east = 40.0 * (1 - abs(n - 300) / 300)
-        rows.append(TelemetrySample(vehicle_id=0, boot_id="boot-0002", seq=n,
-                                    t=began + timedelta(seconds=n), lat=LAT0,
-                                    lon=LON0 + (100 + east) / M_PER_DEG_LON))
+        rows.append(
+            TelemetrySample(
+                vehicle_id=0,
+                boot_id="boot-0002",
+                seq=n,
+                t=began + timedelta(seconds=n),
+                lat=LAT0,
+                lon=LON0 + (100 + east) / M_PER_DEG_LON,
+            )
+        )
     return rows, (LAT0, LON0 + 140 / M_PER_DEG_LON)
 
 
@@ -177,8 +202,7 @@ def gap_day(world):
 
 
 def reaches(answer: list[dict], point: tuple[float, float]) -> bool:
-    return any(abs(p["lat"] - point[0]) < 1e-6 and abs(p["lon"] - point[1]) < 1e-6
-               for p in answer)
+    return any(abs(p["lat"] - point[0]) < 1e-6 and abs(p["lon"] - point[1]) < 1e-6 for p in answer)
 
 
 def test_the_job_builds_closed_hours_and_rebuilds_one_a_late_backlog_lands_in(world, gap_day):
@@ -206,8 +230,9 @@ def test_a_run_without_its_mark_finds_a_backlog_by_the_sample_count(world, gap_d
     assert reaches(tracks.track(world.robot, None, None, 5000), apex)
 
 
-def test_the_ingest_hook_drops_the_pieces_a_backlog_lands_in(world, gap_day,
-                                                             django_assert_num_queries):
+def test_the_ingest_hook_drops_the_pieces_a_backlog_lands_in(
+    world, gap_day, django_assert_num_queries
+):
     track_hours.build_due()
     with django_assert_num_queries(0):  # samples of the open hour, the usual case
         track_hours.samples_stored(world.robot.id, [timezone.now() - timedelta(seconds=1)])
@@ -234,7 +259,9 @@ def test_a_piece_keeps_its_points_and_times_exactly(world):
     hour = datetime(2026, 12, 1, 7, tzinfo=UTC)
     points = track_hours.Points(
         np.array([track_hours.epoch_ms(hour) + 1, track_hours.epoch_ms(hour) + 3_599_999]),
-        np.array([60.123456789012345, 60.2]), np.array([10.5, 10.987654321098765]))
+        np.array([60.123456789012345, 60.2]),
+        np.array([10.5, 10.987654321098765]),
+    )
     piece = TrackHour(hour=hour, samples=2, points=track_hours.encode(hour, points))
     again = track_hours.decode(piece)
     assert again.ms.tolist() == points.ms.tolist()

@@ -17,8 +17,13 @@ def test_members_see_their_farms_vehicles_only(world):
 
 def test_a_vehicle_lists_the_commands_its_kind_understands(world):
     robot = world.client(world.viewer).get(f"{URL}{world.robot.id}/").json()
-    assert robot["commands"] == ["go_to_field", "follow_leader", "follow_waypoints",
-                                 "go_to_charging_station", "stop"]
+    assert robot["commands"] == [
+        "go_to_field",
+        "follow_leader",
+        "follow_waypoints",
+        "go_to_charging_station",
+        "stop",
+    ]
     charger = world.client(world.viewer).get(f"{URL}{world.charger.id}/").json()
     assert charger["commands"] == ["plug_cable", "unplug_cable", "stop"]
     tractor = world.client(world.viewer).get(f"{URL}{world.tractor.id}/").json()
@@ -32,11 +37,13 @@ def test_only_owners_add_and_edit_vehicles(world):
     created = world.client(world.owner).post(URL, new, format="json")
     assert created.status_code == 201
     vehicle_id = created.json()["id"]
-    patch = world.client(world.operator).patch(f"{URL}{vehicle_id}/", {"max_speed_mps": 3},
-                                               format="json")
+    patch = world.client(world.operator).patch(
+        f"{URL}{vehicle_id}/", {"max_speed_mps": 3}, format="json"
+    )
     assert patch.status_code == 403
-    patch = world.client(world.owner).patch(f"{URL}{vehicle_id}/", {"max_speed_mps": 3},
-                                            format="json")
+    patch = world.client(world.owner).patch(
+        f"{URL}{vehicle_id}/", {"max_speed_mps": 3}, format="json"
+    )
     assert patch.status_code == 200 and Vehicle.objects.get(pk=vehicle_id).max_speed_mps == 3
 
 
@@ -45,8 +52,9 @@ def test_a_duplicate_name_or_bad_speed_is_a_clear_400(world):
     response = world.client(world.owner).post(URL, dup, format="json")
     assert response.status_code == 400 and response.json()["field"] == "name"
     bad = {"farm": "farm-a", "name": "Fast", "kind": "robot_tractor", "max_speed_mps": -1}
-    assert world.client(world.owner).post(URL, bad, format="json").json()["field"] == \
-        "max_speed_mps"
+    assert (
+        world.client(world.owner).post(URL, bad, format="json").json()["field"] == "max_speed_mps"
+    )
 
 
 def test_a_new_key_is_shown_once_and_works(world):
@@ -55,8 +63,9 @@ def test_a_new_key_is_shown_once_and_works(world):
     secret = response.json()["key"]
     listing = world.client(world.owner).get(f"{URL}{world.robot.id}/keys/").json()
     assert all("key" not in k for k in listing)
-    report = world.agent(secret).post("/api/agent/v1/report", {"boot_id": "boot-0001"},
-                                      format="json")
+    report = world.agent(secret).post(
+        "/api/agent/v1/report", {"boot_id": "boot-0001"}, format="json"
+    )
     assert report.status_code == 200
 
 
@@ -65,24 +74,41 @@ def test_operators_cannot_make_keys_and_revoked_keys_stop_working(world):
     key = VehicleKey.objects.filter(vehicle=world.robot).first()
     revoke = world.client(world.owner).post(f"{URL}{world.robot.id}/keys/{key.id}/revoke/")
     assert revoke.status_code == 200 and revoke.json()["revoked"]
-    report = world.agent(world.robot_key).post("/api/agent/v1/report", {"boot_id": "boot-0001"},
-                                               format="json")
+    report = world.agent(world.robot_key).post(
+        "/api/agent/v1/report", {"boot_id": "boot-0001"}, format="json"
+    )
     assert report.status_code == 401
 
 
 def test_the_track_returns_a_time_range_thinned_to_max_points(world):
     start = datetime.now(UTC) - timedelta(minutes=10)
-    TelemetrySample.objects.bulk_create([
-        TelemetrySample(vehicle=world.robot, boot_id="boot-0001", seq=i,
-                        t=start + timedelta(seconds=i), lat=60.87 + i * 1e-5,
-                        lon=10.61 + (i % 7) * 1e-5)
-        for i in range(300)])
+    TelemetrySample.objects.bulk_create(
+        [
+            TelemetrySample(
+                vehicle=world.robot,
+                boot_id="boot-0001",
+                seq=i,
+                t=start + timedelta(seconds=i),
+                lat=60.87 + i * 1e-5,
+                lon=10.61 + (i % 7) * 1e-5,
+            )
+            for i in range(300)
+        ]
+    )
     url = f"{URL}{world.robot.id}/track/"
     full = world.client(world.viewer).get(url).json()
     assert len(full) == 300
-    window = world.client(world.viewer).get(url, {
-        "start": (start + timedelta(seconds=100)).isoformat(),
-        "end": (start + timedelta(seconds=199)).isoformat()}).json()
+    window = (
+        world.client(world.viewer)
+        .get(
+            url,
+            {
+                "start": (start + timedelta(seconds=100)).isoformat(),
+                "end": (start + timedelta(seconds=199)).isoformat(),
+            },
+        )
+        .json()
+    )
     assert len(window) == 100
     thin = world.client(world.viewer).get(url, {"max_points": 50}).json()
     assert 2 <= len(thin) <= 50
@@ -90,6 +116,7 @@ def test_the_track_returns_a_time_range_thinned_to_max_points(world):
 
 
 def test_a_bad_track_time_is_a_400(world):
-    response = world.client(world.viewer).get(f"{URL}{world.robot.id}/track/",
-                                              {"start": "last tuesday"})
+    response = world.client(world.viewer).get(
+        f"{URL}{world.robot.id}/track/", {"start": "last tuesday"}
+    )
     assert response.status_code == 400 and "start" in response.json()["error"]
