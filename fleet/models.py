@@ -3,15 +3,13 @@
 This is the ground floor: nothing here imports vehicles or tasks.
 """
 
-import numpy as np
-import shapely
 from django.conf import settings
 from django.core.exceptions import ValidationError
 from django.db import models
 from django.db.models import Q
 
 from fleet import geo
-from fleet.shapes import polygon_from_geojson
+from fleet.shapes import geodesic_area_m2, polygon_from_geojson
 
 LAT_RANGE = Q(lat__gte=-90) & Q(lat__lte=90)
 LON_RANGE = Q(lon__gte=-180) & Q(lon__lte=180)
@@ -117,7 +115,7 @@ class Field(models.Model):
             shape = polygon_from_geojson(self.boundary)
         except ValueError as problem:
             raise ValidationError({"boundary": str(problem)}) from None
-        self.area_ha = area_ha(shape, self.farm.frame() if self.farm_id else None)
+        self.area_ha = area_ha(shape)
 
     def entry(self) -> tuple[float, float] | None:
         return None if self.entry_lat is None else (self.entry_lat, self.entry_lon)
@@ -130,15 +128,9 @@ class Field(models.Model):
         return point.y, point.x
 
 
-def area_ha(shape, frame: geo.UtmFrame | None) -> float:
-    """Area in hectares, measured in the farm's UTM frame."""
-    if frame is None:
-        point = shape.representative_point()
-        frame = geo.UtmFrame.around(point.y, point.x)
-    metric = shapely.transform(
-        shape, lambda lonlat: np.column_stack(frame.many_to_xy(lonlat[:, 1], lonlat[:, 0]))
-    )
-    return metric.area / 10_000.0
+def area_ha(shape) -> float:
+    """Area in hectares on the ellipsoid, wherever the field lies (not in the farm's zone)."""
+    return geodesic_area_m2(shape) / 10_000.0
 
 
 class PlaceKind(models.TextChoices):

@@ -1,5 +1,10 @@
-"""GeoJSON polygons checked with shapely (lon, lat order, as GeoJSON has it)."""
+"""GeoJSON polygons checked with shapely (lon, lat order, as GeoJSON has it), and their
+geodesic lengths and areas."""
 
+from collections.abc import Sequence
+
+import numpy as np
+from pyproj import Geod
 from shapely.geometry import MultiPolygon, Polygon, shape
 from shapely.validation import explain_validity
 
@@ -20,3 +25,42 @@ def polygon_from_geojson(geometry) -> Polygon | MultiPolygon:
     if not polygon.is_valid:
         raise ValueError(f"boundary is not a valid polygon: {explain_validity(polygon)}")
     return polygon
+
+
+# Lengths and areas on the WGS84 ellipsoid, the same anywhere on earth: a UTM
+# zone is only true near its own meridian (a Seattle field measured in a
+# Norwegian farm's zone came out a third too big).
+WGS84 = Geod(ellps="WGS84")
+
+
+def geodesic_area_m2(shape: Polygon | MultiPolygon) -> float:
+    """The area of a (lon, lat) polygon in square metres, holes taken out."""
+    return sum(_polygon_area_m2(p) for p in getattr(shape, "geoms", [shape]))
+
+
+def _polygon_area_m2(polygon: Polygon) -> float:
+    # Each ring's own area, whatever way round it was drawn.
+    outside = _ring_area_m2(polygon.exterior.coords)
+    return outside - sum(_ring_area_m2(ring.coords) for ring in polygon.interiors)
+
+
+def _ring_area_m2(coords) -> float:
+    lons, lats = np.asarray(coords, dtype=float).T[:2]
+    area, _ = WGS84.polygon_area_perimeter(lons, lats)
+    return abs(float(area))
+
+
+def geodesic_length_m(latlon: Sequence[Sequence[float]]) -> float:
+    """The length of a path of (lat, lon) points in metres."""
+    if len(latlon) < 2:
+        return 0.0
+    lats, lons = np.asarray(latlon, dtype=float).T[:2]
+    return float(WGS84.line_length(lons, lats))
+
+
+def geodesic_distances_m(lat: float, lon: float, lats, lons) -> np.ndarray:
+    """Metres from one point to each of many."""
+    lats = np.atleast_1d(np.asarray(lats, dtype=float))
+    lons = np.atleast_1d(np.asarray(lons, dtype=float))
+    _, _, distance = WGS84.inv(np.full_like(lons, lon), np.full_like(lats, lat), lons, lats)
+    return np.asarray(distance)

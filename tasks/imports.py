@@ -7,6 +7,7 @@ a refused file leaves nothing behind.
 """
 
 import json
+from collections.abc import Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import PurePath
@@ -19,10 +20,21 @@ from shapely.geometry import mapping
 from fleet.models import Farm, Field
 from fleet.shapes import polygon_from_geojson
 from tasks.coverage import CoveragePlan, plan_coverage
-from tasks.formats import FileProblem, Limits, ParsedField, ParsedRoute, read_field, read_route
-from tasks.formats.validate import check_inside
+from tasks.formats import (
+    FileProblem,
+    Limits,
+    ParsedField,
+    ParsedFields,
+    ParsedRoute,
+    read_fields,
+    read_route,
+)
+from tasks.formats.validate import check_inside, check_near, route_length_m
 from tasks.models import Purpose, Route
 from vehicles import rules
+
+# A farm without a fence takes routes and fields this close to its yard.
+MAX_DISTANCE_M = 50_000.0
 
 
 def limits() -> Limits:
@@ -33,6 +45,10 @@ def limits() -> Limits:
     )
 
 
+def max_distance_m() -> float:
+    return float(getattr(settings, "UPLOAD_MAX_DISTANCE_M", MAX_DISTANCE_M))
+
+
 def check_upload_size(size: int) -> None:
     """Refuse an oversized upload before reading it into memory."""
     limit = settings.UPLOAD_MAX_BYTES
@@ -40,11 +56,20 @@ def check_upload_size(size: int) -> None:
         raise FileProblem(f"the file is {size / 1e6:.1f} MB; the limit is {limit / 1e6:.1f} MB")
 
 
-def parse_route(*, farm: Farm, data: bytes, filename: str) -> ParsedRoute:
-    """The file's route, checked against the farm's fence when the farm has one."""
-    parsed = read_route(data, filename, limits())
+def parse_route(
+    *,
+    farm: Farm,
+    data: bytes,
+    filename: str,
+    line: str | None = None,
+    companions: Mapping[str, bytes] | None = None,
+) -> ParsedRoute:
+    """The file's route, checked against the farm's fence, or its yard when it has none."""
+    parsed = read_route(data, filename, limits(), line=line, companions=companions)
     if farm.boundary:
         check_inside(parsed.points, parsed.places, polygon_from_geojson(farm.boundary))
+    else:
+        check_near(parsed.points, parsed.places, (farm.lat, farm.lon), max_distance_m())
     return parsed
 
 
@@ -56,6 +81,8 @@ def import_route(
     name: str | None = None,
     purpose: str = Purpose.WORK,
     field: Field | None = None,
+    line: str | None = None,
+    companions: Mapping[str, bytes] | None = None,
     by=None,
 ) -> tuple[Route, ParsedRoute]:
     if purpose not in Purpose.values:
@@ -63,7 +90,9 @@ def import_route(
     if field is not None and field.farm_id != farm.id:
         raise FileProblem("no such field on this farm", "field")
     with _failure_recorded(farm, filename, by):
-        parsed = parse_route(farm=farm, data=data, filename=filename)
+        parsed = parse_route(
+            farm=farm, data=data, filename=filename, line=line, companions=companions
+        )
     name = _free_name(Route, farm, name or parsed.name or _stem(filename), name is not None)
     with _name_guard(name), transaction.atomic():
         route = Route.objects.create(
@@ -81,36 +110,104 @@ def import_route(
     return route, parsed
 
 
-def parse_field(*, farm: Farm, data: bytes, filename: str) -> ParsedField:
-    parsed = read_field(data, filename, limits())
-    # A warning, not a refusal: the fence is often drawn later and more roughly.
-    if farm.boundary and not polygon_from_geojson(farm.boundary).covers(parsed.boundary):
-        parsed.warnings.append("part of the field lies outside the farm's fence")
+def parse_fields(
+    *,
+    farm: Farm,
+    data: bytes,
+    filename: str,
+    only: list[str] | None = None,
+    companions: Mapping[str, bytes] | None = None,
+) -> ParsedFields:
+    """Every field of the file (or those picked), each checked against the farm."""
+    parsed = read_fields(data, filename, limits(), only=only, companions=companions)
+    fence = polygon_from_geojson(farm.boundary) if farm.boundary else None
+    for field in parsed.fields:
+        if fence is None:
+            corners = _corners(field.boundary)
+            check_near(
+                corners, [field.where] * len(corners), (farm.lat, farm.lon), max_distance_m()
+            )
+        elif not fence.covers(field.boundary):
+            # A warning, not a refusal: the fence is often drawn later and more roughly.
+            field.warnings.append("part of the field lies outside the farm's fence")
     return parsed
 
 
-def import_field(
+def _corners(boundary) -> list[tuple[float, float]]:
+    return [
+        (lat, lon)
+        for polygon in getattr(boundary, "geoms", [boundary])
+        for lon, lat, *_ in polygon.exterior.coords
+    ]
+
+
+def import_fields(
     *,
     farm: Farm,
     data: bytes,
     filename: str,
     name: str | None = None,
+    only: list[str] | None = None,
     headland_m: float | None = None,
+    companions: Mapping[str, bytes] | None = None,
     by=None,
-) -> tuple[Field, ParsedField]:
+) -> tuple[list[Field], ParsedFields]:
+    """One Field per field of the file (or per picked one), all or none saved.
+
+    A name the farm already has is refused, naming the file's field and the
+    farm's: importing a file twice must not give "North (2)" beside "North".
+    `name` renames the file's one field (or the one picked).
+    """
     with _failure_recorded(farm, filename, by):
-        parsed = parse_field(farm=farm, data=data, filename=filename)
-    name = _free_name(Field, farm, name or parsed.name or _stem(filename), name is not None)
-    field = Field(farm=farm, name=name, boundary=boundary_geojson(parsed))
+        parsed = parse_fields(
+            farm=farm, data=data, filename=filename, only=only, companions=companions
+        )
+        if name is not None:
+            if len(parsed.fields) > 1:
+                raise FileProblem(
+                    f"a name is for one field, and the file has {len(parsed.fields)}; "
+                    "pick the one to name",
+                    "name",
+                )
+            parsed.fields[0].name = name.strip()[:100]
+        fields = [_field(farm, f, headland_m) for f in parsed.fields]
+        _refuse_taken_names(farm, parsed)
+    names = [f.name for f in fields]
+    with _name_guard(", ".join(names)), transaction.atomic():
+        for field in fields:
+            field.save()
+    return fields, parsed
+
+
+def _field(farm: Farm, parsed: ParsedField, headland_m: float | None) -> Field:
+    field = Field(farm=farm, name=parsed.name, boundary=boundary_geojson(parsed))
     if headland_m is not None:
         field.headland_m = headland_m
     try:
-        field.clean()  # the area, measured in the farm's own UTM frame
+        field.clean()  # the area, measured on the ellipsoid
     except ValidationError as problem:
-        raise FileProblem("; ".join(problem.messages)) from None
-    with _name_guard(name), transaction.atomic():
-        field.save()
-    return field, parsed
+        raise FileProblem("; ".join(problem.messages), parsed.where) from None
+    return field
+
+
+def _refuse_taken_names(farm: Farm, parsed: ParsedFields) -> None:
+    taken = {n.lower(): n for n in Field.objects.filter(farm=farm).values_list("name", flat=True)}
+    for field in parsed.fields:
+        existing = taken.get((field.name or "").lower())
+        if existing is not None:
+            raise FileProblem(
+                f"the file's field '{field.name}' ({field.where or 'the file'}) has the name of "
+                f"the farm's field '{existing}'; rename one of them, or pick other fields",
+                "name",
+            )
+
+
+def import_field(
+    *, farm: Farm, data: bytes, filename: str, name: str | None = None, **options
+) -> tuple[Field, ParsedField]:
+    """A one-field file's Field (the shape older callers use)."""
+    fields, parsed = import_fields(farm=farm, data=data, filename=filename, name=name, **options)
+    return fields[0], parsed.fields[0]
 
 
 @contextmanager
@@ -165,7 +262,7 @@ def plan_field_coverage(
             purpose=Purpose.WORK,
             field=field,
             points=[[lat, lon] for lat, lon in plan.points],
-            length_m=plan.length_m,
+            length_m=route_length_m(plan.points),  # geodesic, as every stored length
             source_name=f"coverage of {field.name}"[:255],
             source_format="coverage",
             created_by=by,

@@ -23,6 +23,7 @@ from fleet.permissions import farms_of, require_role
 from fleet.serializers import FieldSerializer
 from tasks import imports
 from tasks.formats import EXPORT_FORMATS, FileProblem, write_route
+from tasks.formats.validate import route_length_m
 from tasks.models import Purpose, Route
 from tasks.serializers import RouteSerializer
 from vehicles.api import gpx_download
@@ -35,16 +36,30 @@ class ProblemSerializer(serializers.Serializer):
 
 
 class RouteUploadSerializer(serializers.Serializer):
-    file = serializers.FileField()
+    file = serializers.FileField(
+        help_text="the file; an ISOXML TASKDATA.XML may bring its XFR files"
+    )
     name = serializers.CharField(required=False, max_length=100)
+    feature = serializers.CharField(
+        required=False, max_length=200, help_text="the file's line of this name (default: first)"
+    )
     purpose = serializers.ChoiceField(choices=Purpose.choices, default=Purpose.WORK)
     field = serializers.IntegerField(required=False, help_text="the field it leads to or works")
     preview = serializers.BooleanField(default=False, help_text="parse only, save nothing")
 
 
 class FieldUploadSerializer(serializers.Serializer):
-    file = serializers.FileField()
-    name = serializers.CharField(required=False, max_length=100)
+    file = serializers.FileField(
+        help_text="the file; an ISOXML TASKDATA.XML may bring its XFR files"
+    )
+    name = serializers.CharField(
+        required=False, max_length=100, help_text="a one-field file's name"
+    )
+    feature = serializers.ListField(
+        child=serializers.CharField(max_length=200),
+        required=False,
+        help_text="the file's fields to import, by name (repeat it; default: every one)",
+    )
     headland_m = serializers.FloatField(required=False, min_value=0, max_value=200)
     preview = serializers.BooleanField(default=False, help_text="parse only, save nothing")
 
@@ -56,12 +71,30 @@ class RouteParsedSerializer(serializers.Serializer):
     length_m = serializers.FloatField()
     format = serializers.CharField()
     warnings = serializers.ListField(child=serializers.CharField())
+    lines = serializers.ListField(
+        child=serializers.CharField(), help_text="every line the file offers, by name"
+    )
+
+
+class ParsedFieldSerializer(serializers.Serializer):
+    name = serializers.CharField()
+    where = serializers.CharField(help_text="the field's place in the file")
+    boundary = serializers.JSONField(help_text="GeoJSON Polygon or MultiPolygon (lon, lat)")
+    area_ha = serializers.FloatField()
+    holes = serializers.IntegerField()
+    overlap_ha = serializers.FloatField(help_text="how much the file's polygons overlapped")
+    warnings = serializers.ListField(child=serializers.CharField())
+    field = FieldSerializer(allow_null=True, help_text="null for a preview")
 
 
 class FieldParsedSerializer(serializers.Serializer):
-    field = FieldSerializer(allow_null=True, help_text="null for a preview")
-    boundary = serializers.JSONField(help_text="GeoJSON Polygon or MultiPolygon (lon, lat)")
-    area_ha = serializers.FloatField()
+    fields = ParsedFieldSerializer(many=True, help_text="one a field of the file (or picked)")
+    names = serializers.ListField(
+        child=serializers.CharField(), help_text="every field the file holds, by name"
+    )
+    field = FieldSerializer(allow_null=True, help_text="the first field saved; null for a preview")
+    boundary = serializers.JSONField(help_text="the first field's boundary")
+    area_ha = serializers.FloatField(help_text="the first field's area")
     format = serializers.CharField()
     warnings = serializers.ListField(child=serializers.CharField())
 
@@ -114,13 +147,22 @@ class UploadView(APIView):
     form_class: type[serializers.Serializer]
 
     def _upload(self, request, slug: str):
-        """The farm, the checked form and the file's bytes; refusals are raised."""
+        """The farm, the checked form, the file's bytes and the files sent beside it."""
         farm = get_object_or_404(farms_of(request.user), slug=slug)
         require_role(request.user, farm.pk, CAN_COMMAND, "upload files")
         form = checked(self.form_class(data=request.data))
-        upload = form["file"]
-        imports.check_upload_size(upload.size)
-        return farm, form, upload.read()
+        files = request.FILES.getlist("file") or [form["file"]]
+        imports.check_upload_size(sum(f.size for f in files))
+        main = _main_file(files)
+        # ISOXML terminals write TASKDATA.XML with XFR files beside it; a folder's
+        # files picked together arrive as several "file" parts.
+        companions = {f.name: f.read() for f in files if f is not main}
+        form["file"] = main
+        return farm, form, main.read(), companions
+
+
+def _main_file(files: list):
+    return next((f for f in files if f.name.lower().endswith("taskdata.xml")), files[0])
 
 
 class RouteUpload(UploadView):
@@ -133,20 +175,21 @@ class RouteUpload(UploadView):
     def post(self, request, slug: str) -> Response:
         """Upload a waypoint file as a route; with preview=1 only parse and show it."""
         try:
-            farm, form, data = self._upload(request, slug)
+            farm, form, data, companions = self._upload(request, slug)
             filename = form["file"].name
+            file = {"data": data, "filename": filename, "companions": companions}
             if form["preview"]:
-                parsed = imports.parse_route(farm=farm, data=data, filename=filename)
+                parsed = imports.parse_route(farm=farm, line=form.get("feature"), **file)
                 return Response(_route_answer(None, parsed))
             field = _field_of(farm, form.get("field"))
             route, parsed = imports.import_route(
                 farm=farm,
-                data=data,
-                filename=filename,
                 name=form.get("name"),
                 purpose=form["purpose"],
                 field=field,
+                line=form.get("feature"),
                 by=request.user,
+                **file,
             )
         except FileProblem as refused:
             return problem(refused.message, refused.where)
@@ -170,6 +213,7 @@ def _route_answer(route: Route | None, parsed) -> dict:
         "length_m": parsed.length_m,
         "format": parsed.format,
         "warnings": parsed.warnings,
+        "lines": parsed.lines,
     }
 
 
@@ -183,31 +227,48 @@ class FieldUpload(UploadView):
     def post(self, request, slug: str) -> Response:
         """Upload a field boundary; with preview=1 only parse and show it."""
         try:
-            farm, form, data = self._upload(request, slug)
-            filename = form["file"].name
+            farm, form, data, companions = self._upload(request, slug)
+            file = {"data": data, "filename": form["file"].name, "companions": companions}
+            only = form.get("feature") or None
             if form["preview"]:
-                parsed = imports.parse_field(farm=farm, data=data, filename=filename)
-                return Response(_field_answer(None, parsed))
-            field, parsed = imports.import_field(
+                parsed = imports.parse_fields(farm=farm, only=only, **file)
+                return Response(_fields_answer([], parsed))
+            fields, parsed = imports.import_fields(
                 farm=farm,
-                data=data,
-                filename=filename,
                 name=form.get("name"),
+                only=only,
                 headland_m=form.get("headland_m"),
                 by=request.user,
+                **file,
             )
         except FileProblem as refused:
             return problem(refused.message, refused.where)
-        return Response(_field_answer(field, parsed), status=status.HTTP_201_CREATED)
+        return Response(_fields_answer(fields, parsed), status=status.HTTP_201_CREATED)
 
 
-def _field_answer(field: Field | None, parsed) -> dict:
+def _fields_answer(saved: list[Field], parsed) -> dict:
+    fields = [
+        {
+            "name": found.name,
+            "where": found.where,
+            "boundary": imports.boundary_geojson(found),
+            "area_ha": found.area_ha,
+            "holes": found.holes,
+            "overlap_ha": found.overlap_ha,
+            "warnings": found.warnings,
+            "field": FieldSerializer(saved[i]).data if saved else None,
+        }
+        for i, found in enumerate(parsed.fields)
+    ]
+    first = fields[0]
     return {
-        "field": FieldSerializer(field).data if field else None,
-        "boundary": imports.boundary_geojson(parsed),
-        "area_ha": parsed.area_ha,
+        "fields": fields,
+        "names": parsed.names,
+        "field": first["field"],
+        "boundary": first["boundary"],
+        "area_ha": first["area_ha"],
         "format": parsed.format,
-        "warnings": parsed.warnings,
+        "warnings": first["warnings"] if len(fields) == 1 else parsed.warnings,
     }
 
 
@@ -346,7 +407,7 @@ def _coverage_answer(route: Route | None, plan) -> dict:
         "route": RouteSerializer(route).data if route else None,
         "points": [[lat, lon] for lat, lon in plan.points],
         "coverage_pct": plan.coverage_pct,
-        "length_m": plan.length_m,
+        "length_m": route_length_m(plan.points),  # geodesic, as the stored route's
         "swath_count": plan.swath_count,
         "angle_deg": plan.angle_deg,
         "formation_width_m": plan.formation_width_m,

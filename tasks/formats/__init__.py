@@ -1,16 +1,22 @@
 """Waypoint files and field boundaries in, routes out.
 
-    read_route(data, filename) -> ParsedRoute   (lat, lon) points in driving order
-    read_field(data, filename) -> ParsedField   a shapely polygon in (lon, lat)
-    write_route(points, speeds, fmt, name) -> bytes   gpx, kml, geojson or csv
+    read_route(data, filename, line=...) -> ParsedRoute   (lat, lon) points in driving order
+    read_fields(data, filename, only=...) -> ParsedFields  one shapely polygon (lon, lat) a field
+    read_field(data, filename) -> ParsedField              a file of exactly one field
+    write_route(points, speeds, fmt, name) -> bytes        gpx, kml, geojson or csv
 
 Every reader raises FileProblem naming the place in the file; every file
-passes the same checks (validate.py), whatever tool wrote it.
+passes the same checks (validate.py, boundaries.py), whatever tool wrote it.
+A file may offer several lines (GPX routes, ISOXML guidance lines): the
+first is used unless another is picked by its name. A file of several
+fields gives one field each, named from the file's own names.
 """
 
-import zipfile
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from datetime import datetime
+from pathlib import PurePath
+from typing import TypeVar
 
 from shapely.geometry import MultiPolygon, Polygon
 
@@ -23,14 +29,16 @@ from . import (
     qgc_format,
     shapefile_format,
 )
+from .boundaries import build_field
 from .problems import FileProblem
 from .sniff import sniff
 from .validate import (
+    FieldFile,
     Limits,
-    RawField,
     RawRoute,
-    area_ha,
-    build_field,
+    RouteFile,
+    Upload,
+    check_count,
     check_route,
     check_size,
     route_length_m,
@@ -42,8 +50,10 @@ __all__ = [
     "FileProblem",
     "Limits",
     "ParsedField",
+    "ParsedFields",
     "ParsedRoute",
     "read_field",
+    "read_fields",
     "read_route",
     "sniff",
     "write_route",
@@ -58,6 +68,7 @@ class ParsedRoute:
     warnings: list[str] = field(default_factory=list)
     places: list[str] = field(default_factory=list)
     name: str | None = None
+    lines: list[str] = field(default_factory=list)  # every line the file offers, by name
 
     @property
     def length_m(self) -> float:
@@ -71,30 +82,36 @@ class ParsedField:
     warnings: list[str]
     area_ha: float
     name: str | None = None
+    where: str = ""
+    overlap_ha: float = 0.0
+
+    @property
+    def holes(self) -> int:
+        return sum(len(p.interiors) for p in getattr(self.boundary, "geoms", [self.boundary]))
 
 
-def _kml_route(data: bytes) -> RawRoute:
-    return kml_format.read_route(kml_format.unzip(data))
+@dataclass
+class ParsedFields:
+    fields: list[ParsedField]
+    format: str
+    warnings: list[str]
+    names: list[str]  # every field the file holds, chosen or not
 
 
-def _kml_field(data: bytes) -> RawField:
-    return kml_format.read_field(kml_format.unzip(data))
-
-
-ROUTE_READERS = {
+ROUTE_READERS: dict[str, Callable[[Upload], RouteFile]] = {
     "csv": csv_format.read,
     "geojson": geojson_format.read_route,
     "gpx": gpx_format.read,
     "kml": kml_format.read_route,
-    "kmz": _kml_route,
+    "kmz": kml_format.read_route,
     "qgc-wpl": qgc_format.read_wpl,
     "qgc-plan": qgc_format.read_plan,
     "isoxml": isoxml_format.read_route,
 }
-FIELD_READERS = {
+FIELD_READERS: dict[str, Callable[[Upload], FieldFile]] = {
     "geojson": geojson_format.read_field,
     "kml": kml_format.read_field,
-    "kmz": _kml_field,
+    "kmz": kml_format.read_field,
     "isoxml": isoxml_format.read_field,
     "shapefile": shapefile_format.read_field,
 }
@@ -106,13 +123,26 @@ EXPORT_FORMATS = {
 }
 
 
-def read_route(data: bytes, filename: str = "", limits: Limits | None = None) -> ParsedRoute:
-    limits = limits or Limits()
-    check_size(data, limits)
-    fmt = sniff(data, filename)
+def read_route(
+    data: bytes,
+    filename: str = "",
+    limits: Limits | None = None,
+    line: str | None = None,
+    companions: Mapping[str, bytes] | None = None,
+) -> ParsedRoute:
+    upload = _upload(data, filename, limits, companions)
+    fmt = sniff(data, filename, upload.limits)
     if fmt not in ROUTE_READERS:
         raise FileProblem(f"a {fmt} file holds field boundaries, not a route")
-    raw = check_route(_guarded(ROUTE_READERS[fmt], data), limits)
+    found = _guarded(ROUTE_READERS[fmt], upload)
+    offered = [r for r in found.routes if r.points] or found.routes[:1]
+    names = unique_names([r.name for r in offered], "line", [])
+    chosen = _choose_line(offered, names, line)
+    raw = offered[chosen]
+    warnings = found.warnings + _other_lines(names, chosen, line)
+    raw = check_route(
+        RawRoute(raw.points, warnings + raw.warnings, raw.name, raw.where), upload.limits
+    )
     speeds = [p.speed for p in raw.points]
     return ParsedRoute(
         points=[(p.lat, p.lon) for p in raw.points],
@@ -120,29 +150,167 @@ def read_route(data: bytes, filename: str = "", limits: Limits | None = None) ->
         format=fmt,
         warnings=raw.warnings,
         places=[p.where for p in raw.points],
-        name=raw.name,
+        name=raw.name if len(offered) == 1 else names[chosen],
+        lines=names,
     )
 
 
-def read_field(data: bytes, filename: str = "", limits: Limits | None = None) -> ParsedField:
-    limits = limits or Limits()
-    check_size(data, limits)
-    fmt = sniff(data, filename)
+def _choose_line(routes: list[RawRoute], names: list[str], wanted: str | None) -> int:
+    if not routes:
+        raise FileProblem("the file has no route")
+    if wanted is None:
+        return 0
+    picked = _find(names, wanted)
+    if picked is None:
+        raise FileProblem(
+            f"the file has no line called {wanted!r}; it has: {_listed(names)}", "feature"
+        )
+    return picked
+
+
+def _other_lines(names: list[str], chosen: int, wanted: str | None) -> list[str]:
+    if len(names) < 2 or wanted is not None:
+        return []
+    return [
+        f"the file has {len(names)} lines ({_listed(names)}); '{names[chosen]}' is used, "
+        "another can be picked by its name"
+    ]
+
+
+def read_fields(
+    data: bytes,
+    filename: str = "",
+    limits: Limits | None = None,
+    only: list[str] | None = None,
+    companions: Mapping[str, bytes] | None = None,
+) -> ParsedFields:
+    """Every field of the file (or those named in `only`), each checked and measured."""
+    upload = _upload(data, filename, limits, companions)
+    fmt = sniff(data, filename, upload.limits)
     if fmt not in FIELD_READERS:
         raise FileProblem(f"a {fmt} file holds a route, not a field boundary")
-    raw = _guarded(FIELD_READERS[fmt], data)
-    boundary, warnings = build_field(raw, limits)
-    return ParsedField(boundary, fmt, warnings, area_ha(boundary), raw.name)
+    found = _guarded(FIELD_READERS[fmt], upload)
+    limits = upload.limits
+    if len(found.fields) > limits.max_fields:
+        raise FileProblem(
+            f"the file has {len(found.fields):,} fields; the most one file may hold is "
+            f"{limits.max_fields:,}"
+        )
+    check_count(sum(len(r) for f in found.fields for p in f.polygons for r in p.rings), limits)
+    stem = PurePath(filename).stem or "Field"
+    names = field_names([f.name for f in found.fields], stem, found.warnings)
+    chosen = _chosen(names, only)
+    fields = []
+    for i in chosen:
+        raw = found.fields[i]
+        shape = build_field(raw, limits)
+        fields.append(
+            ParsedField(
+                boundary=shape.shape,
+                format=fmt,
+                warnings=found.warnings + shape.warnings,
+                area_ha=shape.area_m2 / 10_000.0,
+                name=names[i],
+                where=raw.where,
+                overlap_ha=shape.overlap_m2 / 10_000.0,
+            )
+        )
+    return ParsedFields(fields, fmt, found.warnings, names)
 
 
-def _guarded(reader, data: bytes):
+def read_field(
+    data: bytes,
+    filename: str = "",
+    limits: Limits | None = None,
+    companions: Mapping[str, bytes] | None = None,
+) -> ParsedField:
+    """The field of a one-field file; a file of several is refused, listing them."""
+    parsed = read_fields(data, filename, limits, companions=companions)
+    if len(parsed.fields) > 1:
+        raise FileProblem(
+            f"the file has {len(parsed.fields)} fields ({_listed(parsed.names)}); pick one"
+        )
+    return parsed.fields[0]
+
+
+def _chosen(names: list[str], only: list[str] | None) -> list[int]:
+    if not only:
+        return list(range(len(names)))
+    chosen = []
+    for wanted in only:
+        i = _find(names, wanted)
+        if i is None:
+            raise FileProblem(
+                f"the file has no field called {wanted!r}; it has: {_listed(names)}", "feature"
+            )
+        if i not in chosen:
+            chosen.append(i)
+    return chosen
+
+
+def field_names(found: list[str | None], stem: str, warnings: list[str]) -> list[str]:
+    """The file's own names; the file's name plus a number where it has none.
+
+    A file of one unnamed field gives it the file's name, as before; in a
+    file of several, an unnamed field is the file's name with its number in
+    the file ("farm 3"). A name used twice in one file is numbered, with a
+    warning, so each field can still be picked.
+    """
+    if len(found) == 1 and not found[0]:
+        return [_clean(stem)]
+    wanted = [n or f"{stem} {i}" for i, n in enumerate(found, start=1)]
+    return unique_names(wanted, stem, warnings)
+
+
+def unique_names(found: list[str | None], kind: str, warnings: list[str]) -> list[str]:
+    names: list[str] = []
+    for i, name in enumerate(found, start=1):
+        base = _clean(name or f"{kind} {i}")
+        candidate, n = base, 2
+        while candidate.lower() in {x.lower() for x in names}:
+            candidate, n = f"{base[:94]} ({n})", n + 1
+        if candidate != base:
+            warnings.append(
+                f"'{base}' is the name of more than one in the file; called '{candidate}'"
+            )
+        names.append(candidate)
+    return names
+
+
+def _clean(name: str) -> str:
+    return " ".join(xml_text(name).split())[:100] or "Upload"
+
+
+def _find(names: list[str], wanted: str) -> int | None:
+    folded = " ".join(wanted.split()).lower()
+    return next((i for i, n in enumerate(names) if n.lower() == folded), None)
+
+
+def _listed(names: list[str]) -> str:
+    shown = ", ".join(f"'{n}'" for n in names[:8])
+    return shown + (f" and {len(names) - 8} more" if len(names) > 8 else "")
+
+
+def _upload(
+    data: bytes, filename: str, limits: Limits | None, companions: Mapping[str, bytes] | None
+) -> Upload:
+    limits = limits or Limits()
+    check_size(data, limits)
+    return Upload(data, filename, limits, companions or {})
+
+
+T = TypeVar("T")
+
+
+def _guarded(reader: Callable[[Upload], T], upload: Upload) -> T:
     """A reader's own slips become FileProblems: a bad file never ends in a 500."""
     try:
-        return reader(data)
+        return reader(upload)
     except FileProblem:
         raise
+    except RecursionError:
+        raise FileProblem("the file is nested too deeply to be read") from None
     except (
-        zipfile.BadZipFile,
         KeyError,
         IndexError,
         TypeError,
@@ -150,6 +318,7 @@ def _guarded(reader, data: bytes):
         AttributeError,
         UnicodeDecodeError,
         StopIteration,
+        OverflowError,
     ) as problem:
         raise FileProblem(
             f"the file cannot be read ({type(problem).__name__}: {problem})"
@@ -168,7 +337,7 @@ def write_route(
     if fmt == "gpx":
         return gpx_format.write(points, speeds, name, times)
     if fmt == "kml":
-        return kml_format.write(points, name)
+        return kml_format.write(points, speeds, name)
     if fmt == "geojson":
         return geojson_format.write(points, speeds, name, times)
     if fmt == "csv":

@@ -2,84 +2,157 @@
 
 A FeatureCollection of Points is how QGIS and most web tools save waypoints;
 their order is a property (seq, order, ...) where one is present, else the
-file's order. Features are counted from 1, as a farmer would count them.
+file's order. Every polygon feature is a field of its own, named by its
+"name" (or "Name", "navn", ...) property. GDAL and QGIS still write the
+2008 "crs" member for layers in a map grid (UTM metres): such coordinates
+are converted (crs.py). Features are counted from 1, as a farmer would.
 """
 
 import json
 from datetime import datetime
 
+from .crs import Grid, grid_of
 from .problems import FileProblem
-from .validate import RawField, RawPolygon, RawRoute, Waypoint, parse_number
+from .validate import (
+    FieldFile,
+    RawField,
+    RawPolygon,
+    RawRoute,
+    RouteFile,
+    Upload,
+    Waypoint,
+    parse_number,
+)
 
 ORDER_NAMES = ("seq", "sequence", "order", "index", "idx", "wp", "waypoint", "number", "id")
 SPEED_NAMES = ("speed", "speed_m_s", "speed_ms")
+NAME_KEYS = (
+    "name", "navn", "namn", "nom", "field_name", "fieldname", "field", "feldname", "skiftenavn",
+    "title", "label",
+)  # fmt: skip
+# GeometryCollections inside GeometryCollections: no tool nests them deeper.
+MAX_NESTING = 8
 
 
 def load(data: bytes) -> dict:
-    try:
-        document = json.loads(data.decode("utf-8-sig"))
-    except json.JSONDecodeError as problem:
-        raise FileProblem(
-            f"the file is not valid JSON ({problem.msg})", f"line {problem.lineno}"
-        ) from None
+    document = load_json(data)
     if not isinstance(document, dict):
         raise FileProblem("the GeoJSON file must hold one object")
     return document
 
 
-def features(document: dict) -> list[tuple[dict | None, dict, str]]:
-    """(geometry, properties, where) for every feature, or the bare geometry."""
+def load_json(data: bytes) -> object:
+    """JSON, with every way Python's parser can fail turned into a FileProblem."""
+    try:
+        return json.loads(data.decode("utf-8-sig"))
+    except json.JSONDecodeError as problem:
+        raise FileProblem(
+            f"the file is not valid JSON ({problem.msg})", f"line {problem.lineno}"
+        ) from None
+    except UnicodeDecodeError:
+        raise FileProblem("the JSON file is not UTF-8 text") from None
+    except RecursionError:
+        raise FileProblem("the JSON is nested too deeply to be a map file") from None
+    except ValueError as problem:  # Python refuses integers of over 4,300 digits
+        if "digits" in str(problem):
+            raise FileProblem("the JSON has a number of over 4,300 digits") from None
+        raise FileProblem(f"the JSON cannot be read ({problem})") from None
+
+
+class _Feature:
+    def __init__(self, geometry: object, properties: dict, where: str, name: str | None) -> None:
+        self.geometry = geometry if isinstance(geometry, dict) else None
+        self.properties = properties
+        self.where = where
+        self.name = name
+
+    @property
+    def kind(self) -> str:
+        return str((self.geometry or {}).get("type"))
+
+
+def features(document: dict) -> list[_Feature]:
+    """Every feature, or the bare geometry, with its place and name."""
     kind = document.get("type")
     if kind == "FeatureCollection":
         items = document.get("features") or []
+        if not isinstance(items, list):
+            raise FileProblem("'features' must be a list")
         return [_feature(f, f"feature {i}") for i, f in enumerate(items, start=1)]
     if kind == "Feature":
         return [_feature(document, "feature 1")]
-    return [(document, {}, "geometry")]
+    return [_Feature(document, {}, "geometry", None)]
 
 
-def _feature(item: object, where: str) -> tuple[dict | None, dict, str]:
+def _feature(item: object, where: str) -> _Feature:
     if not isinstance(item, dict):
         raise FileProblem("a feature must be a JSON object", where)
-    properties = item.get("properties") or {}
-    name = properties.get("name") if isinstance(properties, dict) else None
+    properties = item.get("properties")
+    properties = properties if isinstance(properties, dict) else {}
+    name = _name(properties)
     label = f"{where} ('{name}')" if name else where
-    return item.get("geometry"), properties if isinstance(properties, dict) else {}, label
+    return _Feature(item.get("geometry"), properties, label, name)
 
 
-def read_route(data: bytes) -> RawRoute:
-    found = features(load(data))
-    lines = [(g, p, w) for g, p, w in found if g and g.get("type") in ("LineString", "MultiPoint")]
+def _name(properties: dict) -> str | None:
+    lowered = {str(k).lower(): v for k, v in properties.items()}
+    for key in NAME_KEYS:
+        value = lowered.get(key)
+        if isinstance(value, str | int | float) and not isinstance(value, bool):
+            text = str(value).strip()
+            if text:
+                return text
+    return None
+
+
+def read_route(upload: Upload) -> RouteFile:
+    document = load(upload.data)
+    grid = grid_of(document)
+    found = features(document)
+    lines = [f for f in found if f.kind in ("LineString", "MultiLineString", "MultiPoint")]
     if lines:
-        geometry, properties, where = lines[0]
-        warnings = [f"the file has {len(lines)} lines; the first ({where}) is used"]
+        routes = [_line(f) for f in lines]
+    else:
+        points = [f for f in found if f.kind == "Point"]
+        if not points:
+            kinds = sorted({f.kind for f in found}) or ["nothing"]
+            raise FileProblem(
+                "a route needs a LineString, a MultiLineString, a MultiPoint or Point features; "
+                "the file has " + ", ".join(kinds)
+            )
+        routes = [RawRoute(_ordered_points(points), name=document_name(document))]
+    for route in routes:
+        grid.convert_points(route.points)
+    return RouteFile(routes, grid.warnings())
+
+
+def document_name(document: dict) -> str | None:
+    name = document.get("name")
+    return name.strip() or None if isinstance(name, str) else None
+
+
+def _line(feature: _Feature) -> RawRoute:
+    coordinates = _list(feature.geometry.get("coordinates") if feature.geometry else None)
+    if feature.kind == "MultiLineString":
         points = [
-            _coordinate(c, f"{where}, coordinate {i}")
-            for i, c in enumerate(geometry.get("coordinates") or [], start=1)
+            _coordinate(c, f"{feature.where}, line {n}, coordinate {i}")
+            for n, line in enumerate(coordinates, start=1)
+            for i, c in enumerate(_list(line), start=1)
         ]
-        _apply_speeds(points, properties.get("speeds"))
-        return RawRoute(points, warnings if len(lines) > 1 else [])
-    multi = [(g, w) for g, _, w in found if g and g.get("type") == "MultiLineString"]
-    if multi:
-        return _joined_lines(*multi[0])
-    points_found = [(g, p, w) for g, p, w in found if g and g.get("type") == "Point"]
-    if not points_found:
-        kinds = sorted({str((g or {}).get("type")) for g, _, _ in found}) or ["nothing"]
-        raise FileProblem(
-            "a route needs a LineString, a MultiLineString, a MultiPoint or Point features; "
-            "the file has " + ", ".join(kinds)
+        warnings = [f"the {len(coordinates)} lines of {feature.where} are joined into one route"]
+        return RawRoute(
+            points, warnings if len(coordinates) > 1 else [], feature.name, feature.where
         )
-    return RawRoute(_ordered_points(points_found))
-
-
-def _joined_lines(geometry: dict, where: str) -> RawRoute:
-    parts = geometry.get("coordinates") or []
     points = [
-        _coordinate(c, f"{where}, line {n}, coordinate {i}")
-        for n, line in enumerate(parts, start=1)
-        for i, c in enumerate(line or [], start=1)
+        _coordinate(c, f"{feature.where}, coordinate {i}")
+        for i, c in enumerate(coordinates, start=1)
     ]
-    return RawRoute(points, [f"the {len(parts)} lines of {where} are joined into one route"])
+    _apply_speeds(points, feature.properties.get("speeds"))
+    return RawRoute(points, [], feature.name, feature.where)
+
+
+def _list(value: object) -> list:
+    return value if isinstance(value, list) else []
 
 
 def _apply_speeds(points: list[Waypoint], speeds: object) -> None:
@@ -90,16 +163,17 @@ def _apply_speeds(points: list[Waypoint], speeds: object) -> None:
                 point.speed = parse_number(speed, "speed", point.where)
 
 
-def _ordered_points(found: list[tuple[dict, dict, str]]) -> list[Waypoint]:
-    key = next((k for k in ORDER_NAMES if all(k in p for _, p, _ in found)), None)
+def _ordered_points(found: list[_Feature]) -> list[Waypoint]:
+    key = next((k for k in ORDER_NAMES if all(k in f.properties for f in found)), None)
     if key is not None:
-        found = sorted(found, key=lambda item: _order_value(item[1][key], key, item[2]))
+        found = sorted(found, key=lambda f: _order_value(f.properties[key], key, f.where))
     points = []
-    for geometry, properties, where in found:
-        point = _coordinate(geometry.get("coordinates"), where)
-        speed = next((properties[k] for k in SPEED_NAMES if properties.get(k) is not None), None)
+    for feature in found:
+        point = _coordinate((feature.geometry or {}).get("coordinates"), feature.where)
+        speeds = (feature.properties.get(k) for k in SPEED_NAMES)
+        speed = next((s for s in speeds if s is not None), None)
         if speed is not None:
-            point.speed = parse_number(speed, "speed", where)
+            point.speed = parse_number(speed, "speed", feature.where)
         points.append(point)
     return points
 
@@ -109,37 +183,61 @@ def _order_value(value: object, key: str, where: str) -> float:
 
 
 def _coordinate(value: object, where: str) -> Waypoint:
+    """A position as read: lat and lon are still the file's own y and x (see Grid)."""
     if not isinstance(value, list | tuple) or len(value) < 2:
-        raise FileProblem(f"a position must be [longitude, latitude]; found {value!r}", where)
+        raise FileProblem(f"a position must be [longitude, latitude]; found {value!r:.60}", where)
     lon = parse_number(value[0], "longitude", where)
     lat = parse_number(value[1], "latitude", where)
     return Waypoint(lat, lon, None, where)
 
 
-def read_field(data: bytes) -> RawField:
-    found = features(load(data))
-    polygons: list[RawPolygon] = []
-    for geometry, _, where in found:
-        kind = (geometry or {}).get("type")
-        if kind == "Polygon":
-            polygons.append(_polygon(geometry.get("coordinates"), where))
-        elif kind == "MultiPolygon":
-            for i, rings in enumerate(geometry.get("coordinates") or [], start=1):
-                polygons.append(_polygon(rings, f"{where}, polygon {i}"))
-    if not polygons:
-        kinds = sorted({str((g or {}).get("type")) for g, _, _ in found}) or ["nothing"]
+def read_field(upload: Upload) -> FieldFile:
+    document = load(upload.data)
+    grid = grid_of(document)
+    found = features(document)
+    fields: list[RawField] = []
+    skipped = 0
+    for feature in found:
+        polygons = _polygons(feature.geometry, feature.where, 0)
+        if polygons:
+            fields.append(RawField(polygons, feature.where, feature.name))
+        else:
+            skipped += 1
+    if not fields:
+        kinds = sorted({f.kind for f in found}) or ["nothing"]
         raise FileProblem(
             "a field needs a Polygon or MultiPolygon; the file has " + ", ".join(kinds)
         )
-    return RawField(polygons)
+    warnings = grid.warnings()
+    if skipped:
+        warnings.append(f"{skipped} feature(s) without a polygon were left out")
+    for raw in fields:
+        grid.convert_rings(raw.polygons)
+    return FieldFile(fields, warnings)
 
 
-def _polygon(rings: object, where: str) -> RawPolygon:
-    if not isinstance(rings, list) or not rings:
-        raise FileProblem("a polygon needs at least one ring of positions", where)
+def _polygons(geometry: dict | None, where: str, depth: int) -> list[RawPolygon]:
+    kind = (geometry or {}).get("type")
+    coordinates = _list((geometry or {}).get("coordinates"))
+    if kind == "Polygon":
+        return [_polygon(coordinates, where)] if coordinates else []
+    if kind == "MultiPolygon":
+        many = len(coordinates) > 1
+        return [
+            _polygon(_list(rings), f"{where}, polygon {i}" if many else where)
+            for i, rings in enumerate(coordinates, start=1)
+            if rings
+        ]
+    if kind == "GeometryCollection" and depth < MAX_NESTING:
+        members = _list((geometry or {}).get("geometries"))
+        return [p for g in members if isinstance(g, dict) for p in _polygons(g, where, depth + 1)]
+    return []
+
+
+def _polygon(rings: list, where: str) -> RawPolygon:
     parsed = []
     for ring in rings:
-        points = [_coordinate(c, where) for c in (ring if isinstance(ring, list) else [])]
+        points = [_coordinate(c, where) for c in _list(ring)]
         parsed.append([(p.lon, p.lat) for p in points])
     return RawPolygon(parsed, where)
 
@@ -161,3 +259,6 @@ def write(
         "geometry": {"type": "LineString", "coordinates": [[lon, lat] for lat, lon in points]},
     }
     return json.dumps({"type": "FeatureCollection", "features": [feature]}).encode("utf-8")
+
+
+__all__ = ["Grid", "load", "load_json", "read_field", "read_route", "write"]

@@ -1,76 +1,98 @@
-"""GPX 1.0/1.1 through gpxpy: routes first, then tracks, then bare waypoints.
+"""GPX 1.0/1.1: every route and every track is a line on offer, else the loose waypoints.
 
 A GPX file often holds several of these (a GNSS logger's track plus the
-waypoints marked on it); the first route wins because it is what someone
-planned, a track is what someone drove, waypoints are the last resort.
+waypoints marked on it); routes come first because they are what someone
+planned, tracks are what someone drove, waypoints are the last resort.
+Read with the shared safe XML parser by local names, so GPX 1.0 and 1.1
+and files without a namespace all work; speeds are GPX 1.0's <speed> (also
+found in 1.1 files) or a "speed" extension (Garmin's TrackPointExtension
+v2, OsmAnd, and our own export). Written with gpxpy.
 """
+
+import xml.etree.ElementTree as ET
 
 import gpxpy
 import gpxpy.gpx
+from lxml import etree
 
 from .problems import FileProblem
-from .validate import RawRoute, Waypoint
+from .validate import RawRoute, RouteFile, Upload, Waypoint, parse_number
+from .xml import children, local, parse_xml
+
+# Garmin's TrackPointExtension v2 has <speed> in m/s; readers that know it show it.
+SPEED_NS = "http://www.garmin.com/xmlschemas/TrackPointExtension/v2"
 
 
-def read(data: bytes) -> RawRoute:
-    try:
-        gpx = gpxpy.parse(data.removeprefix(b"\xef\xbb\xbf").decode("utf-8", errors="replace"))
-    except gpxpy.gpx.GPXException as problem:
-        raise FileProblem(f"the GPX file cannot be read ({problem})") from None
-    for choose in (_from_routes, _from_tracks, _from_waypoints):
-        found = choose(gpx)
-        if found is not None:
-            return found
+def read(upload: Upload) -> RouteFile:
+    root = parse_xml(upload.data).getroot()
+    routes = [_route(r, n) for n, r in enumerate(children(root, "rte"), start=1)]
+    tracks = [_track(t, n) for n, t in enumerate(children(root, "trk"), start=1)]
+    lines = [r for r in routes + tracks if r.points]
+    waypoints = children(root, "wpt")
+    if lines:
+        ignored = f"{len(waypoints)} separate waypoint(s) ignored; the file's lines are used"
+        return RouteFile(lines, [ignored] if waypoints else [])
+    if waypoints:
+        points = [_point(w, _label("waypoint", i, w)) for i, w in enumerate(waypoints, start=1)]
+        return RouteFile([RawRoute(points, name=_metadata_name(root))])
     raise FileProblem("the GPX file has no route, track or waypoints")
 
 
-def _from_routes(gpx: gpxpy.gpx.GPX) -> RawRoute | None:
-    routes = [r for r in gpx.routes if r.points]
-    if not routes:
-        return None
-    label = _label("route", 1, routes[0].name)
-    points = [_point(p, f"{label}, point {i}") for i, p in enumerate(routes[0].points, start=1)]
-    warnings = [f"the file has {len(routes)} routes; the first is used"] if len(routes) > 1 else []
-    return RawRoute(points, warnings + _ignored(gpx, "route"), routes[0].name)
-
-
-def _from_tracks(gpx: gpxpy.gpx.GPX) -> RawRoute | None:
-    tracks = [t for t in gpx.tracks if any(s.points for s in t.segments)]
-    if not tracks:
-        return None
-    track = tracks[0]
-    points = []
-    for s, segment in enumerate(track.segments, start=1):
-        label = f"{_label('track', 1, track.name)}, segment {s}"
-        points += [_point(p, f"{label}, point {i}") for i, p in enumerate(segment.points, start=1)]
-    warnings = [f"the file has {len(tracks)} tracks; the first is used"] if len(tracks) > 1 else []
-    if len(track.segments) > 1:
-        warnings.append(f"the track's {len(track.segments)} segments are joined into one route")
-    return RawRoute(points, warnings + _ignored(gpx, "track"), track.name)
-
-
-def _from_waypoints(gpx: gpxpy.gpx.GPX) -> RawRoute | None:
-    if not gpx.waypoints:
-        return None
+def _route(rte: etree._Element, number: int) -> RawRoute:
+    label = _label("route", number, rte)
     points = [
-        _point(p, _label("waypoint", i, p.name)) for i, p in enumerate(gpx.waypoints, start=1)
+        _point(p, f"{label}, point {i}") for i, p in enumerate(children(rte, "rtept"), start=1)
     ]
-    return RawRoute(points, [], gpx.name)
+    return RawRoute(points, [], _name(rte), label)
 
 
-def _ignored(gpx: gpxpy.gpx.GPX, used: str) -> list[str]:
-    if gpx.waypoints:
-        return [f"{len(gpx.waypoints)} separate waypoint(s) ignored; the {used} is used"]
-    return []
+def _track(trk: etree._Element, number: int) -> RawRoute:
+    label = _label("track", number, trk)
+    segments = [s for s in children(trk, "trkseg") if children(s, "trkpt")]
+    points = [
+        _point(p, f"{label}, segment {s}, point {i}")
+        for s, segment in enumerate(segments, start=1)
+        for i, p in enumerate(children(segment, "trkpt"), start=1)
+    ]
+    warnings = []
+    if len(segments) > 1:
+        warnings.append(f"the {len(segments)} segments of {label} are joined into one route")
+    return RawRoute(points, warnings, _name(trk), label)
 
 
-def _label(kind: str, number: int, name: str | None) -> str:
+def _name(element: etree._Element) -> str | None:
+    names = children(element, "name")
+    text = (names[0].text or "").strip() if names else ""
+    return text or None
+
+
+def _metadata_name(root: etree._Element) -> str | None:
+    metadata = children(root, "metadata")
+    return _name(metadata[0]) if metadata else _name(root)  # 1.1 puts it in metadata, 1.0 not
+
+
+def _label(kind: str, number: int, element: etree._Element) -> str:
+    name = _name(element)
     return f"{kind} {number} ('{name}')" if name else f"{kind} {number}"
 
 
-def _point(p: gpxpy.gpx.GPXRoutePoint | gpxpy.gpx.GPXTrackPoint, where: str) -> Waypoint:
-    speed = getattr(p, "speed", None)
-    return Waypoint(float(p.latitude), float(p.longitude), speed, where)
+def _point(element: etree._Element, where: str) -> Waypoint:
+    lat = parse_number(element.get("lat"), "latitude (lat)", where)
+    lon = parse_number(element.get("lon"), "longitude (lon)", where)
+    return Waypoint(lat, lon, _speed(element, where), where)
+
+
+def _speed(element: etree._Element, where: str) -> float | None:
+    found = children(element, "speed")
+    for extensions in children(element, "extensions"):
+        found += [e for e in extensions.iter() if isinstance(e.tag, str) and local(e) == "speed"]
+    text = next(((e.text or "").strip() for e in found if (e.text or "").strip()), "")
+    if not text:
+        return None
+    speed = parse_number(text, "speed", where)
+    if speed < 0:
+        raise FileProblem(f"speed {speed:g} m/s is negative", where)
+    return speed
 
 
 def write(
@@ -83,8 +105,12 @@ def write(
     gpx = gpxpy.gpx.GPX()
     gpx.creator = "Farm fleet manager"
     if times is None:
+        gpx.nsmap["gpxtpx"] = SPEED_NS
         route = gpxpy.gpx.GPXRoute(name=name)
         route.points = [gpxpy.gpx.GPXRoutePoint(lat, lon, name=None) for lat, lon in points]
+        for point, speed in zip(route.points, speeds or [], strict=False):
+            if speed is not None:
+                point.extensions.append(_speed_extension(speed))
         gpx.routes.append(route)
     else:
         track = gpxpy.gpx.GPXTrack(name=name)
@@ -100,3 +126,10 @@ def write(
         for point, speed in zip(segment.points, speeds or [], strict=False):
             point.speed = speed
     return gpx.to_xml(version=gpx.version or "1.1").encode("utf-8")
+
+
+def _speed_extension(speed: float) -> ET.Element:
+    # GPX 1.1 route points have no speed; this is where Garmin's tools keep it.
+    extension = ET.Element(f"{{{SPEED_NS}}}TrackPointExtension")
+    ET.SubElement(extension, f"{{{SPEED_NS}}}speed").text = repr(speed)
+    return extension

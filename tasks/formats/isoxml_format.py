@@ -1,31 +1,118 @@
-"""ISO 11783-10 (ISOXML) TASKDATA.XML from farm management software and terminals.
+"""ISO 11783-10 (ISOXML) task data from farm management software and terminals.
 
-Partfields (PFD) carry boundary polygons (PLN, type 1) whose line strings
-(LSG) are the outside (type 1) and holes (type 2); guidance lines are
-patterns (GPN) in guidance groups (GGP) in version 4, and bare line strings
-of type 5 in version 3. Points (PNT) hold latitude in C and longitude in D.
-A zipped TASKDATA folder is read as well.
+TASKDATA.XML is the main file; terminals often keep its records in external
+files beside it, named by XFR elements (`<XFR A="PFD00000" B="1"/>` means
+PFD00000.XML, whose root <XFC> holds the partfields). Those come from the
+same zip, or from the folder the TASKDATA.XML was picked from.
+
+Every partfield (PFD) with a boundary polygon (PLN type 1) is a field named
+by its designator (PFD C); its line strings (LSG) are outsides (type 1) and
+holes (type 2), and a hole written in a PLN of its own is put in the outside
+that holds it. Every guidance pattern (GPN in a GGP, version 4) or guidance
+line string (LSG type 5, version 3) is a line on offer, named by its
+designator. Points (PNT) hold latitude in C and longitude in D.
 """
 
+from collections import ChainMap
+from collections.abc import Iterator, Mapping
+
 from lxml import etree
+from shapely.geometry import Point, Polygon
 
 from .problems import FileProblem
-from .validate import RawField, RawPolygon, RawRoute, Waypoint, parse_number
+from .validate import (
+    FieldFile,
+    RawField,
+    RawPolygon,
+    RawRoute,
+    RouteFile,
+    Upload,
+    Waypoint,
+    parse_number,
+)
 from .xml import local, parse_xml
-from .zipped import open_zip, read_member
+from .zipped import Archive, open_zip
 
 BOUNDARY, EXTERIOR, INTERIOR, GUIDANCE = "1", "1", "2", "5"
+# GPN C: 1 AB line, 2 A+ (a point and a heading), 3 curve, 4 pivot, 5 spiral.
+GUIDANCE_KINDS = {"1": "AB line", "2": "A+ line", "3": "curve", "4": "pivot", "5": "spiral"}
+DRIVABLE = {"1", "3", None}
+MAX_EXTERNAL_FILES = 100
 
 
-def taskdata(data: bytes) -> etree._Element:
-    if data.startswith(b"PK\x03\x04"):
-        archive = open_zip(data)
-        name = next(n for n in archive.namelist() if n.lower().endswith("taskdata.xml"))
-        data = read_member(archive, name)
-    root = parse_xml(data).getroot()
+def taskdata(upload: Upload) -> etree._Element:
+    """The task data with every XFR external file's records put in its place."""
+    main, files = _files(upload)
+    root = parse_xml(files[main]).getroot()
     if local(root) != "ISO11783_TaskData":
         raise FileProblem(f"the root element is <{local(root)}>, not <ISO11783_TaskData>")
+    _include_external(root, files, main)
     return root
+
+
+def _files(upload: Upload) -> tuple[str, Mapping[str, bytes]]:
+    """The main file's name and every file beside it, by name."""
+    if not upload.data.startswith(b"PK\x03\x04"):
+        main = upload.filename or "TASKDATA.XML"
+        # ChainMap reads a companion only when an XFR names it.
+        return main, ChainMap({main: upload.data}, upload.companions)  # type: ignore[arg-type]
+    archive = open_zip(upload.data, upload.limits)
+    names = [n for n in archive.names() if n.lower().endswith(".xml")]
+    main = next((n for n in names if _base(n) == "taskdata.xml"), None)
+    if main is None:
+        raise FileProblem("the zip file holds no TASKDATA.XML")
+    return main, _Lazy(archive, names)
+
+
+class _Lazy(Mapping):
+    """A zip's XML members, unpacked only when asked for (most are never needed)."""
+
+    def __init__(self, archive: Archive, names: list[str]) -> None:
+        self.archive, self.names = archive, names
+
+    def __getitem__(self, name: str) -> bytes:
+        if name not in self.names:
+            raise KeyError(name)
+        return self.archive.read(name)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.names)
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+
+def _base(name: str) -> str:
+    return name.replace("\\", "/").rsplit("/", 1)[-1].lower()
+
+
+def _folder(name: str) -> str:
+    return name.replace("\\", "/").rsplit("/", 1)[0].lower() if "/" in name else ""
+
+
+def _include_external(root: etree._Element, files: Mapping[str, bytes], main: str) -> None:
+    references = [e for e in root if isinstance(e.tag, str) and local(e) == "XFR"]
+    if len(references) > MAX_EXTERNAL_FILES:
+        raise FileProblem(
+            f"TASKDATA.XML names {len(references)} external files; "
+            f"the limit is {MAX_EXTERNAL_FILES}"
+        )
+    by_name = {(_folder(n), _base(n)): n for n in files}
+    for reference in references:
+        wanted = f"{reference.get('A') or ''}.xml".lower()
+        name = by_name.get((_folder(main), wanted))
+        if name is None:
+            if wanted.startswith("pfd"):  # partfields are what is read here
+                raise FileProblem(
+                    f"TASKDATA.XML keeps records in {wanted.upper()}, which is missing; "
+                    "upload the whole TASKDATA folder (or its zip)",
+                    "XFR " + (reference.get("A") or ""),
+                )
+            continue
+        external = parse_xml(files[name]).getroot()
+        if local(external) != "XFC":
+            raise FileProblem(f"the root element is <{local(external)}>, not <XFC>", wanted.upper())
+        root.extend(list(external))
 
 
 def _all(element: etree._Element, tag: str) -> list[etree._Element]:
@@ -36,8 +123,11 @@ def _direct(element: etree._Element, tag: str) -> list[etree._Element]:
     return [e for e in element if isinstance(e.tag, str) and local(e) == tag]
 
 
-def _label(element: etree._Element, kind: str, number: int, name_attr: str) -> str:
-    name = element.get(name_attr)
+def _name(element: etree._Element, attribute: str) -> str | None:
+    return (element.get(attribute) or "").strip() or None
+
+
+def _label(kind: str, number: int, name: str | None) -> str:
     return f"{kind} '{name}'" if name else f"{kind} {number}"
 
 
@@ -51,45 +141,77 @@ def _points(lsg: etree._Element, where: str) -> list[Waypoint]:
     return points
 
 
-def read_route(data: bytes) -> RawRoute:
-    root = taskdata(data)
-    lines: list[tuple[etree._Element, str]] = []
+def read_route(upload: Upload) -> RouteFile:
+    root = taskdata(upload)
+    routes: list[RawRoute] = []
+    warnings: list[str] = []
     for f, pfd in enumerate(_all(root, "PFD"), start=1):
-        field = _label(pfd, "partfield", f, "C")
-        for g, gpn in enumerate(_all(pfd, "GPN"), start=1):
-            where = f"{field}, {_label(gpn, 'guidance pattern', g, 'B')}"
-            lines += [(lsg, where) for lsg in _direct(gpn, "LSG")]
-        if not lines:  # ISOXML version 3: guidance lines straight under the partfield
-            lines += [(lsg, field) for lsg in _direct(pfd, "LSG") if lsg.get("A") == GUIDANCE]
-    if not lines:
+        field = _label("partfield", f, _name(pfd, "C"))
+        patterns = _all(pfd, "GPN")
+        for g, gpn in enumerate(patterns, start=1):
+            name = _name(gpn, "B")
+            where = f"{field}, {_label('guidance pattern', g, name)}"
+            kind = gpn.get("C")
+            if kind not in DRIVABLE:
+                what = GUIDANCE_KINDS.get(kind or "", "unknown pattern")
+                warnings.append(f"{where}: the {what} is not a line to drive; skipped")
+                continue
+            lines = _direct(gpn, "LSG")
+            routes += [RawRoute(_points(lsg, where), [], name, where) for lsg in lines]
+        if not patterns:  # ISOXML version 3: guidance lines straight under the partfield
+            lines = [lsg for lsg in _direct(pfd, "LSG") if lsg.get("A") == GUIDANCE]
+            for n, lsg in enumerate(lines, start=1):
+                name = _name(lsg, "B")
+                where = f"{field}, {_label('guidance line', n, name)}"
+                routes.append(RawRoute(_points(lsg, where), [], name, where))
+    if not routes:
         raise FileProblem("the TASKDATA.XML has no guidance lines (GPN or LSG of type 5)")
-    warnings = [f"the file has {len(lines)} guidance lines; the first is used"]
-    lsg, where = lines[0]
-    return RawRoute(_points(lsg, where), warnings if len(lines) > 1 else [])
+    return RouteFile(routes, warnings)
 
 
-def read_field(data: bytes) -> RawField:
-    root = taskdata(data)
+def read_field(upload: Upload) -> FieldFile:
+    root = taskdata(upload)
     fields = []
     for f, pfd in enumerate(_all(root, "PFD"), start=1):
-        where = _label(pfd, "partfield", f, "C")
-        polygons = [_polygon(pln, where) for pln in _direct(pfd, "PLN") if pln.get("A") == BOUNDARY]
-        if polygons:
-            fields.append((pfd.get("C"), polygons))
+        name = _name(pfd, "C")
+        where = _label("partfield", f, name)
+        # Only the partfield's own PLNs: a guidance group (GGP) has boundaries of its own.
+        plns = [pln for pln in _direct(pfd, "PLN") if pln.get("A") == BOUNDARY]
+        if plns:
+            fields.append(RawField(_polygons(plns, where), where, name))
     if not fields:
         raise FileProblem("the TASKDATA.XML has no partfield boundary (PFD with a PLN of type 1)")
-    name, polygons = fields[0]
-    warnings = (
-        [f"the file has {len(fields)} partfields; the first is used"] if len(fields) > 1 else []
-    )
-    return RawField(polygons, warnings, name)
+    return FieldFile(fields)
 
 
-def _polygon(pln: etree._Element, where: str) -> RawPolygon:
-    lsgs = _direct(pln, "LSG")
-    outer = [lsg for lsg in lsgs if lsg.get("A") == EXTERIOR]
-    holes = [lsg for lsg in lsgs if lsg.get("A") == INTERIOR]
-    if not outer:
+def _polygons(plns: list[etree._Element], where: str) -> list[RawPolygon]:
+    outsides: list[list[tuple[float, float]]] = []
+    holes: list[list[tuple[float, float]]] = []
+    for pln in plns:
+        for lsg in _direct(pln, "LSG"):
+            ring = [(p.lon, p.lat) for p in _points(lsg, where)]
+            if lsg.get("A") == EXTERIOR:
+                outsides.append(ring)
+            elif lsg.get("A") == INTERIOR:
+                holes.append(ring)
+    if not outsides:
         raise FileProblem("the boundary polygon has no exterior line string (LSG A=1)", where)
-    rings = [[(p.lon, p.lat) for p in _points(lsg, where)] for lsg in outer[:1] + holes]
-    return RawPolygon(rings, where)
+    polygons = [[ring] for ring in outsides]
+    for hole in holes:
+        polygons[_holder(outsides, hole)].append(hole)
+    many = len(polygons) > 1
+    return [
+        RawPolygon(rings, f"{where}, polygon {i}" if many else where)
+        for i, rings in enumerate(polygons, start=1)
+    ]
+
+
+def _holder(outsides: list[list[tuple[float, float]]], hole: list[tuple[float, float]]) -> int:
+    """The outside a hole lies in (terminals write a hole's PLN apart from its field's)."""
+    if len(outsides) == 1 or len(hole) < 3:
+        return 0
+    inside = Point(hole[0])
+    return next(
+        (i for i, ring in enumerate(outsides) if len(ring) >= 3 and Polygon(ring).covers(inside)),
+        0,
+    )

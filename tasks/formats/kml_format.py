@@ -1,66 +1,92 @@
 """KML and KMZ (Google Earth, QGIS, most field-mapping apps).
 
-Read with lxml by local names, so KML 2.1, 2.2, OGC and Google's gx
-namespaces and files with no namespace at all all work. A route is the
-first LineString, else the Point placemarks in document order; a field is
-the Polygon placemarks. A KMZ is a zip with one .kml (doc.kml by custom).
+Read with lxml by local names, so KML 2.1, 2.2, 2.3, OGC and Google's gx
+namespaces and files with no namespace at all work. Routes on offer are
+the LineStrings and recorded tracks (gx:Track, KML 2.3 Track) in document
+order, else the Point placemarks; every Polygon placemark is a field of its
+own (a MultiGeometry of polygons is one field of several parts), named by
+the placemark's <name>, else a name-like ExtendedData value. A KMZ is a zip
+with one .kml (doc.kml by custom). Placemarks without coordinates (Google
+Earth and GDAL write them) are left out with a warning.
 """
 
+import re
 from xml.sax.saxutils import escape
 
 from lxml import etree
 
 from .problems import FileProblem
-from .validate import RawField, RawPolygon, RawRoute, Waypoint, parse_number
+from .validate import (
+    FieldFile,
+    RawField,
+    RawPolygon,
+    RawRoute,
+    RouteFile,
+    Upload,
+    Waypoint,
+    parse_number,
+)
 from .xml import children, descendants, local, parse_xml
-from .zipped import open_zip, read_member
+from .zipped import open_zip
+
+NAME_KEYS = {"name", "navn", "namn", "nom", "field", "field_name", "fieldname", "title", "label"}
+TRACKS = ("LineString", "Track")
 
 
-def unzip(data: bytes) -> bytes:
-    archive = open_zip(data)
-    names = [n for n in archive.namelist() if n.lower().endswith(".kml")]
+def unzip(upload: Upload) -> bytes:
+    archive = open_zip(upload.data, upload.limits)
+    names = [n for n in archive.names() if n.lower().endswith(".kml")]
     if not names:
         raise FileProblem("the KMZ file holds no .kml document")
     # doc.kml is the main document by Google's convention; else the first one.
     main = next((n for n in names if n.lower().rsplit("/", 1)[-1] == "doc.kml"), names[0])
-    return read_member(archive, main)
+    return archive.read(main)
 
 
-def placemarks(data: bytes) -> list[tuple[etree._Element, str]]:
+def document(upload: Upload) -> bytes:
+    return unzip(upload) if upload.data.startswith(b"PK\x03\x04") else upload.data
+
+
+class _Placemark:
+    def __init__(self, element: etree._Element, number: int) -> None:
+        self.element = element
+        self.name = _placemark_name(element)
+        self.where = f"placemark '{self.name}'" if self.name else f"placemark {number}"
+
+
+def placemarks(data: bytes) -> list[_Placemark]:
     root = parse_xml(data).getroot()
-    found = []
-    for i, placemark in enumerate(descendants(root, "Placemark"), start=1):
-        names = children(placemark, "name")
-        name = (names[0].text or "").strip() if names else ""
-        found.append((placemark, f"placemark '{name}'" if name else f"placemark {i}"))
-    return found
+    return [_Placemark(p, i) for i, p in enumerate(descendants(root, "Placemark"), start=1)]
+
+
+def _placemark_name(placemark: etree._Element) -> str | None:
+    names = children(placemark, "name")
+    text = (names[0].text or "").strip() if names else ""
+    if text:
+        return text
+    # QGIS and ogr2ogr put a layer's attributes in ExtendedData (SimpleData or Data).
+    for data in descendants(placemark, "SimpleData") + descendants(placemark, "Data"):
+        if (data.get("name") or "").lower() in NAME_KEYS:
+            values = children(data, "value")
+            value = ((values[0].text if values else data.text) or "").strip()
+            if value:
+                return value
+    return None
 
 
 def coordinates(element: etree._Element, where: str) -> list[Waypoint]:
     """The <coordinates> text: "lon,lat[,alt]" tuples separated by white space."""
     nodes = children(element, "coordinates")
     text = (nodes[0].text or "") if nodes else ""
+    # Some tools write "lon, lat, alt" with spaces after the commas.
+    text = re.sub(r"\s*,\s*", ",", text.strip())
     points = []
     for i, item in enumerate(text.split(), start=1):
         parts = item.split(",")
         place = f"{where}, coordinate {i}"
         if len(parts) < 2:
-            raise FileProblem(f"coordinate {item!r} must be longitude,latitude[,altitude]", place)
-        lon = parse_number(parts[0], "longitude", place)
-        lat = parse_number(parts[1], "latitude", place)
-        points.append(Waypoint(lat, lon, None, place))
-    return points
-
-
-def track_coordinates(track: etree._Element, where: str) -> list[Waypoint]:
-    """A recorded gx:Track (Google Earth, phone apps): <gx:coord>lon lat alt</gx:coord>."""
-    points = []
-    for i, coord in enumerate(children(track, "coord"), start=1):
-        parts = (coord.text or "").split()
-        place = f"{where}, coordinate {i}"
-        if len(parts) < 2:
             raise FileProblem(
-                f"gx:coord {coord.text!r} must be 'longitude latitude [altitude]'", place
+                f"coordinate {item!r:.40} must be longitude,latitude[,altitude]", place
             )
         lon = parse_number(parts[0], "longitude", place)
         lat = parse_number(parts[1], "latitude", place)
@@ -68,22 +94,75 @@ def track_coordinates(track: etree._Element, where: str) -> list[Waypoint]:
     return points
 
 
-def read_route(data: bytes) -> RawRoute:
-    found = placemarks(data)
-    lines = [(e, w) for p, w in found for e in descendants(p, "LineString")]
-    lines += [(e, w) for p, w in found for e in descendants(p, "Track")]
-    if lines:
-        element, where = lines[0]
-        warnings = [f"the file has {len(lines)} lines; the first ({where}) is used"]
-        read = track_coordinates if local(element) == "Track" else coordinates
-        return RawRoute(read(element, where), warnings if len(lines) > 1 else [])
+def track_coordinates(track: etree._Element, where: str) -> tuple[list[Waypoint], int]:
+    """A recorded track: <gx:coord>lon lat alt</gx:coord>; empty ones (pauses) skipped."""
+    points, empty = [], 0
+    for i, coord in enumerate(children(track, "coord"), start=1):
+        parts = (coord.text or "").split()
+        place = f"{where}, coordinate {i}"
+        if not parts:
+            empty += 1  # OpenTracks marks a pause with an empty <gx:coord/>
+            continue
+        if len(parts) < 2:
+            raise FileProblem(
+                f"gx:coord {coord.text!r:.40} must be 'longitude latitude [altitude]'", place
+            )
+        lon = parse_number(parts[0], "longitude", place)
+        lat = parse_number(parts[1], "latitude", place)
+        points.append(Waypoint(lat, lon, None, place))
+    return points, empty
+
+
+def read_route(upload: Upload) -> RouteFile:
+    found = placemarks(document(upload))
+    lines = [
+        (e, p)
+        for p in found
+        for e in p.element.iter()
+        if isinstance(e.tag, str) and local(e) in TRACKS
+    ]
+    routes = [_line(element, placemark) for element, placemark in lines]
+    if routes:
+        return RouteFile(routes, _empty_lines(routes))
     points = []
-    for placemark, where in found:
-        for point in descendants(placemark, "Point"):
-            points += [_named(p, where) for p in coordinates(point, where)[:1]]
+    for placemark in found:
+        for point in descendants(placemark.element, "Point"):
+            points += [_named(p, placemark.where) for p in coordinates(point, placemark.where)[:1]]
     if not points:
-        raise FileProblem("the KML file has no LineString or Point placemarks")
-    return RawRoute(points)
+        raise FileProblem("the KML file has no LineString, track or Point placemarks")
+    return RouteFile([RawRoute(points)])
+
+
+def _line(element: etree._Element, placemark: _Placemark) -> RawRoute:
+    warnings = []
+    if local(element) == "Track":
+        points, empty = track_coordinates(element, placemark.where)
+        if empty:
+            warnings.append(f"{placemark.where}: {empty} empty gx:coord (pauses) skipped")
+    else:
+        points = coordinates(element, placemark.where)
+    _apply_speeds(points, placemark.element)
+    return RawRoute(points, warnings, placemark.name, placemark.where)
+
+
+def _empty_lines(routes: list[RawRoute]) -> list[str]:
+    empty = [r.where for r in routes if not r.points]
+    if not empty or len(empty) == len(routes):
+        return []
+    return [f"{len(empty)} line(s) without coordinates: {', '.join(empty[:5])}"]
+
+
+def _apply_speeds(points: list[Waypoint], placemark: etree._Element) -> None:
+    # Our own export keeps per-point speeds in <Data name="speeds">, "-" for none.
+    for data in descendants(placemark, "Data"):
+        if data.get("name") != "speeds":
+            continue
+        values = children(data, "value")
+        cells = ((values[0].text if values else "") or "").split()
+        if len(cells) == len(points):
+            for point, cell in zip(points, cells, strict=True):
+                if cell != "-":
+                    point.speed = parse_number(cell, "speed", point.where)
 
 
 def _named(point: Waypoint, where: str) -> Waypoint:
@@ -92,32 +171,59 @@ def _named(point: Waypoint, where: str) -> Waypoint:
     return point
 
 
-def read_field(data: bytes) -> RawField:
-    polygons = []
-    for placemark, where in placemarks(data):
-        for polygon in descendants(placemark, "Polygon"):
-            polygons.append(_polygon(polygon, where))
-    if not polygons:
-        raise FileProblem("the KML file has no Polygon placemarks")
-    return RawField(polygons)
+def read_field(upload: Upload) -> FieldFile:
+    fields: list[RawField] = []
+    empty: list[str] = []
+    for placemark in placemarks(document(upload)):
+        polygons = descendants(placemark.element, "Polygon")
+        if not polygons:
+            continue
+        many = len(polygons) > 1
+        parts = [
+            _polygon(p, f"{placemark.where}, polygon {i}" if many else placemark.where)
+            for i, p in enumerate(polygons, start=1)
+        ]
+        parts = [p for p in parts if p is not None]
+        if parts:
+            fields.append(RawField(parts, placemark.where, placemark.name))
+        else:
+            empty.append(placemark.where)
+    if not fields:
+        raise FileProblem("the KML file has no Polygon placemarks with coordinates")
+    warnings = []
+    if empty:
+        shown = ", ".join(empty[:5]) + (", ..." if len(empty) > 5 else "")
+        warnings.append(f"{len(empty)} polygon placemark(s) without coordinates left out ({shown})")
+    return FieldFile(fields, warnings)
 
 
-def _polygon(polygon: etree._Element, where: str) -> RawPolygon:
-    rings = []
-    for boundary in children(polygon, "outerBoundaryIs") + children(polygon, "innerBoundaryIs"):
-        for ring in children(boundary, "LinearRing"):
-            rings.append([(p.lon, p.lat) for p in coordinates(ring, where)])
-    if not rings:
-        raise FileProblem("the polygon has no outerBoundaryIs ring", where)
-    return RawPolygon(rings, where)
+def _polygon(polygon: etree._Element, where: str) -> RawPolygon | None:
+    outer = [
+        [(p.lon, p.lat) for p in coordinates(ring, where)]
+        for boundary in children(polygon, "outerBoundaryIs")
+        for ring in children(boundary, "LinearRing")
+    ]
+    outer = [ring for ring in outer if ring]
+    if not outer:
+        return None  # <Polygon/>, an empty outerBoundaryIs or LinearRing
+    holes = [
+        [(p.lon, p.lat) for p in coordinates(ring, where)]
+        for boundary in children(polygon, "innerBoundaryIs")
+        for ring in children(boundary, "LinearRing")
+    ]
+    return RawPolygon(outer[:1] + [h for h in holes if h], where)
 
 
-def write(points: list[tuple[float, float]], name: str) -> bytes:
+def write(points: list[tuple[float, float]], speeds: list[float | None] | None, name: str) -> bytes:
     coords = " ".join(f"{lon!r},{lat!r}" for lat, lon in points)
+    data = ""
+    if speeds and any(s is not None for s in speeds):
+        cells = " ".join("-" if s is None else repr(s) for s in speeds)
+        data = f'<ExtendedData><Data name="speeds"><value>{cells}</value></Data></ExtendedData>'
     return (
         '<?xml version="1.0" encoding="UTF-8"?>\n'
         '<kml xmlns="http://www.opengis.net/kml/2.2"><Document>'
-        f"<name>{escape(name)}</name><Placemark><name>{escape(name)}</name>"
+        f"<name>{escape(name)}</name><Placemark><name>{escape(name)}</name>{data}"
         f"<LineString><tessellate>1</tessellate><coordinates>{coords}</coordinates>"
         "</LineString></Placemark></Document></kml>\n"
     ).encode()

@@ -1,17 +1,24 @@
 """Mission Planner / QGroundControl missions: `QGC WPL 110` text and `.plan` JSON.
 
-In a WPL file row 0 is the home position, not a place to drive to. Only
-navigation commands with a position become waypoints; other commands are
-skipped with a warning, except that DO_CHANGE_SPEED's speed is kept for the
-waypoints after it, because that is what the autopilot would have done.
-Altitude means nothing to a tractor and is ignored.
+The autopilots' own conventions are kept, because they are what the
+vehicle would have done with the file:
+- row 0 of a WPL file (and `plannedHomePosition` of a .plan) is the home
+  position, not a place to drive to;
+- a navigation command at latitude 0, longitude 0 means "where the vehicle
+  is now" (ArduPilot), not a point in the Gulf of Guinea: skipped;
+- DO_CHANGE_SPEED's ground speed applies to the waypoints after it
+  (-1: no change, -2 or 0: back to the vehicle's default);
+- a survey's or corridor scan's generated transects are waypoints;
+  a structure scan circles a building at heights and is refused.
+Other commands are skipped with a warning naming their line; altitude
+means nothing to a tractor and is ignored. .plan version 1 (QGroundControl
+before 3.2) kept positions in "coordinate" and params in "param1".."param4".
 """
 
-import json
-
+from .geojson_format import load_json
 from .problems import FileProblem
 from .text import decode
-from .validate import RawRoute, Waypoint, parse_number
+from .validate import RawRoute, RouteFile, Upload, Waypoint, parse_number
 
 # MAV_CMD numbers: NAV_WAYPOINT, NAV_SPLINE_WAYPOINT are places to drive through.
 NAVIGATION = {16: "NAV_WAYPOINT", 82: "NAV_SPLINE_WAYPOINT"}
@@ -23,13 +30,29 @@ KNOWN_NAMES = {
     20: "NAV_RETURN_TO_LAUNCH",
     21: "NAV_LAND",
     22: "NAV_TAKEOFF",
+    31: "NAV_LOITER_TO_ALT",
+    93: "NAV_DELAY",
+    112: "CONDITION_DELAY",
+    113: "CONDITION_CHANGE_ALT",
+    114: "CONDITION_DISTANCE",
+    115: "CONDITION_YAW",
     177: "DO_JUMP",
     178: "DO_CHANGE_SPEED",
     183: "DO_SET_SERVO",
+    189: "DO_LAND_START",
+    203: "DO_DIGICAM_CONTROL",
+    205: "DO_MOUNT_CONTROL",
     206: "DO_SET_CAM_TRIGG_DIST",
+    211: "DO_GRIPPER",
+    530: "SET_CAMERA_MODE",
+    2000: "IMAGE_START_CAPTURE",
+    2001: "IMAGE_STOP_CAPTURE",
 }
 # MAV_FRAME: global positions; local frames (1, 7, ...) are metres, not degrees.
 GLOBAL_FRAMES = {0, 3, 5, 6, 10, 11}
+# SPEED_TYPE in DO_CHANGE_SPEED's param 1: climb and descent speeds are not ground speeds.
+VERTICAL_SPEEDS = {2, 3}
+TRANSECTS = {"survey", "CorridorScan", "corridorscan"}
 
 
 class _Mission:
@@ -43,34 +66,65 @@ class _Mission:
 
     def add(self, command: int, frame: int, params: list, where: str) -> None:
         if command == DO_CHANGE_SPEED:
-            self.speed = parse_number(params[1], "speed", where)
-            self.warnings.append(
-                f"{where}: DO_CHANGE_SPEED is not a waypoint; its {self.speed:g} m/s "
-                "is used for the waypoints after it"
-            )
+            self._change_speed(params, where)
         elif command in NAVIGATION:
             self._waypoint(frame, params, where)
         else:
             name = KNOWN_NAMES.get(command, f"command {command}")
             self.warnings.append(f"{where}: {name} is not a waypoint; skipped")
 
+    def _change_speed(self, params: list, where: str) -> None:
+        kind = _number_or(params[0], 1.0, "speed type", where)
+        speed = _number_or(params[1], -1.0, "speed", where)
+        if kind in VERTICAL_SPEEDS:
+            self.warnings.append(f"{where}: DO_CHANGE_SPEED sets a climb or descent speed; ignored")
+            return
+        if speed == -1:
+            return  # "no change"
+        if speed <= 0:
+            self.speed = None
+            self.warnings.append(f"{where}: DO_CHANGE_SPEED returns to the vehicle's own speed")
+            return
+        self.speed = speed
+        self.warnings.append(
+            f"{where}: DO_CHANGE_SPEED is not a waypoint; its {speed:g} m/s "
+            "is used for the waypoints after it"
+        )
+
     def _waypoint(self, frame: int, params: list, where: str) -> None:
         if frame not in GLOBAL_FRAMES:
             raise FileProblem(f"frame {frame} is a local frame in metres, not lat/lon", where)
         lat = parse_number(params[4], "latitude", where)
         lon = parse_number(params[5], "longitude", where)
+        if lat == 0 and lon == 0:
+            self.warnings.append(
+                f"{where}: a waypoint at 0, 0 means the vehicle's current position "
+                "(ArduPilot); skipped"
+            )
+            return
         if params[6] not in (None, "") and parse_number(params[6], "altitude", where) != 0:
             self.altitude_seen = True
         self.points.append(Waypoint(lat, lon, self.speed, where))
 
-    def result(self) -> RawRoute:
+    def result(self) -> RouteFile:
         if self.altitude_seen:
             self.warnings.append("altitudes are ignored; a ground vehicle follows the ground")
-        return RawRoute(self.points, self.warnings)
+        return RouteFile([RawRoute(self.points, self.warnings)])
 
 
-def read_wpl(data: bytes) -> RawRoute:
-    lines = decode(data).splitlines()
+def _number_or(value: object, default: float, what: str, where: str) -> float:
+    return default if value in (None, "") else parse_number(value, what, where)
+
+
+def _integer(value: object, what: str, where: str) -> int:
+    number = parse_number(value, what, where)
+    if number != int(number):
+        raise FileProblem(f"{what} {number:g} is not a whole number", where)
+    return int(number)
+
+
+def read_wpl(upload: Upload) -> RouteFile:
+    lines = decode(upload.data).splitlines()
     if not lines or not lines[0].strip().startswith("QGC WPL"):
         raise FileProblem("a waypoint file must start with 'QGC WPL 110'", "line 1")
     mission = _Mission()
@@ -86,40 +140,77 @@ def read_wpl(data: bytes) -> RawRoute:
                 f"{where}: the home position (row 0) is not a waypoint; skipped"
             )
             continue
-        command = int(parse_number(cells[3], "command", where))
-        frame = int(parse_number(cells[2], "frame", where))
+        command = _integer(cells[3], "command", where)
+        frame = _integer(cells[2], "frame", where)
         mission.add(command, frame, cells[4:11], where)
     return mission.result()
 
 
-def read_plan(data: bytes) -> RawRoute:
-    try:
-        document = json.loads(data.decode("utf-8-sig"))
-    except json.JSONDecodeError as problem:
-        raise FileProblem(
-            f"the .plan file is not valid JSON ({problem.msg})", f"line {problem.lineno}"
-        ) from None
-    items = (document.get("mission") or {}).get("items")
+def read_plan(upload: Upload) -> RouteFile:
+    document = load_json(upload.data)
+    if not isinstance(document, dict):
+        raise FileProblem("the .plan file must hold one object")
+    mission_part = document.get("mission")
+    items = mission_part.get("items") if isinstance(mission_part, dict) else None
     if not isinstance(items, list):
         raise FileProblem("the .plan file has no mission items")
     mission = _Mission()
     for number, item in enumerate(items, start=1):
-        _plan_item(mission, item, f"mission item {number}")
+        _plan_item(mission, item, f"mission item {number}", nested=False)
     return mission.result()
 
 
-def _plan_item(mission: _Mission, item: object, where: str) -> None:
+def _plan_item(mission: _Mission, item: object, where: str, nested: bool) -> None:
     if not isinstance(item, dict):
         raise FileProblem("a mission item must be a JSON object", where)
     if item.get("type") == "ComplexItem":
-        # Surveys and corridor scans carry their generated waypoints inside.
-        inner = (item.get("TransectStyleComplexItem") or {}).get("Items") or []
-        kind = item.get("complexItemType", "complex item")
-        mission.warnings.append(f"{where}: the {kind}'s {len(inner)} generated items are used")
-        for number, sub in enumerate(inner, start=1):
-            _plan_item(mission, sub, f"{where}, item {number}")
+        if nested:
+            raise FileProblem("a complex item inside a complex item is not a mission", where)
+        _complex_item(mission, item, where)
         return
+    command = _integer(item.get("command", -1), "command", where)
+    frame = _integer(item.get("frame", 3), "frame", where)
+    mission.add(command, frame, _params(item, where), where)
+
+
+def _params(item: dict, where: str) -> list:
+    """The seven MAVLink params: version 2's "params", or version 1's param1..4 + coordinate."""
     params = item.get("params")
-    if not isinstance(params, list) or len(params) < 7:
-        raise FileProblem("a mission item needs 7 params", where)
-    mission.add(int(item.get("command", -1)), int(item.get("frame", 3)), params, where)
+    if isinstance(params, list):
+        if len(params) < 7:
+            raise FileProblem("a mission item needs 7 params", where)
+        return params
+    coordinate = item.get("coordinate")
+    if isinstance(coordinate, list) and len(coordinate) >= 2:
+        altitude = coordinate[2] if len(coordinate) > 2 else None
+        head = [item.get(f"param{i}") for i in range(1, 5)]
+        return head + [coordinate[0], coordinate[1], altitude]
+    raise FileProblem(
+        "a mission item needs 'params' (version 2) or 'coordinate' (version 1)", where
+    )
+
+
+def _complex_item(mission: _Mission, item: dict, where: str) -> None:
+    kind = str(item.get("complexItemType", "complex item"))
+    if kind.lower() == "structurescan":
+        raise FileProblem(
+            "a structure scan flies circles around a building at several heights; "
+            "a ground vehicle cannot drive it (make the mission of waypoints or a survey)",
+            where,
+        )
+    if kind not in TRANSECTS:
+        raise FileProblem(f"a {kind} item cannot be driven; only waypoints and surveys", where)
+    # QGroundControl stores the transects it generated, as mission items, with the survey.
+    inner = (item.get("TransectStyleComplexItem") or {}).get("Items")
+    if not isinstance(inner, list) or not inner:
+        raise FileProblem(
+            f"the {kind} holds no generated transects (open and save the plan again in "
+            "QGroundControl 3.5 or later)",
+            where,
+        )
+    mission.warnings.append(
+        f"{where}: the {kind}'s transects ({len(inner)} generated mission items) are "
+        "driven as waypoints"
+    )
+    for number, sub in enumerate(inner, start=1):
+        _plan_item(mission, sub, f"{where}, item {number}", nested=True)

@@ -1,26 +1,40 @@
 """A zipped ESRI shapefile (.shp, .shx, .dbf, and usually .prj) of field boundaries.
 
-Shapefiles from farm software are often in a national grid (UTM, ETRS89
-/ NTM); with a .prj the coordinates are turned into WGS84, without one they
-must already be longitude/latitude.
+Every polygon record is a field, named by a name column (NAME, navn,
+FIELD_NAME, ...). Shapefiles from farm software are often in a national
+grid (UTM, ETRS89 / NTM); with a .prj the coordinates are turned into
+WGS84, without one they must already be longitude/latitude.
+
+Rings are sorted into outsides and holes here rather than by pyshp's
+__geo_interface__, which raises on a ring of no area (a degenerate
+ring): the ESRI rule is that outsides run clockwise and holes
+anticlockwise; a ring of no area is left out with a warning, and a
+record pyshp cannot read is refused naming the record.
 """
 
 import io
-import zipfile
+import struct
 
+import numpy as np
 import shapefile
 from pyproj import CRS, Transformer
 from pyproj.exceptions import CRSError
+from shapely.geometry import Point, Polygon
 
 from .problems import FileProblem
-from .validate import RawField, RawPolygon
-from .zipped import open_zip, read_member
+from .validate import FieldFile, RawField, RawPolygon, Upload
+from .zipped import Archive, open_zip
 
 POLYGON_TYPES = {shapefile.POLYGON, shapefile.POLYGONZ, shapefile.POLYGONM}
+NAME_COLUMNS = (
+    "name", "navn", "namn", "nom", "field", "field_name", "fieldname", "feldname",
+    "schlagname", "skiftenavn", "teignavn", "label", "title",
+)  # fmt: skip
+_BROKEN = (shapefile.ShapefileException, struct.error, IndexError, ValueError, EOFError)
 
 
-def read_field(data: bytes) -> RawField:
-    archive = open_zip(data)
+def read_field(upload: Upload) -> FieldFile:
+    archive = open_zip(upload.data, upload.limits)
     members = _members(archive)
     try:
         reader = shapefile.Reader(
@@ -28,37 +42,66 @@ def read_field(data: bytes) -> RawField:
             shx=io.BytesIO(members["shx"]) if "shx" in members else None,
             dbf=io.BytesIO(members["dbf"]) if "dbf" in members else None,
         )
-    except shapefile.ShapefileException as problem:
+        shape_type = reader.shapeType
+    except _BROKEN as problem:
         raise FileProblem(f"the shapefile cannot be read ({problem})") from None
-    if reader.shapeType not in POLYGON_TYPES:
+    if shape_type not in POLYGON_TYPES:
         raise FileProblem(f"the shapefile holds {reader.shapeTypeName} shapes, not polygons")
     to_wgs84 = _transformer(members.get("prj"))
-    polygons = [
-        p
-        for i, shape in enumerate(reader.iterShapes(), start=1)
-        for p in _polygons(shape, f"record {i}", to_wgs84)
-    ]
     warnings = [] if to_wgs84 is None else ["coordinates converted to WGS84 from the .prj's grid"]
-    return RawField(polygons, warnings, _name(reader))
+    names = _names(reader, warnings)
+    fields = []
+    for number, shape in _shapes(reader):
+        where = f"record {number}"
+        name = names[number - 1] if number - 1 < len(names) else None
+        label = f"{where} ('{name}')" if name else where
+        polygons = _polygons(shape, label, to_wgs84, warnings)
+        if polygons:
+            fields.append(RawField(polygons, label, name))
+    if not fields:
+        raise FileProblem("the shapefile has no polygon records")
+    return FieldFile(fields, warnings)
 
 
-def _name(reader: shapefile.Reader) -> str | None:
-    """The first record's name column, as farm software labels its fields."""
-    if not reader.numRecords:
-        return None
-    record = reader.record(0).as_dict()
-    for key, value in record.items():
-        if key.lower() in {"name", "navn", "field", "field_name", "fieldname"} and value:
-            return str(value).strip()
-    return None
+def _shapes(reader: shapefile.Reader):
+    """(record number, shape) for every record, a broken record named."""
+    number = 0
+    iterator = iter(reader.iterShapes())
+    while True:
+        number += 1
+        try:
+            shape = next(iterator)
+        except StopIteration:
+            return
+        except _BROKEN as problem:
+            raise FileProblem(
+                f"the record cannot be read ({problem})", f"record {number}"
+            ) from None
+        yield number, shape
 
 
-def _members(archive: zipfile.ZipFile) -> dict[str, bytes]:
+def _names(reader: shapefile.Reader, warnings: list[str]) -> list[str | None]:
+    """Each record's name column, as farm software labels its fields."""
+    try:
+        columns = [f[0] for f in reader.fields[1:]]
+        at = next((i for i, c in enumerate(columns) if c.lower() in NAME_COLUMNS), None)
+        if at is None:
+            return []
+        return [
+            (str(r[at]).strip() or None) if r[at] is not None else None
+            for r in reader.iterRecords()
+        ]
+    except (*_BROKEN, UnicodeDecodeError) as problem:
+        warnings.append(f"the .dbf's names cannot be read ({problem}); fields are numbered")
+        return []
+
+
+def _members(archive: Archive) -> dict[str, bytes]:
     found: dict[str, bytes] = {}
-    for name in archive.namelist():
+    for name in archive.names():
         suffix = name.rsplit(".", 1)[-1].lower()
         if suffix in {"shp", "shx", "dbf", "prj"} and suffix not in found:
-            found[suffix] = read_member(archive, name)
+            found[suffix] = archive.read(name)
     if "shp" not in found:
         raise FileProblem("the zip file holds no .shp file")
     return found
@@ -79,19 +122,52 @@ def _transformer(prj: bytes | None) -> Transformer | None:
     return Transformer.from_crs(crs, 4326, always_xy=True)
 
 
-def _polygons(shape, where: str, to_wgs84: Transformer | None) -> list[RawPolygon]:
-    geometry = shape.__geo_interface__
-    if geometry.get("type") == "Polygon":
-        groups = [geometry["coordinates"]]
-    elif geometry.get("type") == "MultiPolygon":
-        groups = geometry["coordinates"]
-    else:
-        return []
-    return [RawPolygon([_ring(ring, to_wgs84) for ring in rings], where) for rings in groups]
+def _polygons(
+    shape, where: str, to_wgs84: Transformer | None, warnings: list[str]
+) -> list[RawPolygon]:
+    if shape.shapeType not in POLYGON_TYPES or not shape.points:
+        return []  # a null record
+    parts = list(shape.parts) + [len(shape.points)]
+    rings = [shape.points[a:b] for a, b in zip(parts, parts[1:], strict=False)]
+    outsides, holes = [], []
+    for number, ring in enumerate(rings, start=1):
+        coords = _ring(ring, to_wgs84)
+        area = _signed_area(coords)
+        if len(coords) < 4 or area == 0:
+            warnings.append(f"{where}, ring {number}: a ring of no area was left out")
+        elif area < 0:
+            outsides.append(coords)  # clockwise, the ESRI way for an outside
+        else:
+            holes.append(coords)
+    if not outsides:  # every ring anticlockwise: a tool that ignored the rule
+        outsides, holes = holes, []
+    polygons = [[ring] for ring in outsides]
+    for hole in holes:
+        polygons[_holder(outsides, hole)].append(hole)
+    many = len(polygons) > 1
+    return [
+        RawPolygon(p, f"{where}, polygon {i}" if many else where)
+        for i, p in enumerate(polygons, start=1)
+    ]
 
 
 def _ring(ring, to_wgs84: Transformer | None) -> list[tuple[float, float]]:
-    if to_wgs84 is None:
-        return [(float(x), float(y)) for x, y, *_ in ring]
-    xs, ys = to_wgs84.transform([p[0] for p in ring], [p[1] for p in ring])
+    xs = np.array([p[0] for p in ring], dtype=float)
+    ys = np.array([p[1] for p in ring], dtype=float)
+    if to_wgs84 is not None:
+        xs, ys = to_wgs84.transform(xs, ys)
     return list(zip(map(float, xs), map(float, ys), strict=True))
+
+
+def _signed_area(coords: list[tuple[float, float]]) -> float:
+    if len(coords) < 3:
+        return 0.0
+    xs, ys = np.array(coords).T
+    return 0.5 * float(np.dot(xs, np.roll(ys, -1)) - np.dot(ys, np.roll(xs, -1)))
+
+
+def _holder(outsides: list[list[tuple[float, float]]], hole: list[tuple[float, float]]) -> int:
+    if len(outsides) == 1:
+        return 0
+    inside = Point(hole[0])
+    return next((i for i, ring in enumerate(outsides) if Polygon(ring).covers(inside)), 0)

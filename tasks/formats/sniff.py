@@ -4,21 +4,21 @@ Farmers rename files, tools save KML as .xml and GeoJSON as .json, and a
 Mission Planner file is a .txt or a .waypoints; so the bytes decide.
 """
 
-import json
-
 from lxml import etree
 
+from .geojson_format import load_json
 from .problems import FileProblem
+from .validate import Limits
 from .xml import parse_xml
 from .zipped import open_zip
 
 ZIP_MAGIC = b"PK\x03\x04"
 
 
-def sniff(data: bytes, filename: str = "") -> str:
+def sniff(data: bytes, filename: str = "", limits: Limits | None = None) -> str:
     """One of csv, geojson, gpx, kml, kmz, qgc-wpl, qgc-plan, isoxml, shapefile."""
     if data.startswith(ZIP_MAGIC):
-        return _sniff_zip(data)
+        return _sniff_zip(data, limits)
     text = data[:4096].decode("utf-8-sig", errors="replace").lstrip()
     if text.startswith("QGC WPL"):
         return "qgc-wpl"
@@ -41,13 +41,13 @@ def _named(filename: str) -> str:
     return f"'{filename}' " if filename else "the file "
 
 
-def _sniff_zip(data: bytes) -> str:
-    names = [n.lower() for n in open_zip(data).namelist()]
+def _sniff_zip(data: bytes, limits: Limits | None) -> str:
+    names = [n.lower() for n in open_zip(data, limits).names()]
     if any(n.endswith(".kml") for n in names):
         return "kmz"
     if any(n.endswith(".shp") for n in names):
         return "shapefile"
-    if any(n.rsplit("/", 1)[-1] == "taskdata.xml" for n in names):
+    if any(n.replace("\\", "/").rsplit("/", 1)[-1] == "taskdata.xml" for n in names):
         return "isoxml"
     raise FileProblem(
         "the zip file holds no KML, shapefile (.shp) or TASKDATA.XML; "
@@ -56,20 +56,19 @@ def _sniff_zip(data: bytes) -> str:
 
 
 def _sniff_json(data: bytes) -> str:
-    try:
-        document = json.loads(data.decode("utf-8-sig"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as problem:
-        where = f"line {problem.lineno}" if isinstance(problem, json.JSONDecodeError) else ""
-        raise FileProblem(f"the file is not valid JSON ({_reason(problem)})", where) from None
+    document = load_json(data)
     if isinstance(document, dict) and document.get("fileType") == "Plan":
         return "qgc-plan"
     if isinstance(document, dict) and isinstance(document.get("type"), str):
         return "geojson"
+    if isinstance(document, dict) and (
+        "geometryType" in document or "spatialReference" in document
+    ):
+        raise FileProblem(
+            "this is an ArcGIS (Esri) JSON file, not GeoJSON; export the layer as GeoJSON, "
+            "KML or a zipped shapefile"
+        )
     raise FileProblem("the JSON file is neither GeoJSON nor a QGroundControl .plan mission")
-
-
-def _reason(problem: Exception) -> str:
-    return problem.msg if isinstance(problem, json.JSONDecodeError) else str(problem)
 
 
 def _sniff_xml(data: bytes) -> str:
@@ -78,13 +77,21 @@ def _sniff_xml(data: bytes) -> str:
     kinds = {"gpx": "gpx", "kml": "kml", "iso11783_taskdata": "isoxml"}
     if tag in kinds:
         return kinds[tag]
+    if tag == "xfc":
+        raise FileProblem(
+            "this is one of ISOXML's external files (XFC); upload the TASKDATA.XML with "
+            "the files beside it, or the TASKDATA folder zipped"
+        )
     raise FileProblem(f"the XML file's root element <{tag}> is not GPX, KML or ISOXML")
 
 
 def _looks_like_csv(text: str, filename: str) -> bool:
-    header = text.splitlines()[0].lower() if text else ""
+    lines = text.splitlines()
+    header = lines[0].lower() if lines else ""
+    if header.startswith("sep=") and len(lines) > 1:
+        header = lines[1].lower()
     if not any(d in header for d in ",;\t"):
         return False
     # The reader explains a header without both columns better than "unknown file".
     named = filename.lower().endswith((".csv", ".tsv", ".txt"))
-    return named or any(word in header for word in ("lat", "lon", "lng"))
+    return named or any(word in header for word in ("lat", "lon", "lng", "bredde", "breite"))

@@ -1,18 +1,18 @@
-"""Checks shared by every format: size, ranges, count, jumps, repeats, repairs.
+"""What a reader hands over, and the checks every route passes, whatever tool wrote it.
 
-Readers only turn bytes into points with their places ("row 5"); these
-functions decide what is acceptable, so every format answers the same way.
+Readers only turn bytes into points and rings with their places ("row 5",
+"placemark 'North'"); these functions decide what is acceptable, so every
+format answers the same way. Field geometry is checked in boundaries.py.
 """
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
-from shapely.geometry import MultiPolygon, Polygon
 from shapely.geometry.base import BaseGeometry
-from shapely.validation import explain_validity, make_valid
 
-from agents.geo import UtmFrame, distance_m
+from fleet.shapes import geodesic_distances_m, geodesic_length_m
 
 from .problems import FileProblem
 
@@ -22,9 +22,31 @@ SAME_PLACE_M = 0.01
 
 @dataclass(frozen=True)
 class Limits:
+    """How much one file may hold; every limit is checked before the work it bounds."""
+
     max_bytes: int = 10 * 1024 * 1024
     max_points: int = 100_000
     max_jump_m: float = 500.0
+    max_fields: int = 1_000  # fields in one file
+    max_parts: int = 1_000  # polygons of one field
+    max_overlaps: int = 1_000  # pairs of one field's polygons that touch or overlap
+    max_crossings: int = 10_000  # places where the outlines of overlapping polygons cross
+
+    @property
+    def max_member_bytes(self) -> int:
+        # A file inside an archive may unpack to what an upload may be, no more:
+        # a KML gains nothing by being zipped except a smaller upload.
+        return self.max_bytes
+
+
+@dataclass
+class Upload:
+    """One uploaded file, and the files beside it (an ISOXML folder's XFR files)."""
+
+    data: bytes
+    filename: str = ""
+    limits: Limits = field(default_factory=Limits)
+    companions: Mapping[str, bytes] = field(default_factory=dict)
 
 
 @dataclass
@@ -37,11 +59,20 @@ class Waypoint:
 
 @dataclass
 class RawRoute:
-    """What a reader found, before the shared checks."""
+    """One line of a file as read, before the shared checks."""
 
     points: list[Waypoint]
     warnings: list[str] = field(default_factory=list)
     name: str | None = None
+    where: str = ""
+
+
+@dataclass
+class RouteFile:
+    """Every line a file offers, in the file's order (a GPX of routes, ISOXML guidance lines)."""
+
+    routes: list[RawRoute]
+    warnings: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -54,9 +85,18 @@ class RawPolygon:
 
 @dataclass
 class RawField:
+    """One field of a file: its polygons (usually one), its place and its own name."""
+
     polygons: list[RawPolygon]
-    warnings: list[str] = field(default_factory=list)
+    where: str = ""
     name: str | None = None
+    warnings: list[str] = field(default_factory=list)
+
+
+@dataclass
+class FieldFile:
+    fields: list[RawField]
+    warnings: list[str] = field(default_factory=list)
 
 
 def check_size(data: bytes, limits: Limits) -> None:
@@ -74,20 +114,23 @@ def check_count(count: int, limits: Limits) -> None:
 
 
 def parse_number(text: object, what: str, where: str) -> float:
+    shown = str(text).strip()[:40]
     try:
         value = float(str(text).strip())
-    except ValueError:
-        raise FileProblem(f"{what} {str(text).strip()!r} is not a number", where) from None
+    except (ValueError, OverflowError):
+        raise FileProblem(f"{what} {shown!r} is not a number", where) from None
     if value != value or value in (float("inf"), float("-inf")):
-        raise FileProblem(f"{what} {text!r} is not a number", where)
+        raise FileProblem(f"{what} {shown!r} is not a number", where)
     return value
 
 
 def check_latlon(lat: float, lon: float, where: str) -> None:
+    looks_metric = abs(lat) > 1000 or abs(lon) > 1000
+    hint = " (the numbers look like metres of a map grid, not degrees)" if looks_metric else ""
     if not -90.0 <= lat <= 90.0:
-        raise FileProblem(f"latitude {lat:g} is out of range (-90..90)", where)
+        raise FileProblem(f"latitude {lat:g} is out of range (-90..90){hint}", where)
     if not -180.0 <= lon <= 180.0:
-        raise FileProblem(f"longitude {lon:g} is out of range (-180..180)", where)
+        raise FileProblem(f"longitude {lon:g} is out of range (-180..180){hint}", where)
 
 
 def check_route(raw: RawRoute, limits: Limits) -> RawRoute:
@@ -101,15 +144,17 @@ def check_route(raw: RawRoute, limits: Limits) -> RawRoute:
         shown = ", ".join(dropped[:5]) + (", ..." if len(dropped) > 5 else "")
         warnings.append(f"{len(dropped)} repeated point(s) dropped ({shown})")
     if len(kept) < 2:
-        where = kept[0].where if kept else ""
+        where = kept[0].where if kept else raw.where
         raise FileProblem(f"a route needs at least two waypoints; found {len(kept)}", where)
     _check_jumps(kept, limits.max_jump_m)
-    return RawRoute(kept, warnings, raw.name)
+    return RawRoute(kept, warnings, raw.name, raw.where)
 
 
 def _drop_repeats(points: list[Waypoint]) -> tuple[list[Waypoint], list[str]]:
     # Each point against the one before it: a GNSS logger repeats a fix, it does
     # not creep by a centimetre a time, so consecutive gaps are enough.
+    if not points:
+        return [], []
     repeat = np.concatenate([[False], _gaps_m(points) < SAME_PLACE_M])
     kept = [p for p, r in zip(points, repeat, strict=True) if not r]
     dropped = [p.where for p, r in zip(points, repeat, strict=True) if r]
@@ -130,7 +175,7 @@ def _check_jumps(points: list[Waypoint], max_jump_m: float) -> None:
 
 
 def _gaps_m(points: list[Waypoint]) -> np.ndarray:
-    """Metres between consecutive points (haversine, as agents.geo.distance_m, vectorised)."""
+    """Metres between consecutive points (haversine, vectorised; only compared with limits)."""
     if len(points) < 2:
         return np.zeros(0)
     lat = np.radians([p.lat for p in points])
@@ -156,86 +201,32 @@ def check_inside(
         raise FileProblem(f"waypoint ({lat:.6f}, {lon:.6f}) is outside the farm", places[first])
 
 
-def route_length_m(points: list[tuple[float, float]]) -> float:
-    return sum(distance_m(a[0], a[1], b[0], b[1]) for a, b in zip(points, points[1:], strict=False))
+def check_near(
+    points: list[tuple[float, float]], places: list[str], yard: tuple[float, float], max_m: float
+) -> None:
+    """Every (lat, lon) within max_m of the yard, or the farthest one named with its distance.
 
-
-def build_field(raw: RawField, limits: Limits) -> tuple[Polygon | MultiPolygon, list[str]]:
-    """The field's polygon (lon, lat), repaired when the repair is unambiguous."""
-    if not raw.polygons:
-        raise FileProblem("the file has no polygon to use as a field boundary")
-    check_count(sum(len(r) for p in raw.polygons for r in p.rings), limits)
-    warnings = list(raw.warnings)
-    polygons = [_polygon(p, warnings) for p in raw.polygons]
-    shape = polygons[0] if len(polygons) == 1 else MultiPolygon(polygons)
-    if not shape.is_valid:
-        # Two polygons of one file that overlap: the field is their union.
-        shape = _only_polygons(make_valid(shape), "the polygons of the file")
-        warnings.append("the file's polygons overlap; the field is their union")
-    return shape, warnings
-
-
-def _polygon(raw: RawPolygon, warnings: list[str]) -> Polygon:
-    for ring in raw.rings:
-        for lon, lat in ring:
-            check_latlon(lat, lon, raw.where)
-    outer = raw.rings[0] if raw.rings else []
-    if len({(round(x, 10), round(y, 10)) for x, y in outer}) < 3:
-        raise FileProblem("a boundary needs at least three distinct corners", raw.where)
-    polygon = Polygon(outer, raw.rings[1:])
-    if polygon.is_valid:
-        return polygon
-    return _repair(polygon, raw.where, warnings)
-
-
-def _repair(polygon: Polygon, where: str, warnings: list[str]) -> Polygon:
-    """Repair only when the repaired area equals the drawn one.
-
-    A ring that touches itself at a corner (a pinched field) keeps its area
-    when split at the touch: unambiguous. A ring that crosses itself (a bow
-    tie) does not: its two lobes wind opposite ways, and guessing which area
-    the farmer meant would hide a drawing mistake, so it is refused.
+    A farm without a fence has no other check: without this a file in the
+    wrong grid or hemisphere would put a route on another continent.
     """
-    reason = explain_validity(polygon)
-    drawn = _signed_area(polygon)
-    repaired = _only_polygons(make_valid(polygon), where)
-    if abs(repaired.area - drawn) > 1e-6 * max(drawn, 1e-12):
-        raise FileProblem(f"the boundary is not a valid polygon ({reason})", where)
-    if isinstance(repaired, MultiPolygon) and len(repaired.geoms) == 1:
-        repaired = repaired.geoms[0]
-    warnings.append(f"{where}: the boundary was repaired ({reason})")
-    return repaired
+    if not points:
+        return
+    lats, lons = np.array(points).T
+    distances = geodesic_distances_m(yard[0], yard[1], lats, lons)
+    farthest = int(np.argmax(distances))
+    if distances[farthest] > max_m:
+        lat, lon = points[farthest]
+        raise FileProblem(
+            f"({lat:.6f}, {lon:.6f}) is {_km(distances[farthest])} from the farm's yard; "
+            f"a farm without a fence takes routes and fields within {_km(max_m)} of it",
+            places[farthest],
+        )
 
 
-def _signed_area(polygon: Polygon) -> float:
-    """The area as drawn: rings' shoelace areas, holes subtracted."""
-    shell = abs(_shoelace(polygon.exterior.coords))
-    holes = sum(abs(_shoelace(r.coords)) for r in polygon.interiors)
-    return shell - holes
+def _km(metres: float) -> str:
+    return f"{metres / 1000:,.1f} km" if metres < 100_000 else f"{metres / 1000:,.0f} km"
 
 
-def _shoelace(coords) -> float:
-    pts = list(coords)
-    return 0.5 * sum(x1 * y2 - x2 * y1 for (x1, y1), (x2, y2) in zip(pts, pts[1:], strict=False))
-
-
-def _only_polygons(geometry: BaseGeometry, where: str) -> Polygon | MultiPolygon:
-    parts = [g for g in getattr(geometry, "geoms", [geometry]) if isinstance(g, Polygon)]
-    parts += [
-        p for g in getattr(geometry, "geoms", []) if isinstance(g, MultiPolygon) for p in g.geoms
-    ]
-    if not parts:
-        raise FileProblem("the boundary encloses no area", where)
-    return parts[0] if len(parts) == 1 else MultiPolygon(parts)
-
-
-def area_ha(boundary_lonlat: Polygon | MultiPolygon) -> float:
-    centre = boundary_lonlat.centroid
-    frame = UtmFrame.around(centre.y, centre.x)
-    metric = shapely.transform(boundary_lonlat, lambda c: _lonlat_to_xy(frame, c))
-    return metric.area / 10_000.0
-
-
-def _lonlat_to_xy(frame: UtmFrame, lonlat: np.ndarray) -> np.ndarray:
-    xs, ys = frame.many_to_xy(lonlat[:, 1], lonlat[:, 0])
-    return np.column_stack([xs, ys])
+def route_length_m(points: list[tuple[float, float]]) -> float:
+    """Geodesic length of a (lat, lon) route, in metres."""
+    return geodesic_length_m(points)

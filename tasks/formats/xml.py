@@ -17,19 +17,30 @@ def xml_text(text: str) -> str:
 
 
 def parse_xml(data: bytes) -> etree._ElementTree:
-    """Parsed XML, never fetching anything or expanding entities (XXE)."""
+    """Parsed XML, never fetching anything or expanding entities (XXE, billion laughs).
+
+    A file that declares entities is refused: GPX, KML and ISOXML have none,
+    and a reader further on (gpxpy parses again) would expand them.
+    """
     parser = etree.XMLParser(
         resolve_entities=False, no_network=True, huge_tree=False, remove_blank_text=True
     )
     # A byte-order mark or a blank line before <?xml ...?> is common and harmless.
     data = data.removeprefix(b"\xef\xbb\xbf").lstrip()
     try:
-        return etree.ElementTree(etree.fromstring(data, parser))
+        tree = etree.ElementTree(etree.fromstring(data, parser))
     except etree.XMLSyntaxError as problem:
         line = problem.position[0] if problem.position else None
         raise FileProblem(
             f"the XML is not well formed ({problem.msg})", f"line {line}" if line else ""
         ) from None
+    dtd = tree.docinfo.internalDTD
+    if dtd is not None and any(True for _ in dtd.iterentities()):
+        raise FileProblem(
+            "the file declares XML entities (<!ENTITY ...>); no GPS, KML or ISOXML tool "
+            "writes them, and they are not expanded here"
+        )
+    return tree
 
 
 def local(element: etree._Element) -> str:

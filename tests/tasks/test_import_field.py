@@ -32,21 +32,22 @@ def test_every_boundary_format_becomes_a_field_with_its_hole(world, name, fmt):
     result = run(FILES / name, "--farm", "farm-a", "--name", f"North {fmt}", "--json")
 
     assert result["format"] == fmt
-    assert result["area_ha"] == pytest.approx(5.96, abs=0.02)
+    [made] = result["fields"]
+    assert made["area_ha"] == pytest.approx(5.96, abs=0.02)
     field = Field.objects.get(farm=world.farm_a, name=f"North {fmt}")
-    assert field.area_ha == pytest.approx(result["area_ha"], abs=1e-4)
+    assert field.area_ha == pytest.approx(made["area_ha"], abs=1e-4)
     assert len(field.boundary["coordinates"][1]) == 5  # the hole, closed
 
 
 def test_the_partfield_name_is_the_fields_name(world):
     result = run(FILES / "TASKDATA.XML", "--farm", "farm-a", "--headland", "18", "--json")
 
-    field = Field.objects.get(pk=result["id"])
+    field = Field.objects.get(pk=result["fields"][0]["id"])
     assert (field.name, field.headland_m) == ("Barley north", 18.0)
 
 
 def test_a_name_already_taken_is_refused_and_nothing_changes(world):
-    with pytest.raises(CommandError, match="already has a field called 'Storåker'"):
+    with pytest.raises(CommandError, match="has the name of the farm's field 'Storåker'"):
         run(FILES / "field.kml", "--farm", "farm-a", "--name", "Storåker")
 
     assert Field.objects.filter(farm=world.farm_a).count() == 1
@@ -75,4 +76,4 @@ def test_a_field_beyond_the_farms_fence_is_kept_with_a_warning(world, tmp_path):
 
     result = run(far, "--farm", "farm-a", "--json")
 
-    assert result["warnings"] == ["part of the field lies outside the farm's fence"]
+    assert result["fields"][0]["warnings"] == ["part of the field lies outside the farm's fence"]

@@ -11,7 +11,7 @@ def test_a_basecamp_route_wins_over_the_loose_waypoint(file_bytes):
     assert route.format == "gpx"
     assert route.points == [A, B, C]
     assert route.name == "To the barley field"
-    assert route.warnings == ["1 separate waypoint(s) ignored; the route is used"]
+    assert route.warnings == ["1 separate waypoint(s) ignored; the file's lines are used"]
     assert route.places[1] == "route 1 ('To the barley field'), point 2"
 
 
@@ -20,7 +20,9 @@ def test_a_logged_track_joins_its_segments_and_keeps_gpx10_speeds(file_bytes):
 
     assert len(route.points) == 4
     assert route.speeds == [1.4, 1.5, 1.6, 1.6]
-    assert "the track's 2 segments are joined into one route" in route.warnings
+    assert any(
+        "the 2 segments of track 1" in w and "joined into one route" in w for w in route.warnings
+    )
 
 
 def test_bare_waypoints_are_a_route_in_file_order(file_bytes):

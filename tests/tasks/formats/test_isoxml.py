@@ -46,4 +46,4 @@ def test_a_point_without_longitude_names_the_partfield_and_point():
     with pytest.raises(FileProblem) as caught:
         read_route(xml)
 
-    assert caught.value.where == "partfield 'South', point 2"
+    assert caught.value.where == "partfield 'South', guidance line 1, point 2"

@@ -3,7 +3,7 @@ import zipfile
 
 import pytest
 
-from tasks.formats import FileProblem, read_route, sniff
+from tasks.formats import FileProblem, Limits, read_route, sniff
 
 
 @pytest.mark.parametrize(
@@ -60,14 +60,11 @@ def test_a_field_file_given_as_a_route_says_so(file_bytes):
         read_route(file_bytes("field_shp.zip"))
 
 
-def test_a_zip_bomb_is_refused_before_it_unpacks(monkeypatch):
-    from tasks.formats import zipped
-
-    monkeypatch.setattr(zipped, "MAX_UNZIPPED_BYTES", 100_000)
+def test_a_zip_bomb_is_refused_before_it_unpacks():
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
         archive.writestr("doc.kml", b"<kml>" + b" " * 200_000 + b"</kml>")
     assert len(buffer.getvalue()) < 2_000
 
-    with pytest.raises(FileProblem, match="'doc.kml' in the zip file unpacks to more than 100,000"):
-        read_route(buffer.getvalue(), "bomb.kmz")
+    with pytest.raises(FileProblem, match="'doc.kml' in the zip file unpacks to more than 0.1 MB"):
+        read_route(buffer.getvalue(), "bomb.kmz", limits=Limits(max_bytes=100_000))
