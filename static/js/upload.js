@@ -14,6 +14,11 @@ const statusLine = document.getElementById("upload-status");
 const errorLine = document.getElementById("upload-error");
 const warningList = document.getElementById("upload-warnings");
 const saveButton = document.getElementById("upload-save");
+const fieldBox = document.getElementById("upload-fields");
+const fieldList = document.getElementById("upload-field-list");
+const lineLabel = document.getElementById("upload-line-label");
+const lineSelect = document.getElementById("upload-line");
+const nameInput = document.getElementById("upload-name");
 
 const map = createMap(document.getElementById("upload-map"), settings);
 const preview = L.featureGroup().addTo(map);
@@ -26,16 +31,25 @@ function endpoint() {
   return `/api/v1/farms/${encodeURIComponent(settings.farm.slug)}/${what}/upload`;
 }
 
+// Every picked file goes up: ISOXML keeps records in files beside TASKDATA.XML.
 function formData(previewOnly) {
   const data = new FormData();
-  data.append("file", fileInput.files[0]);
+  for (const file of fileInput.files) data.append("file", file);
   const fields = kind.value === "field" ? ["name", "headland_m"] : ["name", "purpose", "field"];
   for (const name of fields) {
     const value = form.elements[name].value.trim();
-    if (value) data.append(name, value);
+    if (value && !form.elements[name].disabled) data.append(name, value);
+  }
+  if (kind.value === "route" && !lineLabel.hidden) data.append("feature", lineSelect.value);
+  if (kind.value === "field" && !previewOnly) {
+    for (const name of tickedFields()) data.append("feature", name);
   }
   if (previewOnly) data.append("preview", "1");
   return data;
+}
+
+function tickedFields() {
+  return [...fieldList.querySelectorAll("input:checked")].map((box) => box.value);
 }
 
 // Resolves with the answer's JSON, or rejects with {message, where}.
@@ -87,20 +101,68 @@ function showWarnings(warnings) {
   }));
 }
 
-function clear() {
+function clear(keepLine = false) {
   errorLine.hidden = true;
   warningList.replaceChildren();
+  fieldList.replaceChildren();
+  fieldBox.hidden = true;
+  nameInput.disabled = false;
+  if (!keepLine) lineLabel.hidden = true;
   preview.clearLayers();
   saveButton.disabled = true;
   statusLine.textContent = "";
 }
 
+// One layer and one tick box a field; an unticked field fades on the map.
+function drawFields(answer) {
+  const several = answer.fields.length > 1;
+  fieldBox.hidden = !several;
+  nameInput.disabled = several;  // a name names one field; a file of several has its own
+  const total = answer.fields.reduce((sum, field) => sum + field.area_ha, 0);
+  for (const field of answer.fields) {
+    const layer = L.geoJSON(field.boundary, { style: { color: "#2e7d32", weight: 2 } })
+      .bindTooltip(field.name, { permanent: several }).addTo(preview);
+    if (several) fieldList.append(fieldItem(field, layer));
+  }
+  statusLine.textContent = several
+    ? `${answer.fields.length} fields, ${total.toFixed(2)} ha in all, read as ${answer.format}.`
+    : `A field of ${total.toFixed(2)} ha, read as ${answer.format}.`;
+}
+
+function fieldItem(field, layer) {
+  const item = document.createElement("li");
+  const label = document.createElement("label");
+  const box = document.createElement("input");
+  box.type = "checkbox";
+  box.checked = true;
+  box.value = field.name;
+  box.addEventListener("change", () => {
+    layer.setStyle({ opacity: box.checked ? 1 : 0.25, fillOpacity: box.checked ? 0.2 : 0.03 });
+    saveButton.disabled = !settings.can_upload || !tickedFields().length;
+  });
+  label.append(box, document.createTextNode(`${field.name} · ${field.area_ha.toFixed(2)} ha`));
+  item.append(label);
+  for (const text of field.warnings) {
+    const note = document.createElement("small");
+    note.textContent = text;
+    item.append(document.createElement("br"), note);
+  }
+  return item;
+}
+
+function showLines(answer) {
+  if (answer.lines.length < 2) return;
+  const chosen = lineLabel.hidden ? answer.lines[0] : lineSelect.value;
+  lineSelect.replaceChildren(...answer.lines.map((name) => new Option(name, name, false, name === chosen)));
+  lineLabel.hidden = false;
+}
+
 function draw(answer) {
   preview.clearLayers();
-  if (answer.boundary) {
-    L.geoJSON(answer.boundary, { style: { color: "#2e7d32", weight: 2 } }).addTo(preview);
-    statusLine.textContent = `A field of ${answer.area_ha.toFixed(2)} ha, read as ${answer.format}.`;
+  if (answer.fields) {
+    drawFields(answer);
   } else {
+    showLines(answer);
     L.polyline(answer.points, { color: "#1565c0", weight: 3 }).addTo(preview);
     L.circleMarker(answer.points[0], { radius: 6, color: "#2e7d32" }).bindTooltip("Start").addTo(preview);
     L.circleMarker(answer.points[answer.points.length - 1], { radius: 6, color: "#b00020" })
@@ -112,10 +174,11 @@ function draw(answer) {
   showWarnings(answer.warnings);
 }
 
-async function previewFile() {
-  clear();
+async function previewFile(keepLine = false) {
+  clear(keepLine);
   if (!fileInput.files.length) return;
-  if (fileInput.files[0].size > settings.max_bytes) {
+  const size = [...fileInput.files].reduce((sum, file) => sum + file.size, 0);
+  if (size > settings.max_bytes) {
     showError({ message: `The file is larger than ${(settings.max_bytes / 1e6).toFixed(1)} MB.`, where: "" });
     return;
   }
@@ -133,8 +196,10 @@ async function save() {
   saveButton.disabled = true;
   try {
     const answer = await send(formData(false));
-    const saved = answer.route || answer.field;
-    statusLine.textContent = `Saved as “${saved.name}”.`;
+    const saved = answer.route ? [answer.route] : answer.fields.map((field) => field.field);
+    statusLine.textContent = saved.length > 1
+      ? `Saved ${saved.length} fields: ${saved.map((field) => `“${field.name}”`).join(", ")}.`
+      : `Saved as “${saved[0].name}”.`;
   } catch (problem) {
     showError(problem);
     saveButton.disabled = false;
@@ -147,6 +212,7 @@ function showKindInputs() {
 }
 
 kind.addEventListener("change", () => { showKindInputs(); previewFile(); });
-fileInput.addEventListener("change", previewFile);
+fileInput.addEventListener("change", () => previewFile());
+lineSelect.addEventListener("change", () => previewFile(true));
 saveButton.addEventListener("click", save);
 showKindInputs();

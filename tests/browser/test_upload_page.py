@@ -5,6 +5,8 @@ from pathlib import Path
 import pytest
 from playwright.sync_api import expect
 
+from tests.browser.conftest import ARTIFACTS
+
 pytestmark = pytest.mark.browser
 
 FILES = Path(__file__).resolve().parents[1] / "tasks" / "files"
@@ -61,3 +63,55 @@ def test_a_viewer_sees_the_preview_but_cannot_save(open_page):
 
     expect(page.locator("#upload-error")).to_contain_text("viewer of this farm and cannot upload")
     expect(page.locator("#upload-save")).to_be_disabled()
+
+
+def _teigar_kml() -> bytes:
+    """Three named fields of a whole-farm export, inside Apelsvoll's fence."""
+    lat0, lon0 = 60.8707, 10.6108
+    north, east = 1 / 111_320, 1 / 54_200  # degrees per metre at 60.87 N
+
+    def square(x: float, y: float) -> str:
+        corners = [(x, y), (x + 60, y), (x + 60, y + 60), (x, y + 60), (x, y)]
+        return " ".join(f"{lon0 + cx * east:.7f},{lat0 + cy * north:.7f}" for cx, cy in corners)
+
+    placemarks = "".join(
+        f"<Placemark><name>{name}</name><Polygon><outerBoundaryIs><LinearRing><coordinates>"
+        f"{square(x, y)}</coordinates></LinearRing></outerBoundaryIs></Polygon></Placemark>"
+        for name, x, y in (
+            ("Nordre teig", 200, -150),
+            ("Søndre teig", 200, -300),
+            ("Myra", 100, -300),
+        )
+    )
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?><kml xmlns="http://www.opengis.net/kml/2.2">'
+        f"<Document>{placemarks}</Document></kml>"
+    ).encode()
+
+
+def test_a_file_of_several_fields_shows_each_with_a_tick_box_and_saves_the_ticked(open_page, live):
+    page = open_page("farmer", path=UPLOAD)
+    page.select_option("#upload-kind", "field")
+
+    page.set_input_files(
+        "#upload-file",
+        files=[{"name": "teigar.kml", "mimeType": "application/xml", "buffer": _teigar_kml()}],
+    )
+
+    boxes = page.locator("#upload-field-list input[type=checkbox]")
+    expect(boxes).to_have_count(3)
+    expect(page.locator("#upload-status")).to_contain_text("3 fields")
+    fields_drawn = page.locator('#upload-map .leaflet-overlay-pane path[stroke="#2e7d32"]')
+    expect(fields_drawn).to_have_count(3)
+    expect(page.locator("#upload-name")).to_be_disabled()
+    ARTIFACTS.mkdir(exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS / "upload-several-fields.png"))
+    page.get_by_label("Myra · 0.36 ha").uncheck()
+    page.click("#upload-save")
+
+    expect(page.locator("#upload-status")).to_have_text(
+        "Saved 2 fields: “Nordre teig”, “Søndre teig”."
+    )
+    fields = live.api().get("/api/v1/fields/", params={"farm": "apelsvoll"}).json()["results"]
+    names = {f["name"] for f in fields}
+    assert {"Nordre teig", "Søndre teig"} <= names and "Myra" not in names
