@@ -12,6 +12,7 @@ first is used unless another is picked by its name. A file of several
 fields gives one field each, named from the file's own names.
 """
 
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from datetime import datetime
@@ -39,6 +40,7 @@ from .validate import (
     RouteFile,
     Upload,
     check_count,
+    check_field_count,
     check_route,
     check_size,
     route_length_m,
@@ -191,11 +193,7 @@ def read_fields(
         raise FileProblem(f"a {fmt} file holds a route, not a field boundary")
     found = _guarded(FIELD_READERS[fmt], upload)
     limits = upload.limits
-    if len(found.fields) > limits.max_fields:
-        raise FileProblem(
-            f"the file has {len(found.fields):,} fields; the most one file may hold is "
-            f"{limits.max_fields:,}"
-        )
+    check_field_count(len(found.fields), limits)
     check_count(sum(len(r) for f in found.fields for p in f.polygons for r in p.rings), limits)
     stem = PurePath(filename).stem or "Field"
     names = field_names([f.name for f in found.fields], stem, found.warnings)
@@ -245,7 +243,7 @@ def _chosen(names: list[str], only: list[str] | None) -> list[int]:
             )
         if i not in chosen:
             chosen.append(i)
-    return chosen
+    return sorted(chosen)  # in the file's order, whatever order they were picked in
 
 
 def field_names(found: list[str | None], stem: str, warnings: list[str]) -> list[str]:
@@ -278,12 +276,16 @@ def unique_names(found: list[str | None], kind: str, warnings: list[str]) -> lis
 
 
 def _clean(name: str) -> str:
-    return " ".join(xml_text(name).split())[:100] or "Upload"
+    # The file's name as it is written, less line breaks and what XML cannot hold.
+    return re.sub(r"[\r\n\t]+", " ", xml_text(name)).strip()[:100] or "Upload"
 
 
 def _find(names: list[str], wanted: str) -> int | None:
+    exact = next((i for i, n in enumerate(names) if n == wanted.strip()), None)
+    if exact is not None:
+        return exact
     folded = " ".join(wanted.split()).lower()
-    return next((i for i, n in enumerate(names) if n.lower() == folded), None)
+    return next((i for i, n in enumerate(names) if " ".join(n.split()).lower() == folded), None)
 
 
 def _listed(names: list[str]) -> str:

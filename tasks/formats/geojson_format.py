@@ -21,6 +21,7 @@ from .validate import (
     RouteFile,
     Upload,
     Waypoint,
+    check_field_count,
     parse_number,
 )
 
@@ -30,6 +31,7 @@ NAME_KEYS = (
     "name", "navn", "namn", "nom", "field_name", "fieldname", "field", "feldname", "skiftenavn",
     "title", "label",
 )  # fmt: skip
+POLYGON_KINDS = {"Polygon", "MultiPolygon", "GeometryCollection"}
 # GeometryCollections inside GeometryCollections: no tool nests them deeper.
 MAX_NESTING = 8
 
@@ -195,6 +197,7 @@ def read_field(upload: Upload) -> FieldFile:
     document = load(upload.data)
     grid = grid_of(document)
     found = features(document)
+    check_field_count(sum(f.kind in POLYGON_KINDS for f in found), upload.limits)
     fields: list[RawField] = []
     skipped = 0
     for feature in found:

@@ -24,6 +24,7 @@ from .validate import (
     RouteFile,
     Upload,
     Waypoint,
+    check_field_count,
     parse_number,
 )
 from .xml import children, descendants, local, parse_xml
@@ -172,12 +173,12 @@ def _named(point: Waypoint, where: str) -> Waypoint:
 
 
 def read_field(upload: Upload) -> FieldFile:
+    found = [(p, descendants(p.element, "Polygon")) for p in placemarks(document(upload))]
+    found = [(placemark, polygons) for placemark, polygons in found if polygons]
+    check_field_count(len(found), upload.limits)  # before a single coordinate is read
     fields: list[RawField] = []
     empty: list[str] = []
-    for placemark in placemarks(document(upload)):
-        polygons = descendants(placemark.element, "Polygon")
-        if not polygons:
-            continue
+    for placemark, polygons in found:
         many = len(polygons) > 1
         parts = [
             _polygon(p, f"{placemark.where}, polygon {i}" if many else placemark.where)
@@ -199,7 +200,7 @@ def read_field(upload: Upload) -> FieldFile:
 
 def _polygon(polygon: etree._Element, where: str) -> RawPolygon | None:
     outer = [
-        [(p.lon, p.lat) for p in coordinates(ring, where)]
+        _ring(ring, where)
         for boundary in children(polygon, "outerBoundaryIs")
         for ring in children(boundary, "LinearRing")
     ]
@@ -207,11 +208,21 @@ def _polygon(polygon: etree._Element, where: str) -> RawPolygon | None:
     if not outer:
         return None  # <Polygon/>, an empty outerBoundaryIs or LinearRing
     holes = [
-        [(p.lon, p.lat) for p in coordinates(ring, where)]
+        _ring(ring, where)
         for boundary in children(polygon, "innerBoundaryIs")
         for ring in children(boundary, "LinearRing")
     ]
     return RawPolygon(outer[:1] + [h for h in holes if h], where)
+
+
+def _ring(ring: etree._Element, where: str) -> list[tuple[float, float]]:
+    """A ring's (lon, lat) corners; the careful reader names the corner at fault."""
+    nodes = children(ring, "coordinates")
+    text = re.sub(r"\s*,\s*", ",", ((nodes[0].text or "") if nodes else "").strip())
+    try:
+        return [(float(lon), float(lat)) for lon, lat, *_ in (t.split(",") for t in text.split())]
+    except ValueError:
+        return [(p.lon, p.lat) for p in coordinates(ring, where)]
 
 
 def write(points: list[tuple[float, float]], speeds: list[float | None] | None, name: str) -> bytes:

@@ -113,6 +113,13 @@ def check_count(count: int, limits: Limits) -> None:
         raise FileProblem(f"the file has {count:,} points; the limit is {limits.max_points:,}")
 
 
+def check_field_count(count: int, limits: Limits) -> None:
+    if count > limits.max_fields:
+        raise FileProblem(
+            f"the file has {count:,} fields; the most one file may hold is {limits.max_fields:,}"
+        )
+
+
 def parse_number(text: object, what: str, where: str) -> float:
     shown = str(text).strip()[:40]
     try:

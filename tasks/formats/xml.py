@@ -45,12 +45,13 @@ def parse_xml(data: bytes) -> etree._ElementTree:
 
 def local(element: etree._Element) -> str:
     """The tag without its namespace: KML 2.1, 2.2 and Google's gx all match."""
-    return etree.QName(element).localname
+    return element.tag.rsplit("}", 1)[-1] if isinstance(element.tag, str) else ""
 
 
 def children(element: etree._Element, name: str) -> list[etree._Element]:
-    return [c for c in element if isinstance(c.tag, str) and local(c) == name]
+    # "{*}name" is lxml's own match of a local name in any namespace, or none.
+    return list(element.iterchildren(f"{{*}}{name}"))
 
 
 def descendants(element: etree._Element, name: str) -> list[etree._Element]:
-    return [e for e in element.iter() if isinstance(e.tag, str) and local(e) == name]
+    return list(element.iter(f"{{*}}{name}"))
