@@ -1,3 +1,4 @@
+import json
 from pathlib import Path
 
 import pytest
@@ -173,3 +174,105 @@ def test_a_refused_upload_is_recorded_as_an_event_once(world):
         assert world.client(world.operator).post(url, {"file": bad}).status_code == 400
     event = Event.objects.get(farm=world.farm_a, kind="import_failed")
     assert event.message.startswith("rows.csv: row 2: latitude 91.2 is out of range")
+
+
+REAL = FILES / "real"
+
+
+def teigar() -> bytes:
+    ring = [
+        [10.611, 60.871],
+        [10.612, 60.871],
+        [10.612, 60.8715],
+        [10.611, 60.8715],
+        [10.611, 60.871],
+    ]
+    features = [
+        {
+            "type": "Feature",
+            "properties": {"name": name},
+            "geometry": {"type": "Polygon", "coordinates": [[[x + i * 0.002, y] for x, y in ring]]},
+        }
+        for i, name in enumerate(("Nordteigen", "Midtteigen", "Sørteigen"))
+    ]
+    return json.dumps({"type": "FeatureCollection", "features": features}).encode()
+
+
+def test_a_preview_of_several_fields_lists_each_with_its_boundary_and_saves_nothing(world):
+    answer = world.client(world.operator).post(
+        FIELDS, {"file": upload("teigar.geojson", teigar()), "preview": "1"}, format="multipart"
+    )
+
+    assert answer.status_code == 200
+    body = answer.json()
+    assert body["names"] == ["Nordteigen", "Midtteigen", "Sørteigen"]
+    assert [f["name"] for f in body["fields"]] == body["names"]
+    assert all(f["field"] is None and f["boundary"]["type"] == "Polygon" for f in body["fields"])
+    assert not Field.objects.filter(name__endswith="teigen").exists()
+
+
+def test_saving_the_ticked_fields_makes_those_and_no_others(world):
+    form = {"file": upload("teigar.geojson", teigar()), "feature": ["Sørteigen", "Nordteigen"]}
+
+    answer = world.client(world.operator).post(FIELDS, form, format="multipart")
+
+    assert answer.status_code == 201
+    saved = [f["field"]["name"] for f in answer.json()["fields"]]
+    assert saved == ["Nordteigen", "Sørteigen"]  # in the file's order
+    assert set(Field.objects.filter(name__endswith="teigen").values_list("name", flat=True)) == {
+        "Nordteigen",
+        "Sørteigen",
+    }
+
+
+def test_a_field_name_the_farm_has_is_a_400_naming_both_and_saves_none(world):
+    world.client(world.operator).post(
+        FIELDS,
+        {"file": upload("t.geojson", teigar()), "feature": ["Midtteigen"]},
+        format="multipart",
+    )
+
+    answer = world.client(world.operator).post(
+        FIELDS, {"file": upload("t.geojson", teigar())}, format="multipart"
+    )
+
+    assert answer.status_code == 400
+    assert answer.json()["where"] == "name"
+    assert "'Midtteigen' (feature 2 ('Midtteigen'))" in answer.json()["error"]
+    assert "the farm's field 'Midtteigen'" in answer.json()["error"]
+    assert Field.objects.filter(name__endswith="teigen").count() == 1
+
+
+def test_a_field_not_in_the_file_is_a_400_listing_the_files_fields(world):
+    answer = world.client(world.operator).post(
+        FIELDS,
+        {"file": upload("t.geojson", teigar()), "feature": ["Vestteigen"]},
+        format="multipart",
+    )
+
+    assert answer.status_code == 400
+    assert answer.json()["where"] == "feature"
+    assert "'Nordteigen', 'Midtteigen', 'Sørteigen'" in answer.json()["error"]
+
+
+def test_a_file_of_several_lines_offers_them_and_one_is_picked_by_its_name(world):
+    gpx = (
+        b'<gpx version="1.1" xmlns="http://www.topografix.com/GPX/1/1">'
+        b'<rte><name>To the field</name><rtept lat="60.8701" lon="10.6101"/>'
+        b'<rtept lat="60.8703" lon="10.6104"/></rte>'
+        b'<rte><name>Back home</name><rtept lat="60.8703" lon="10.6104"/>'
+        b'<rtept lat="60.8701" lon="10.6101"/></rte></gpx>'
+    )
+
+    preview = world.client(world.operator).post(
+        ROUTES, {"file": upload("two.gpx", gpx), "preview": "1"}, format="multipart"
+    )
+    saved = world.client(world.operator).post(
+        ROUTES, {"file": upload("two.gpx", gpx), "feature": "Back home"}, format="multipart"
+    )
+
+    assert preview.json()["lines"] == ["To the field", "Back home"]
+    assert preview.json()["points"][0] == [60.8701, 10.6101]
+    assert saved.status_code == 201
+    assert saved.json()["route"]["name"] == "Back home"
+    assert saved.json()["points"][0] == [60.8703, 10.6104]

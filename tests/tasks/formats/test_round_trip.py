@@ -25,11 +25,25 @@ def test_a_route_comes_back_to_the_same_points(fmt):
         assert abs(lat - lat0) < 1e-7 and abs(lon - lon0) < 1e-7
 
 
-@pytest.mark.parametrize("fmt", ["csv", "geojson"])
-def test_speeds_come_back_where_the_format_has_them(fmt):
+@pytest.mark.parametrize("fmt", sorted(EXPORT_FORMATS))
+def test_speeds_come_back_in_every_format(fmt):
+    # GPX 1.1 route points have no <speed>: Garmin's TrackPointExtension v2 carries it;
+    # KML keeps them in the placemark's ExtendedData.
     route = read_route(write_route(POINTS, SPEEDS, fmt, "r"))
 
     assert route.speeds == SPEEDS
+
+
+@pytest.mark.parametrize("fmt", ["gpx", "kml", "geojson"])
+def test_the_name_comes_back_where_the_format_has_one(fmt):
+    route = read_route(write_route(POINTS, SPEEDS, fmt, "Barley north & south"))
+
+    assert route.name == "Barley north & south"
+
+
+def test_a_route_without_speeds_comes_back_without_speeds():
+    for fmt in EXPORT_FORMATS:
+        assert read_route(write_route(POINTS, None, fmt, "r")).speeds is None
 
 
 def test_a_recorded_drive_is_a_gpx_track_with_times():
