@@ -262,16 +262,16 @@ def field_names(found: list[str | None], stem: str, warnings: list[str]) -> list
 
 def unique_names(found: list[str | None], kind: str, warnings: list[str]) -> list[str]:
     names: list[str] = []
+    seen: set[str] = set()
     for i, name in enumerate(found, start=1):
         base = _clean(name or f"{kind} {i}")
         candidate, n = base, 2
-        while candidate.lower() in {x.lower() for x in names}:
+        while candidate.lower() in seen:
             candidate, n = f"{base[:94]} ({n})", n + 1
         if candidate != base:
-            warnings.append(
-                f"'{base}' is the name of more than one in the file; called '{candidate}'"
-            )
+            warnings.append(f"'{base}' names more than one in the file; this one is '{candidate}'")
         names.append(candidate)
+        seen.add(candidate.lower())
     return names
 
 

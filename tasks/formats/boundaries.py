@@ -70,7 +70,7 @@ def _polygon(raw: RawPolygon, warnings: list[str], limits: Limits) -> Polygon | 
         for lon, lat in ring:
             check_latlon(lat, lon, raw.where)
     outer = raw.rings[0] if raw.rings else []
-    if len({(round(x, 10), round(y, 10)) for x, y in outer}) < 3:
+    if len(set(outer)) < 3:
         raise FileProblem("a boundary needs at least three distinct corners", raw.where)
     holes = [ring for ring in raw.rings[1:] if len(set(ring)) >= 3]
     if len(holes) < len(raw.rings) - 1:

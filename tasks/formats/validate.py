@@ -121,13 +121,15 @@ def check_field_count(count: int, limits: Limits) -> None:
 
 
 def parse_number(text: object, what: str, where: str) -> float:
-    shown = str(text).strip()[:40]
-    try:
-        value = float(str(text).strip())
-    except (ValueError, OverflowError):
-        raise FileProblem(f"{what} {shown!r} is not a number", where) from None
+    if type(text) is float or type(text) is int:  # JSON's numbers: no text to parse
+        value = float(text)
+    else:
+        try:
+            value = float(str(text).strip())
+        except (ValueError, OverflowError):
+            raise FileProblem(f"{what} {str(text).strip()[:40]!r} is not a number", where) from None
     if value != value or value in (float("inf"), float("-inf")):
-        raise FileProblem(f"{what} {shown!r} is not a number", where)
+        raise FileProblem(f"{what} {str(text).strip()[:40]!r} is not a number", where)
     return value
 
 
