@@ -122,14 +122,15 @@ function drawFields(answer) {
   for (const field of answer.fields) {
     const layer = L.geoJSON(field.boundary, { style: { color: "#2e7d32", weight: 2 } })
       .bindTooltip(field.name, { permanent: several }).addTo(preview);
-    if (several) fieldList.append(fieldItem(field, layer));
+    if (several) fieldList.append(fieldItem(field, layer, answer.warnings));
   }
   statusLine.textContent = several
     ? `${answer.fields.length} fields, ${total.toFixed(2)} ha in all, read as ${answer.format}.`
     : `A field of ${total.toFixed(2)} ha, read as ${answer.format}.`;
 }
 
-function fieldItem(field, layer) {
+// The file's own warnings are listed once above; each field shows only its own.
+function fieldItem(field, layer, fileWarnings) {
   const item = document.createElement("li");
   const label = document.createElement("label");
   const box = document.createElement("input");
@@ -142,7 +143,7 @@ function fieldItem(field, layer) {
   });
   label.append(box, document.createTextNode(`${field.name} · ${field.area_ha.toFixed(2)} ha`));
   item.append(label);
-  for (const text of field.warnings) {
+  for (const text of field.warnings.filter((w) => !fileWarnings.includes(w))) {
     const note = document.createElement("small");
     note.textContent = text;
     item.append(document.createElement("br"), note);
