@@ -21,7 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from agents.clock import Clock, parse_iso_utc
+from agents.clock import Clock
 from agents.doorbell import Doorbell
 from agents.http_session import Backoff, HttpSession, json_body
 
@@ -103,51 +103,6 @@ class SampleBuffer:
     def close(self) -> None:
         with self._lock:
             self._db.close()
-
-
-@dataclass(frozen=True)
-class Directive:
-    task_id: int
-    revision: int
-    kind: str
-    params: dict[str, Any]
-    expires_at: float | None  # unix seconds
-
-    @classmethod
-    def from_wire(cls, body: dict[str, Any]) -> Directive:
-        expires = body.get("expires_at")
-        return cls(
-            task_id=int(body["task_id"]),
-            revision=int(body["revision"]),
-            kind=str(body["kind"]),
-            params=dict(body.get("params") or {}),
-            expires_at=parse_iso_utc(expires) if expires else None,
-        )
-
-
-class DirectiveGate:
-    """Lets each (task_id, revision) through once; drops lower revisions and stale ones."""
-
-    def __init__(self) -> None:
-        self._seen: dict[int, int] = {}  # task_id -> highest revision seen
-        self.ignored_expired = 0
-
-    def accept(self, body: dict[str, Any] | None, server_time: float) -> Directive | None:
-        if not body:
-            return None
-        directive = Directive.from_wire(body)
-        seen = self._seen.get(directive.task_id)
-        if seen is not None and directive.revision <= seen:
-            return None  # same pair means "carry on"; a lower one is old news
-        self._seen[directive.task_id] = directive.revision
-        if directive.expires_at is not None and directive.expires_at <= server_time:
-            # Compared with the server's clock, so a vehicle with a wrong clock is still safe.
-            self.ignored_expired += 1
-            log.warning(
-                "directive task %s rev %s expired; ignored", directive.task_id, directive.revision
-            )
-            return None
-        return directive
 
 
 @dataclass

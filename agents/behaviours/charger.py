@@ -4,7 +4,9 @@ States: at_wall, moving_to_robot, plugging, plugged, unplugging,
 returning_cable, error. One robot is served at a time; others asking meanwhile
 are queued and answered `busy` with their place. The farmer's Plug and Unplug
 (directives plug_cable / unplug_cable) and Stop override the automatic flow;
-an Unplug while nothing is plugged is refused with a clear message.
+an Unplug while nothing is plugged is refused with a clear message. A Plug or
+Unplug the server withdraws (cancelled, replaced, expired) is undone: the cable
+goes back to the wall, or back into the robot.
 """
 
 from __future__ import annotations
@@ -17,8 +19,8 @@ from typing import Any
 
 from agents.behaviours.base import StateMachine, StatusSink, TransitionRefused
 from agents.clock import parse_iso_utc
+from agents.directives import HALT, START, Directive, DirectiveGate, Key
 from agents.geo import distance_m
-from agents.link import Directive, DirectiveGate
 from agents.m2m import Address, M2MSocket, Message, endpoint_address
 
 log = logging.getLogger("agents.behaviours.charger")
@@ -50,6 +52,7 @@ class Client:
     address: Address | None
     request_id: str | None = None
     task: Directive | None = None  # the farmer's plug_cable, if that is why
+    wants_unplug: bool = False  # the robot itself asked for the cable off
 
 
 class ChargerBehaviour(StateMachine):
@@ -59,7 +62,7 @@ class ChargerBehaviour(StateMachine):
         MOVING_TO_ROBOT: frozenset({PLUGGING, RETURNING_CABLE, ERROR}),
         PLUGGING: frozenset({PLUGGED, RETURNING_CABLE, ERROR}),
         PLUGGED: frozenset({UNPLUGGING, ERROR}),
-        UNPLUGGING: frozenset({RETURNING_CABLE, ERROR}),
+        UNPLUGGING: frozenset({RETURNING_CABLE, PLUGGED, ERROR}),
         RETURNING_CABLE: frozenset({AT_WALL, ERROR}),
         ERROR: frozenset({RETURNING_CABLE, AT_WALL}),
     }
@@ -96,9 +99,41 @@ class ChargerBehaviour(StateMachine):
             return  # the arm holds still; commands wait until Stop is lifted
         text = answer.get("server_time")
         server_time = parse_iso_utc(str(text)) if text else time.time()
-        directive = self.gate.accept(answer.get("directive"), server_time)
-        if directive is not None:
-            self.command(directive)
+        order = self.gate.read(answer.get("directive"), server_time, self._carrying())
+        if order.action == HALT or (order.action == START and self._carrying() is not None):
+            self._withdraw(order.why or "replaced by a newer command")
+        if order.action == START:
+            assert order.directive is not None
+            self.command(order.directive)
+
+    def _carrying(self) -> Key | None:
+        task = self.unplug_task or (self.serving.task if self.serving else None)
+        return task.key if task is not None else None
+
+    def _withdraw(self, why: str) -> None:
+        """The answers no longer carry the farmer's Plug or Unplug: undo what it started."""
+        serving = self.serving
+        if self.unplug_task is not None:
+            task, self.unplug_task = self.unplug_task, None
+            undo = self.state == UNPLUGGING and not (serving and serving.wants_unplug)
+            if undo:
+                self.paused_for_s = 0.0
+                self.go(PLUGGED, f"farmer's unplug {why}")
+            self._halted(task, why, "the cable stays in" if undo else "")
+        elif serving is not None and serving.task is not None:
+            task, serving.task = serving.task, None
+            # A robot that asked by itself still wants the cable; otherwise it goes back.
+            undo = serving.request_id is None and self.state in (MOVING_TO_ROBOT, PLUGGING)
+            if undo:
+                self.paused_for_s = 0.0
+                self.go(RETURNING_CABLE, f"farmer's plug {why}")
+            self._halted(task, why, "the cable goes back to the wall" if undo else "")
+
+    def _halted(self, directive: Directive, why: str, done: str) -> None:
+        message = f"halted ({why})" + (f": {done}" if done else "")
+        self.status.report_task_status(
+            directive.task_id, directive.revision, "failed", 0.0, message
+        )
 
     def command(self, directive: Directive) -> None:
         try:
@@ -118,7 +153,10 @@ class ChargerBehaviour(StateMachine):
         params = directive.params
         name = str(params.get("robot_name") or "robot")
         if self.serving is not None and self.serving.name == name:
-            self.serving.task = directive  # already on it: report when plugged
+            if self.state == PLUGGED:
+                self._succeed(directive)  # already done
+            else:
+                self.serving.task = directive  # already on it: report when plugged
             return
         if self.state != AT_WALL:
             raise TransitionRefused(f"cannot plug {name}: the cable is busy ({self.state})")
@@ -199,6 +237,7 @@ class ChargerBehaviour(StateMachine):
         serving = self.serving
         if serving is not None and serving.name == robot:
             serving.address, serving.request_id = message.addr, message.body["request_id"]
+            serving.wants_unplug = True
             if self.state == PLUGGED:
                 self.go(UNPLUGGING, f"{robot} is charged")
             elif self.state in (MOVING_TO_ROBOT, PLUGGING):
@@ -237,6 +276,7 @@ class ChargerBehaviour(StateMachine):
             self._send(serving, "plugged")
             if serving.task is not None:
                 self._succeed(serving.task)
+                serving.task = None  # done: an answer still carrying it is old news
         elif target == RETURNING_CABLE and serving is not None:
             self._answer_unplugged(serving)
             if self.unplug_task is not None:

@@ -33,9 +33,9 @@ from agents.clock import parse_iso_utc
 from agents.control.follower import LeaderState, field_mode, make_follower
 from agents.control.kinematics import Limits, Pose
 from agents.control.pure_pursuit import PurePursuit
+from agents.directives import CARRY_ON, HALT, START, Directive, DirectiveGate, Key, Order
 from agents.geo import UtmFrame, compass_to_theta
 from agents.hardware.interface import NO_FIX, Fix, Hardware
-from agents.link import Directive, DirectiveGate
 from agents.m2m import ChargingClient, LeaderLink, M2MSocket, Message, endpoint_address
 
 log = logging.getLogger("agents.behaviours.robot")
@@ -56,8 +56,15 @@ MOTION = frozenset(
     {GOING_TO_FIELD, FOLLOWING_LEADER, FOLLOWING_WAYPOINTS, GOING_TO_CHARGING_STATION}
 )
 _ALWAYS = frozenset({STOPPED, ERROR})
+HOLDING_WORDS = {
+    "link_lost": "waiting: no answer from the server",
+    "no_rtk_fix": "waiting: no RTK fix",
+    "farm_boundary": "halted at the farm boundary: give it a new task",
+}
 
 STATUS_EVERY_S = 1.0  # running progress is re-sent at most this often
+IN_SLOT_M = 0.5  # nearer than this to its slot a follower is "in the slot" (the cab's too)
+LEADER_STOPPED_MPS = 0.1
 TASK_KINDS = {
     "go_to_field": GOING_TO_FIELD,
     "follow_waypoints": FOLLOWING_WAYPOINTS,
@@ -78,6 +85,7 @@ class RobotTask:
     tracked_xy: list[XY] = field(default_factory=list)  # the path the pursuit tracks
     leader: LeaderLink | None = None
     done_before: float = 0.0  # progress already made before a charging break
+    said: str = ""  # the message of the last status sent, so a new one goes at once
 
     @property
     def key(self) -> tuple[int, int]:
@@ -140,6 +148,8 @@ class RobotBehaviour(StateMachine):
         self.task: RobotTask | None = None
         self.visit: ChargingVisit | None = None
         self.follower = make_follower("default", self.limits)
+        self.may_leave_to_charge = True  # off after a withdrawal or a release
+        self.leader_speed_mps: float | None = None  # the last fresh leader pose's
         self.fix: Fix = NO_FIX
         self.pose: Pose | None = None
         self.reason = ""  # why the robot is holding, stopped or in error
@@ -162,12 +172,14 @@ class RobotBehaviour(StateMachine):
         if answer.get("stop"):
             self._obey_stop()
             return
+        order = self.gate.read(answer.get("directive"), _server_time(answer), self._carrying())
         if self.state == STOPPED:
-            self._release_stop(answer.get("directive"))
-        server_time = _server_time(answer)
-        directive = self.gate.accept(answer.get("directive"), server_time)
-        if directive is not None:
-            self.start(directive)
+            self._lift_stop(order)
+        if order.action == START:
+            assert order.directive is not None
+            self.start(order.directive)
+        elif order.action == HALT:
+            self._withdraw(order.why)
 
     def _obey_stop(self) -> None:
         self.stop_flag = True
@@ -176,39 +188,86 @@ class RobotBehaviour(StateMachine):
             self.go(STOPPED, "stop from the farmer")
         self._halt()
 
-    def _release_stop(self, directive: dict[str, Any] | None) -> None:
-        """Stop lifted: resume only if the server still shows the task we were on."""
+    def _lift_stop(self, order: Order) -> None:
+        """Stop lifted: resume only the task the answers still carry, else stay idle."""
         self.stop_flag = False
-        current = self.task or (self.visit.task if self.visit else None)
-        same = (
-            directive is not None
-            and current is not None
-            and (int(directive["task_id"]), int(directive["revision"])) == current.key
-        )
-        if same or self.before_stop == CHARGING:
-            self.go(self.before_stop if self.before_stop != STOPPED else IDLE, "stop lifted")
+        if self.before_stop == CHARGING:
+            self.go(CHARGING, "stop lifted; the charge goes on")
+        elif order.action == CARRY_ON and self.before_stop != STOPPED:
+            self.go(self.before_stop, "stop lifted")
+        else:
+            # Released without a task: it stays where it is, even on a low battery.
+            self.may_leave_to_charge = False
+            self.go(IDLE, "stop lifted; nothing to resume")
+
+    def _carrying(self) -> Key | None:
+        task = self._carried()
+        return task.key if task is not None else None
+
+    def _carried(self) -> RobotTask | None:
+        """The task the farmer's directive put in hand (on its way, held, or parked)."""
+        if self.task is not None:
+            return self.task
+        if self.visit is not None:
+            return self.visit.task or self.visit.parked
+        return None
+
+    def _withdraw(self, why: str) -> None:
+        """The answers no longer carry the task in hand: halt it, say so, go idle."""
+        task = self._carried()
+        if task is None:
+            return
+        self._report_halted(task, why)
+        self.may_leave_to_charge = False  # nobody asked it to drive anywhere now
+        visit = self.visit
+        if visit is not None and visit.phase != "driving":
+            # At the station the wheels are still. A parked task is forgotten and the
+            # charge goes on; a charge the farmer asked for is ended (cable back).
+            visit.parked = None
+            if visit.task is not None:
+                visit.task = None
+                if visit.phase != "asking_unplug":
+                    self._ask_unplug(why)
             return
         self._drop_task()
-        self.go(IDLE, "stop lifted; no task to resume")
+        self._halt()
+        self.go(IDLE, f"task {task.directive.task_id} {why}")
+
+    def _report_halted(self, task: RobotTask, why: str) -> None:
+        """The last status of a task the robot stops carrying out before it is done."""
+        done = round(task.progress() * 100)
+        self._report(task, "failed", f"halted at {done} % ({why})", force=True)
 
     # --- tasks ------------------------------------------------------------------------
 
     def start(self, directive: Directive) -> None:
         """Begin a new directive; anything else in hand is superseded."""
         target = TASK_KINDS.get(directive.kind)
-        if target is None:
-            self._fail(directive, f"a robot tractor cannot do {directive.kind!r}")
-            return
         try:
+            if target is None:
+                raise ValueError(f"a robot tractor cannot do {directive.kind!r}")
             task = self._build_task(directive, target)
         except (KeyError, ValueError, TypeError) as exc:
-            self._fail(directive, f"bad params for {directive.kind}: {exc}")
+            problem = str(exc) if target is None else f"bad params for {directive.kind}: {exc}"
+            self._fail(directive, problem)
+            # Whatever was in hand was replaced all the same: it must not go on.
+            self._withdraw("replaced by a newer command")
             return
-        if self.visit is not None and self.visit.phase in ("plugged", "asking_plug", "queued"):
-            # Plugged in: unplug first, then carry on with the new task.
-            self.visit.parked = task
-            self.visit.task = None
-            self._ask_unplug("a new task arrived")
+        self.may_leave_to_charge = True
+        previous = self._carried()
+        if previous is not None and previous.key != directive.key:
+            self._report_halted(previous, "replaced by a newer command")
+        visit = self.visit
+        if visit is not None and visit.phase != "driving":
+            if target == GOING_TO_CHARGING_STATION:
+                # Already at the station: this charge is now the one the farmer asked for.
+                visit.task, visit.parked = task, None
+                self._report(task, "running", force=True)
+                return
+            # At the station: the cable comes off first, then the new task.
+            visit.parked, visit.task = task, None
+            if visit.phase != "asking_unplug":
+                self._ask_unplug("a new task arrived")
             return
         self._drop_task()
         if target == GOING_TO_CHARGING_STATION:
@@ -259,9 +318,11 @@ class RobotBehaviour(StateMachine):
 
     def _report(self, task: RobotTask, status: str, message: str = "", force: bool = False) -> None:
         now = self._now()
+        force = force or message != task.said  # a change of words is news at once
         if not force and status == "running" and now - self._last_status_at < STATUS_EVERY_S:
             return
         self._last_status_at = now
+        task.said = message
         progress = 1.0 if status == "succeeded" else task.progress()
         d = task.directive
         self.status.report_task_status(d.task_id, d.revision, status, progress, message)
@@ -319,6 +380,8 @@ class RobotBehaviour(StateMachine):
         level = self.hw.battery.level_pct()
         if level >= self.config.battery_low_pct or self.station is None:
             return
+        if not self.may_leave_to_charge:
+            return  # halted or released by the farmer: it waits for a command
         if self.state not in (IDLE, FOLLOWING_WAYPOINTS, GOING_TO_FIELD, FOLLOWING_LEADER):
             return
         parked = self.task
@@ -377,7 +440,8 @@ class RobotBehaviour(StateMachine):
         now = self._now()
         task.leader.tick(now)
         leader = task.leader.fresh(now)
-        self._report(task, "running")
+        self.leader_speed_mps = None if leader is None else leader.speed_mps
+        self._report(task, "running", self._follow_words(task))
         if leader is None:
             # The paper's rule: no fresh leader pose, no motion; resume by itself.
             self.waiting_for_leader = True
@@ -538,8 +602,9 @@ class RobotBehaviour(StateMachine):
     def _charging_error(self, message: str) -> None:
         visit = self.visit
         self.reason = "charging_failed"
-        if visit is not None and visit.task is not None:
-            self._fail(visit.task.directive, message)
+        for task in (visit.task, visit.parked) if visit is not None else ():
+            if task is not None:
+                self._report(task, "failed", message, force=True)
         if visit is not None and visit.client is not None:
             # Best effort, not retried: a station that hears it puts the cable back
             # instead of serving a robot that has given up.
@@ -579,6 +644,41 @@ class RobotBehaviour(StateMachine):
         self.u_cmd = self.r_cmd = 0.0
         self.hw.drive.command(0.0, 0.0)
 
+    # --- what the farmer is told -------------------------------------------------------
+
+    def _follow_words(self, task: RobotTask) -> str:
+        """How a follow-leader task is going (its progress is not a percentage)."""
+        if self.leader_speed_mps is None:
+            heard = task.leader is not None and task.leader.latest is not None
+            return "waiting: leader link lost" if heard else "waiting for the leader's position"
+        if self.too_close:
+            return "waiting: too close to the leader"
+        error_m = float(self.follower.slot_error_m)
+        if error_m > IN_SLOT_M:
+            to_go = f"{error_m:.0f}" if error_m >= 10 else f"{error_m:.1f}"
+            return f"joining ({to_go} m to go)"
+        if abs(self.leader_speed_mps) < LEADER_STOPPED_MPS:
+            return "waiting: leader stopped"
+        return "in the slot"
+
+    def waiting_words(self) -> str:
+        """Why the robot is waiting, in the farmer's words ("" when it is not)."""
+        if self.state == HOLDING:
+            return HOLDING_WORDS.get(self.reason, "waiting")
+        if self.state == FOLLOWING_LEADER and self.task is not None:
+            words = self._follow_words(self.task)
+            return words if words.startswith("waiting") else ""
+        level = self.hw.battery.level_pct()
+        visit = self.visit
+        if visit is not None and visit.parked is not None:
+            if visit.phase == "queued":
+                return f"waiting: queued at {visit.station.name}"
+            return f"waiting: charging before it carries on ({level:.0f} %)"
+        if self.state == IDLE and not self.may_leave_to_charge:
+            if level < self.config.battery_low_pct:
+                return f"battery low ({level:.0f} %): send it to the charging station"
+        return ""
+
     # --- what the link reports --------------------------------------------------------
 
     @property
@@ -604,6 +704,9 @@ class RobotBehaviour(StateMachine):
             extras["slot_speed_mps"] = round(float(self.follower.slot_speed_mps), 3)
         if self.visit is not None:
             extras["charge_phase"] = self.visit.phase
+        waiting = self.waiting_words()
+        if waiting:
+            extras["waiting"] = waiting
         extras["u_cmd"] = round(self.u_cmd, 3)
         return {
             **fix_fields(self.fix),

@@ -162,4 +162,5 @@ def _signature(sample: dict[str, Any]) -> tuple[Any, ...]:
         extras.get("reason"),
         extras.get("waiting_for_leader"),
         extras.get("charge_phase"),
+        extras.get("waiting"),
     )

@@ -6,8 +6,9 @@ from collections.abc import Callable
 import pytest
 
 from agents.clock import VirtualClock, iso_utc
-from agents.link import Backoff, DirectiveGate, Link, SampleBuffer
+from agents.link import Backoff, Link, SampleBuffer
 from tests.agents.fake_server import FakeFleetServer
+from tests.agents.test_directives import directive
 
 
 def wait_for(predicate: Callable[[], bool], timeout_s: float = 10.0) -> None:
@@ -103,33 +104,6 @@ def test_a_sample_put_twice_is_kept_once(tmp_path):
     buffer.put("boot-a", {"seq": 1})
     buffer.put("boot-a", {"seq": 1})
     assert buffer.count() == 1
-
-
-def directive(task_id: int, revision: int, expires_at: float | None = None) -> dict:
-    return {
-        "task_id": task_id,
-        "revision": revision,
-        "kind": "follow_waypoints",
-        "params": {"waypoints": []},
-        "expires_at": iso_utc(expires_at) if expires_at else None,
-    }
-
-
-def test_a_directive_is_applied_once_per_task_and_revision():
-    gate, now = DirectiveGate(), time.time()
-    assert gate.accept(directive(12, 3), now) is not None
-    assert gate.accept(directive(12, 3), now) is None  # carry on
-    assert gate.accept(directive(12, 2), now) is None  # lower revision: old news
-    assert gate.accept(directive(12, 4), now).revision == 4
-    assert gate.accept(directive(13, 1), now).task_id == 13
-    assert gate.accept(None, now) is None
-
-
-def test_an_expired_directive_is_never_started():
-    gate, now = DirectiveGate(), time.time()
-    assert gate.accept(directive(5, 1, expires_at=now - 1), now) is None
-    assert gate.ignored_expired == 1
-    assert gate.accept(directive(5, 2, expires_at=now + 60), now) is not None
 
 
 def test_task_status_travels_with_reports_and_a_terminal_one_is_delivered(fake_server, tmp_path):
