@@ -64,6 +64,8 @@ def cab_snapshot(tractor: Vehicle) -> dict:
             "name": tractor.name,
             "online": tractor.is_online(now),
             "speed_kmh": round(leader_speed * 3.6, 1),
+            # A Stop in force (Stop all covers the manned tractor too): the driver must see it.
+            "stop": tractor.stop_note(),
         },
         "followers": [f["shown"] for f in followers],
         "advice": None

@@ -65,6 +65,7 @@ def page_config(farm, role: str | None) -> dict:
         ],
         "zoom": leaflet.get("DEFAULT_ZOOM", 15),
         "offline_after": settings.OFFLINE_AFTER,
+        "offline_command_wait": settings.OFFLINE_COMMAND_WAIT,
         "live_path": f"/ws/farms/{farm.slug}/live/",
         "kinds": {kind.value: kind.label for kind in Kind},
         # Motion commands ask the farmer to confirm; Stop never does.

@@ -231,6 +231,8 @@ OFFLINE_AFTER = env_float("OFFLINE_AFTER", 5.0, 0.5)
 REPORT_INTERVAL_IDLE = env_float("REPORT_INTERVAL_IDLE", 1.0, 0.05)
 REPORT_INTERVAL_MOVING = env_float("REPORT_INTERVAL_MOVING", 0.2, 0.05)
 DIRECTIVE_TTL = env_float("DIRECTIVE_TTL", 600.0, 1.0)
+# A command the farmer asks to wait for an offline vehicle gives up after this.
+OFFLINE_COMMAND_WAIT = env_float("OFFLINE_COMMAND_WAIT", 60.0, 1.0)
 TASK_LEASE = env_float("TASK_LEASE", 10.0, 1.0)
 BATTERY_LOW = env_float("BATTERY_LOW", 25.0, 0.0)
 BATTERY_TARGET = env_float("BATTERY_TARGET", 90.0, 0.0)

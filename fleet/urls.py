@@ -34,6 +34,7 @@ urlpatterns = [
     path("api/agent/v1/report", agent_api.report, name="agent-report"),
     path("api/agent/v1/camera", agent_api.camera, name="agent-camera"),
     path("api/v1/farms/<slug:slug>/stop-all", tasks_api.stop_all, name="stop-all"),
+    path("api/v1/farms/<slug:slug>/release-all", tasks_api.release_all, name="release-all"),
     path(
         "api/v1/farms/<slug:slug>/notifications",
         notification_api.my_notifications,

@@ -1,4 +1,4 @@
-"""Farmer API: routes, tasks (create through dispatch, cancel) and Stop all."""
+"""Farmer API: routes, tasks (create through dispatch, cancel), Stop all and Release all."""
 
 from django.shortcuts import get_object_or_404
 from drf_spectacular.utils import extend_schema
@@ -14,10 +14,13 @@ from tasks import services
 from tasks.models import Route, Task
 from tasks.serializers import (
     CommandSerializer,
+    FlagSerializer,
+    ReleaseAllSerializer,
     RouteSerializer,
     StopAllSerializer,
     TaskSerializer,
 )
+from vehicles.commands import Command
 from vehicles.models import Vehicle
 from vehicles.report_writer import farmers_turn
 
@@ -66,9 +69,12 @@ class TaskViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.Gen
             tasks = tasks.open()
         return tasks
 
-    @extend_schema(request=CommandSerializer, responses={201: TaskSerializer, 200: None})
+    @extend_schema(request=CommandSerializer, responses={201: TaskSerializer, 200: FlagSerializer})
     def create(self, request):
-        """Give a vehicle a command (Table 1 of the paper); Stop answers 200 with no task."""
+        """Give a vehicle a command (Table 1 of the paper). Stop and Release (which lifts
+        a Stop without a task) answer 200 with no task; Release of a vehicle that is not
+        stopped is a 400. A task for an offline vehicle is a 400 naming `when_offline`
+        unless it says "wait"."""
         command = CommandSerializer(data=request.data)
         command.is_valid(raise_exception=True)
         data = command.validated_data
@@ -85,9 +91,11 @@ class TaskViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.Gen
                 params=data["params"],
                 by=request.user,
                 queue=data["queue"],
+                when_offline=data["when_offline"],
             )
         if task is None:
-            return Response({"stopped": 1}, status=status.HTTP_200_OK)
+            flag = "released" if data["kind"] == Command.RELEASE else "stopped"
+            return Response({flag: 1}, status=status.HTTP_200_OK)
         return Response(TaskSerializer(task).data, status=status.HTTP_201_CREATED)
 
     @extend_schema(request=None, responses={200: TaskSerializer})
@@ -109,3 +117,15 @@ def stop_all(request, slug: str):
     with farmers_turn():
         stopped = services.stop_all(farm=farm, by=request.user)
     return Response({"stopped": stopped})
+
+
+@extend_schema(request=None, responses={200: ReleaseAllSerializer})
+@api_view(["POST"])
+def release_all(request, slug: str):
+    """Lift every Stop on the farm (after a Stop all); the vehicles stay still until
+    they are given a task. A 400 when no vehicle is stopped."""
+    farm = get_object_or_404(farms_of(request.user), slug=slug)
+    require_command(request.user, farm.pk)
+    with farmers_turn():
+        released = services.release_all(farm=farm, by=request.user)
+    return Response({"released": released})

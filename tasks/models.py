@@ -195,6 +195,7 @@ class Task(models.Model):
             "route": self.route_id,
             "created_at": iso_ms(self.created_at),
             "finished_at": iso_ms(self.finished_at),
+            "expires_at": iso_ms(self.expires_at),  # a command waiting gives up then
         }
 
 

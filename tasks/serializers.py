@@ -80,7 +80,29 @@ class CommandSerializer(serializers.Serializer):
         default=False,
         help_text="Run after the current task instead of replacing it",
     )
+    when_offline = serializers.ChoiceField(
+        choices=["wait"],
+        required=False,
+        allow_null=True,
+        default=None,
+        help_text=(
+            'A command for an offline vehicle is refused unless this is "wait": then it'
+            " waits OFFLINE_COMMAND_WAIT seconds (default 60) for the vehicle to come back"
+            " and expires if it does not. Stop and Release never wait: they are flags."
+        ),
+    )
+
+
+class FlagSerializer(serializers.Serializer):
+    """The answer to Stop and Release, which change a flag and make no task."""
+
+    stopped = serializers.IntegerField(required=False, help_text="1 for a Stop")
+    released = serializers.IntegerField(required=False, help_text="1 for a Release")
 
 
 class StopAllSerializer(serializers.Serializer):
     stopped = serializers.IntegerField()
+
+
+class ReleaseAllSerializer(serializers.Serializer):
+    released = serializers.IntegerField()

@@ -4,6 +4,9 @@ Every workflow here runs in one transaction with the vehicle row locked, so
 two farmers clicking at once cannot leave a vehicle with two running tasks.
 """
 
+from datetime import timedelta
+
+from django.conf import settings
 from django.db import transaction
 from django.utils import timezone
 
@@ -18,6 +21,10 @@ from vehicles.models import EventKind, Vehicle
 
 FOLLOW_MODES = {"back", "left", "right"}
 CONTROLLERS = {"default", "paper"}
+WAIT = "wait"  # when_offline: let the command wait a while for the vehicle to come back
+# The states in which the farmer or the server ended a task: the vehicle may still send
+# its last status (where it halted), which is kept without changing the state.
+ENDED_BY_US = {State.CANCELLED, State.SUPERSEDED, State.EXPIRED}
 
 
 class Refused(Exception):
@@ -30,31 +37,80 @@ class Refused(Exception):
 
 
 def dispatch(
-    *, vehicle: Vehicle, kind: str, params: dict | None = None, by=None, queue: bool = False
+    *,
+    vehicle: Vehicle,
+    kind: str,
+    params: dict | None = None,
+    by=None,
+    queue: bool = False,
+    when_offline: str | None = None,
 ) -> Task | None:
-    """Give `vehicle` the command `kind`; Stop returns None (it is a flag, not a task)."""
+    """Give `vehicle` the command `kind`; Stop and Release return None (they are flags,
+    not tasks). A task for a vehicle that is offline is refused unless `when_offline`
+    is "wait": then it waits OFFLINE_COMMAND_WAIT seconds for the vehicle, and expires."""
     params = params or {}
     if not accepts(vehicle.kind, kind):
         raise Refused(f"a {vehicle.get_kind_display().lower()} cannot {kind.replace('_', ' ')}")
     if kind == Command.STOP:
         stop(vehicle=vehicle, by=by)
         return None
+    if kind == Command.RELEASE:
+        release(vehicle=vehicle, by=by)
+        return None
     with transaction.atomic():
         vehicle = Vehicle.objects.select_for_update().get(pk=vehicle.pk)
         task = _build(vehicle, kind, params)
+        expires_at = _expiry(vehicle, when_offline)
         if not queue:
             _supersede_open(vehicle, by)
         vehicle.revision += 1
-        vehicle.stop_requested = False  # another command lifts the Stop
-        vehicle.save(update_fields=["revision", "stop_requested"])
+        _lift_stop(vehicle)  # another command lifts the Stop
+        vehicle.save(update_fields=["revision", *STOP_FIELDS])
         task.revision, task.created_by = vehicle.revision, by
-        task.expires_at = Task.default_expiry()
+        task.expires_at = expires_at
         task.save()
         task.history.create(from_state="", to_state=State.QUEUED, by=by, reason="dispatched")
         send_to_farm(vehicle.farm_id, "task", task.as_message())
         send_to_farm(vehicle.farm_id, "vehicle", vehicle.live_state())
         doorbell.ring(vehicle.id)
     return task
+
+
+def _expiry(vehicle: Vehicle, when_offline: str | None):
+    """When the new task stops being offered: refused at once for an offline vehicle
+    unless the farmer asked it to wait (a vehicle that came back an hour later must
+    not drive off by itself on an old command)."""
+    now = timezone.now()
+    if vehicle.is_online(now):
+        return Task.default_expiry()
+    if when_offline != WAIT:
+        wait_s = settings.OFFLINE_COMMAND_WAIT
+        raise Refused(
+            f"{vehicle.name} is offline ({_silence(vehicle, now)}), so it was not sent."
+            f' Send it with when_offline "wait" to let it wait {wait_s:g} s'
+            f" for {vehicle.name} to come back.",
+            field="when_offline",
+        )
+    return now + timedelta(seconds=settings.OFFLINE_COMMAND_WAIT)
+
+
+def _silence(vehicle: Vehicle, now) -> str:
+    if vehicle.last_seen is None:
+        return "it has never reported"
+    seconds = (now - vehicle.last_seen).total_seconds()
+    if seconds < 120:
+        return f"no report for {seconds:.0f} s"
+    if seconds < 7200:
+        return f"no report for {seconds / 60:.0f} min"
+    return f"no report for {seconds / 3600:.0f} h"
+
+
+STOP_FIELDS = ["stop_requested", "stopped_at", "stopped_by", "stop_reason"]
+
+
+def _lift_stop(vehicle: Vehicle) -> None:
+    vehicle.stop_requested, vehicle.stopped_at = False, None
+    vehicle.stopped_by = vehicle.stop_reason = ""
 
 
 def stop(*, vehicle: Vehicle, by=None, reason: str = "Stop") -> None:
@@ -64,12 +120,45 @@ def stop(*, vehicle: Vehicle, by=None, reason: str = "Stop") -> None:
         for task in vehicle.tasks.open():
             _end(task, State.CANCELLED, by=by, reason=reason)
         vehicle.revision += 1
-        vehicle.stop_requested = True
-        vehicle.save(update_fields=["revision", "stop_requested"])
+        vehicle.stop_requested, vehicle.stopped_at = True, timezone.now()
+        vehicle.stopped_by, vehicle.stop_reason = str(by or ""), reason
+        vehicle.save(update_fields=["revision", *STOP_FIELDS])
         who = f" by {by}" if by else ""
         rules.record(EventKind.STOP, f"{reason}{who}", farm_id=vehicle.farm_id, vehicle=vehicle)
         send_to_farm(vehicle.farm_id, "vehicle", vehicle.live_state())
         doorbell.ring(vehicle.id)
+
+
+def release(*, vehicle: Vehicle, by=None) -> None:
+    """Lift a Stop without a new task: the vehicle stays still until it is given one."""
+    with transaction.atomic():
+        vehicle = Vehicle.objects.select_for_update().get(pk=vehicle.pk)
+        if not vehicle.stop_requested:
+            raise Refused(f"{vehicle.name} is not stopped: there is no Stop to release")
+        vehicle.revision += 1
+        _lift_stop(vehicle)
+        vehicle.save(update_fields=["revision", *STOP_FIELDS])
+        who = f" by {by}" if by else ""
+        rules.record(
+            EventKind.RELEASE, f"Stop lifted{who}", farm_id=vehicle.farm_id, vehicle=vehicle
+        )
+        send_to_farm(vehicle.farm_id, "vehicle", vehicle.live_state())
+        doorbell.ring(vehicle.id)
+
+
+def release_all(*, farm, by=None) -> int:
+    """Release every stopped vehicle of the farm, each in its own transaction (as Stop all)."""
+    stopped = list(Vehicle.objects.filter(farm=farm, stop_requested=True).order_by("id"))
+    if not stopped:
+        raise Refused("no vehicle of this farm is stopped", field="farm")
+    released = 0
+    for vehicle in stopped:
+        try:
+            release(vehicle=vehicle, by=by)
+            released += 1
+        except Refused:
+            pass  # released meanwhile by someone else: nothing to lift
+    return released
 
 
 def stop_all(*, farm, by=None) -> int:
@@ -285,11 +374,31 @@ def current_directive(vehicle: Vehicle, now=None) -> dict | None:
     return None
 
 
+def expire_waiting(now=None) -> int:
+    """Commands that waited for their vehicle past their time give up (an offline
+    vehicle never reports, so nothing else would end them); the number expired."""
+    now = now or timezone.now()
+    expired = 0
+    stale = Task.objects.filter(state__in=[State.QUEUED, State.SENT], expires_at__lte=now)
+    for task_id, vehicle_id in stale.values_list("id", "vehicle_id"):
+        with transaction.atomic():
+            Vehicle.objects.select_for_update().filter(pk=vehicle_id).first()
+            task = Task.objects.select_related("vehicle").get(pk=task_id)
+            if task.state in (State.QUEUED, State.SENT):
+                task.advance(State.EXPIRED, reason="not started before it expired")
+                send_to_farm(task.vehicle.farm_id, "task", task.as_message())
+                expired += 1
+    return expired
+
+
 def apply_task_status(vehicle: Vehicle, statuses: list[dict]) -> None:
     """What the vehicle says of its tasks; only the current revision counts."""
     for status in statuses:
         task = vehicle.tasks.filter(pk=status["task_id"], revision=status["revision"]).first()
-        if task is None or not task.is_open():
+        if task is None:
+            continue
+        if not task.is_open():
+            _keep_last_status(vehicle, task, status)
             continue
         new_state = State.RUNNING if status["status"] == "running" else status["status"]
         task.progress = status["progress"]
@@ -300,6 +409,20 @@ def apply_task_status(vehicle: Vehicle, statuses: list[dict]) -> None:
         else:
             task.save(update_fields=["progress", "message", "updated_at"])
         send_to_farm(vehicle.farm_id, "task", task.as_message())
+
+
+def _keep_last_status(vehicle: Vehicle, task: Task, status: dict) -> None:
+    """A task we ended (cancelled, superseded, expired) keeps its state; where the
+    vehicle halted it (its progress and words) is still worth keeping. Sent again
+    until the vehicle hears the answer, so only a change is written."""
+    if task.state not in ENDED_BY_US:
+        return
+    message = status["message"] or task.message
+    if task.progress == status["progress"] and task.message == message:
+        return
+    task.progress, task.message = status["progress"], message
+    task.save(update_fields=["progress", "message", "updated_at"])
+    send_to_farm(vehicle.farm_id, "task", task.as_message())
 
 
 def _record_outcome(vehicle: Vehicle, task: Task) -> None:

@@ -6,6 +6,7 @@ from datetime import UTC, datetime
 
 import pytest
 from django.contrib.auth import get_user_model
+from django.utils import timezone
 from rest_framework.test import APIClient
 
 from fleet.models import Farm, Field, Membership, Role
@@ -81,12 +82,19 @@ def world(db) -> World:
     for user, role in ((owner, Role.OWNER), (operator, Role.OPERATOR), (viewer, Role.VIEWER)):
         Membership.objects.create(user=user, farm=farm_a, role=role)
     Membership.objects.create(user=outsider, farm=farm_b, role=Role.OWNER)
+    # Farm A's vehicles have just reported: a command to them is not refused as offline.
+    heard = {"online": True, "last_seen": timezone.now()}
     robot = Vehicle.objects.create(
-        farm=farm_a, name="Alsvinn", kind="robot_tractor", lat=FARM_A_LAT, lon=FARM_A_LON
+        farm=farm_a, name="Alsvinn", kind="robot_tractor", lat=FARM_A_LAT, lon=FARM_A_LON, **heard
     )
-    tractor = Vehicle.objects.create(farm=farm_a, name="Arvaker", kind="manned_tractor")
+    tractor = Vehicle.objects.create(farm=farm_a, name="Arvaker", kind="manned_tractor", **heard)
     charger = Vehicle.objects.create(
-        farm=farm_a, name="ACS", kind="charging_station", lat=FARM_A_LAT + 0.0005, lon=FARM_A_LON
+        farm=farm_a,
+        name="ACS",
+        kind="charging_station",
+        lat=FARM_A_LAT + 0.0005,
+        lon=FARM_A_LON,
+        **heard,
     )
     robot_b = Vehicle.objects.create(farm=farm_b, name="Robbie", kind="robot_tractor")
     field = Field(

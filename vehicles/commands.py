@@ -17,6 +17,7 @@ class Command(models.TextChoices):
     PLUG_CABLE = "plug_cable", "Plug cable"
     UNPLUG_CABLE = "unplug_cable", "Unplug cable"
     STOP = "stop", "Stop"
+    RELEASE = "release", "Release"
 
 
 # Table 1 of the paper, in the order the contextual menu shows them. The manned
@@ -33,6 +34,10 @@ COMMANDS_BY_KIND: dict[str, list[str]] = {
     Kind.MANNED_TRACTOR: [],
 }
 
+# Stop and Release are flags, not tasks: every vehicle takes them, the manned tractor too
+# (its agent holds its simulated driver, and its cab shows the Stop).
+FLAGS = {Command.STOP, Command.RELEASE}
+
 MOTION_COMMANDS = {
     Command.GO_TO_FIELD,
     Command.FOLLOW_LEADER,
@@ -42,4 +47,6 @@ MOTION_COMMANDS = {
 
 
 def accepts(kind: str, command: str) -> bool:
-    return command in COMMANDS_BY_KIND.get(kind, [])
+    if kind not in COMMANDS_BY_KIND:
+        return False
+    return command in FLAGS or command in COMMANDS_BY_KIND[kind]

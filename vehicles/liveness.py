@@ -1,4 +1,5 @@
-"""The liveness sweep: a vehicle silent for OFFLINE_AFTER seconds becomes offline.
+"""The liveness sweep: a vehicle silent for OFFLINE_AFTER seconds becomes offline,
+and a command that waited for an offline vehicle past its time gives up.
 
 Runs periodically (Celery beat in production, `manage.py run_jobs` in the demo).
 It races with reports by design and wins only when the vehicle is still silent:
@@ -12,6 +13,7 @@ from django.db import transaction
 from django.utils import timezone
 
 from fleet.live import send_to_farm
+from tasks.services import expire_waiting
 from vehicles import rules
 from vehicles.models import Vehicle
 
@@ -23,6 +25,7 @@ def sweep(now=None) -> list[int]:
     silent = Vehicle.objects.filter(online=True, last_seen__lt=cutoff).values_list("id", flat=True)
     marked = [vehicle_id for vehicle_id in silent if mark_offline(vehicle_id, cutoff, now)]
     rules.settle(now)
+    expire_waiting(now)
     return marked
 
 

@@ -36,6 +36,10 @@ class Vehicle(models.Model):
     m2m_port = models.PositiveIntegerField(null=True, blank=True)
     # Stop is level-triggered: it holds until the farmer gives another command.
     stop_requested = models.BooleanField(default=False)
+    # Who stopped it, when and how ("Stop" or "Stop all"): the cab and the menus say so.
+    stopped_at = models.DateTimeField(null=True, blank=True)
+    stopped_by = models.CharField(max_length=150, blank=True)
+    stop_reason = models.CharField(max_length=20, blank=True)
     # Bumped on every command so the vehicle can ignore anything older.
     revision = models.PositiveIntegerField(default=0)
     created_at = models.DateTimeField(auto_now_add=True)
@@ -79,9 +83,17 @@ class Vehicle(models.Model):
             "state": self.state,
             "online": self.online,
             "stop": self.stop_requested,
+            "stopped": self.stop_note(),
+            "waiting": (self.extras or {}).get("waiting") or None,
             "last_seen": iso_ms(self.last_seen),
             "commands": self.commands(),
         }
+
+    def stop_note(self) -> dict | None:
+        """The Stop in force, with who gave it and when; None when there is none."""
+        if not self.stop_requested:
+            return None
+        return {"by": self.stopped_by, "at": iso_ms(self.stopped_at), "how": self.stop_reason}
 
 
 def iso_ms(moment) -> str | None:
@@ -220,6 +232,7 @@ class EventKind(models.TextChoices):
     CHARGING_FINISHED = "charging_finished", "Charging finished"
     IMPORT_FAILED = "import_failed", "File import failed"
     STOP = "stop", "Stop"
+    RELEASE = "release", "Stop lifted"
     UNCOVERED_STRIP = "uncovered_strip", "Strip left uncovered"
 
 

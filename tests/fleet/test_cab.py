@@ -89,3 +89,11 @@ def test_another_farms_tractor_is_a_404_and_strangers_log_in(world, path):
     assert browser_as(world.outsider).get(url).status_code == 404
     anonymous = Client().get(url)
     assert anonymous.status_code == 302 and "/login/" in anonymous["Location"]
+
+
+def test_a_stop_in_force_is_on_the_cab_with_who_gave_it_and_when(world):
+    services.stop_all(farm=world.farm_a, by=world.operator)
+    stop = state(world).json()["tractor"]["stop"]
+    assert stop["by"] == "operator" and stop["how"] == "Stop all" and stop["at"]
+    services.release(vehicle=world.tractor, by=world.operator)
+    assert state(world).json()["tractor"]["stop"] is None
