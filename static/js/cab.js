@@ -84,7 +84,26 @@ function showAdvice(state) {
   }
 }
 
+// "by farmer (Stop all) at 14:05": who stopped this tractor and when.
+export function stopWords(stop) {
+  const how = stop.how && stop.how !== "Stop" ? ` (${stop.how})` : "";
+  const at = stop.at
+    ? ` at ${new Date(stop.at).toLocaleTimeString([], { hour: "2-digit", minute: "2-digit", hourCycle: "h23" })}`
+    : "";
+  return `Stopped${stop.by ? ` by ${stop.by}` : ""}${how}${at}`;
+}
+
+function showStop(stop) {
+  const box = document.getElementById("cab-stop");
+  box.hidden = !stop;
+  if (!stop) return;
+  document.getElementById("cab-stop-who").textContent = stopWords(stop);
+  document.getElementById("cab-stop-what").textContent =
+    "Stay stopped until the farmer releases the Stop (Release on the map).";
+}
+
 function render(state) {
+  showStop(state.tractor.stop);
   held = holdAdvice(held, state.advice, Date.now(), config.hold_ms);
   document.getElementById("cab-speed").textContent = `${state.tractor.speed_kmh.toFixed(1)} km/h`;
   showAdvice(state);

@@ -1,14 +1,18 @@
-// The farm dashboard: the live map, the vehicle menus, the task and events
-// panels, drawing fields and Stop all. Everything arrives on the live link;
-// the farm's fixed things (fields, places, routes) come from the farmer API.
+// The farm dashboard: the live map, the vehicle bar and menus, the task and
+// events panels, drawing fields, Stop all and Release all. Everything arrives
+// on the live link; the farm's fixed things (fields, places, routes) come from
+// the farmer API.
 
 import { api, config as readConfig, listAll } from "./api.js";
 import { FieldDrawing } from "./draw.js";
 import { LiveLink } from "./live.js";
 import { createMap, drawFence, FarmLayer } from "./map.js";
-import { isOpen, VehicleMenu } from "./menu.js";
+import { VehicleMenu } from "./menu.js";
 import { EventPanel, TaskPanel } from "./panels.js";
-import { clock, words } from "./status.js";
+import { ReleaseAll } from "./release_all.js";
+import { Spreader } from "./spread.js";
+import { clock, escapeHtml, STATUS_WORDS, statusOf, words } from "./status.js";
+import { isOpen } from "./tasks.js";
 import { VehicleLayer } from "./vehicles.js";
 
 const TRAIL_PREFILL_MS = 5 * 60_000;
@@ -47,12 +51,18 @@ class Store {
 const store = new Store();
 const map = createMap($("map"), config);
 drawFence(map, config.farm.boundary);
-const farmLayer = new FarmLayer(map, uncoveredPadding);
-const vehicles = new VehicleLayer(map, config.offline_after, (id) => selectVehicle(id));
+const spreader = new Spreader(map);
+const farmLayer = new FarmLayer(map, uncoveredPadding, spreader);
+const vehicles = new VehicleLayer(map, config.offline_after, (id) => selectVehicle(id), spreader);
 const menu = new VehicleMenu({ sheet: $("vehicle-sheet"), store, farmLayer, config,
-  onClose: () => vehicles.select(null) });
+  onClose: () => {
+    vehicles.select(null);
+    renderVehicleBar();
+  } });
 const tasksPanel = new TaskPanel($("tasks-panel"), store, config, toast);
 const eventsPanel = new EventPanel($("events-panel"), store, config, toast);
+const releaseAll = new ReleaseAll({ button: $("release-all"), box: $("release-all-confirm"),
+  farm: config.farm.slug, stopped: () => [...store.vehicles.values()].filter((v) => v.stop), toast });
 let firstSnapshot = true;
 let linkState = { state: "connecting" };
 
@@ -60,18 +70,65 @@ function selectVehicle(id) {
   closeSheets();
   vehicles.select(id);
   menu.open(id);
-  keepInSight(store.vehicles.get(id));
+  renderVehicleBar();
+  keepInSight({ bringBack: true });
 }
 
-// On a phone the menu covers the lower part of the map: move the vehicle into
-// the part that stays visible, so the farmer sees what he is commanding.
-function keepInSight(vehicle) {
-  if (!vehicle || vehicle.lat == null || window.innerWidth > 700) return;
-  const sheetHeight = $("vehicle-sheet").offsetHeight;
-  const size = map.getSize();
-  const at = map.latLngToContainerPoint([vehicle.lat, vehicle.lon]);
-  map.panBy([at.x - size.x / 2, at.y - (size.y - sheetHeight) / 2], { animate: false });
+// The open menu must never cover the vehicle it commands: below it on a phone,
+// beside it on a tablet or desk. When it would, or the vehicle is off screen
+// (opened from the vehicle bar), the map pans it into the part left free.
+// Not while a route or field preview is shown: that fits itself into the free part.
+function keepInSight({ bringBack = false } = {}) {
+  const sheet = $("vehicle-sheet");
+  const face = vehicles.element(menu.vehicleId);
+  // Never while the farmer drags the map: it would snap back under his finger.
+  if (sheet.hidden || !face || farmLayer.before || map.dragging?.moving()) return;
+  const area = map.getContainer().getBoundingClientRect();
+  const cover = sheet.getBoundingClientRect();
+  const seen = face.getBoundingClientRect();
+  const label = face.querySelector(".vehicle-label")?.getBoundingClientRect() || seen;
+  const box = { left: Math.min(seen.left, label.left), right: Math.max(seen.right, label.right),
+    top: seen.top, bottom: Math.max(seen.bottom, label.bottom) };
+  const gap = 12;
+  const covered = box.right > cover.left - gap && box.left < cover.right + gap
+    && box.bottom > cover.top - gap && box.top < cover.bottom + gap;
+  const outside = bringBack && (box.right < area.left || box.left > area.right
+    || box.bottom < area.top || box.top > area.bottom);
+  if (!covered && !outside) return;
+  const phone = cover.width >= area.width - 1;
+  const free = phone
+    ? { left: area.left, right: area.right, top: area.top + 56, bottom: cover.top }
+    : { left: cover.right, right: area.right, top: area.top, bottom: area.bottom };
+  const x = (box.left + box.right) / 2 - (free.left + free.right) / 2;
+  const y = (box.top + box.bottom) / 2 - (free.top + free.bottom) / 2;
+  map.panBy([x, y], { animate: false });
 }
+new ResizeObserver(() => keepInSight()).observe($("vehicle-sheet"));
+
+// One chip per vehicle, coloured by status: any vehicle's menu in one tap, whatever
+// the zoom and wherever it is (the chip opens the menu and brings it into sight).
+function renderVehicleBar() {
+  const bar = $("vehicle-bar");
+  const list = [...store.vehicles.values()].sort((a, b) => a.name.localeCompare(b.name));
+  const ids = list.map((v) => v.id).join(",");
+  if (bar.dataset.ids !== ids) {
+    bar.dataset.ids = ids;
+    bar.innerHTML = list.map((v) => `<button type="button" class="vehicle-chip" data-vehicle-chip="${v.id}">
+      <span class="dot" aria-hidden="true"></span><span class="chip-name">${escapeHtml(v.name)}</span></button>`).join("");
+  }
+  for (const vehicle of list) {
+    const chip = bar.querySelector(`[data-vehicle-chip="${vehicle.id}"]`);
+    const status = statusOf(vehicle, config.offline_after);
+    chip.className = `vehicle-chip status-${status}${menu.vehicleId === vehicle.id ? " selected" : ""}`;
+    chip.dataset.status = status;
+    chip.setAttribute("aria-label", `${vehicle.name}: ${STATUS_WORDS[status]}${vehicle.stop ? ", stopped" : ""}`);
+  }
+}
+
+$("vehicle-bar").addEventListener("click", (event) => {
+  const chip = event.target.closest("[data-vehicle-chip]");
+  if (chip) selectVehicle(Number(chip.dataset.vehicleChip));
+});
 
 function closeSheets() {
   $("side-panel").hidden = true;
@@ -81,6 +138,10 @@ function closeSheets() {
 
 store.listeners.push((what) => {
   if (what === "tasks" || what === "vehicles") tasksPanel.render();
+  if (what === "vehicles") {
+    renderVehicleBar();
+    releaseAll.refresh();
+  }
   if (what === "events") eventsPanel.render();
   $("task-count").textContent = [...store.tasks.values()].filter(isOpen).length || "";
   $("event-count").textContent = [...store.events.values()].filter((e) => !e.acknowledged).length || "";
@@ -126,6 +187,7 @@ const handlers = {
     store.vehicles.set(message.id, message);
     vehicles.upsert(message);
     store.changed("vehicles");
+    if (message.id === menu.vehicleId) keepInSight();
   },
   task(message) {
     store.upsertTask(message);
@@ -133,7 +195,9 @@ const handlers = {
   event(message) {
     const known = store.events.has(message.id);
     store.upsertEvent(message);
-    if (!known && !message.acknowledged && LOUD_EVENTS.has(message.kind)) {
+    // The open menu already says what its vehicle refused: one red message, not two.
+    const told = message.kind === "task_failed" && message.vehicle === menu.vehicleId;
+    if (!known && !message.acknowledged && LOUD_EVENTS.has(message.kind) && !told) {
       const vehicle = store.vehicles.get(message.vehicle);
       toast(`${words(message.kind)}${vehicle ? `: ${vehicle.name}` : ""}. ${message.message}`, true);
     }
@@ -285,6 +349,7 @@ setInterval(() => {
   vehicles.repaintAll();
   tasksPanel.render();
   menu.refresh();
+  renderVehicleBar();
   if (linkState.state === "lost") showLink();
 }, 500);
 

@@ -4,6 +4,7 @@
 
 import { api, config as readConfig, listAll } from "./api.js";
 import { LiveLink } from "./live.js";
+import { ReleaseAll } from "./release_all.js";
 import { ago, batteryText, clock, escapeHtml, STATUS_WORDS, statusOf, words } from "./status.js";
 
 const config = readConfig();
@@ -313,6 +314,14 @@ $("#stop-all").addEventListener("click", async () => {
   }
 });
 
+const releaseAll = $("#release-all") && new ReleaseAll({
+  button: $("#release-all"),
+  box: $("#release-all-confirm"),
+  farm: config.farm.slug,
+  stopped: () => [...vehicles.values()].filter((v) => v.stop),
+  toast,
+});
+
 new LiveLink(config.live_path, {
   onMessage(message) {
     clock.sync(message.server_time);
@@ -320,6 +329,7 @@ new LiveLink(config.live_path, {
     else if (message.type === "vehicle") vehicles.set(message.id, { ...vehicles.get(message.id), ...message });
     else return;
     renderVehicles();
+    releaseAll?.refresh();
   },
   onState(state) {
     $("#link-dot").dataset.state = state.state;

@@ -53,6 +53,12 @@ function note(map, show) {
   element.hidden = !show;
 }
 
+function placeCard(place) {
+  const kind = place.kind.replaceAll("_", " ");
+  const what = kind.charAt(0).toUpperCase() + kind.slice(1);
+  return `<strong>${escapeHtml(place.name)}</strong><br>${escapeHtml(what)} · ${Math.round(place.radius_m)} m radius`;
+}
+
 export function drawFence(map, boundary) {
   if (!boundary) return null;
   return L.geoJSON(boundary, {
@@ -63,13 +69,19 @@ export function drawFence(map, boundary) {
 
 export class FarmLayer {
   // `padding()` says how much of the map the open sheets cover, so a preview
-  // is fitted into the part the farmer can still see.
-  constructor(map, padding = () => ({ padding: [40, 40] })) {
+  // is fitted into the part the farmer can still see. Places are spread apart
+  // from vehicles on top of them (spread.js) and open a card when tapped.
+  constructor(map, padding = () => ({ padding: [40, 40] }), spreader = null) {
     this.map = map;
     this.padding = padding;
     this.fields = L.layerGroup().addTo(map);
     this.places = L.layerGroup().addTo(map);
     this.preview = L.layerGroup().addTo(map);
+    this.placeMarkers = [];
+    this.spreader = spreader;
+    spreader?.add(() => this.placeMarkers.map(({ marker, place }) => ({
+      marker, face: marker.getElement()?.querySelector(".place"), order: -1, name: place.name,
+    })));
   }
 
   showFields(fields) {
@@ -94,13 +106,17 @@ export class FarmLayer {
 
   showPlaces(places) {
     this.places.clearLayers();
+    this.placeMarkers = [];
     for (const place of places) {
       L.circle([place.lat, place.lon], { radius: place.radius_m, color: "#5f6b5f", weight: 1.5,
         dashArray: "4 4", fillOpacity: 0.08, interactive: false }).addTo(this.places);
-      L.marker([place.lat, place.lon], { icon: placeIcon(place), title: place.name,
+      const marker = L.marker([place.lat, place.lon], { icon: placeIcon(place), title: place.name,
         zIndexOffset: -200 }).bindTooltip(escapeHtml(place.name), { direction: "top" })
+        .bindPopup(placeCard(place), { className: "place-card" })
         .addTo(this.places);
+      this.placeMarkers.push({ marker, place });
     }
+    this.spreader?.soon();
   }
 
   // The view before a preview zoomed in, to go back to when the farmer is done.

@@ -1,29 +1,18 @@
 // A vehicle's contextual menu, exactly the paper's Table 1: the commands come
-// from the server (vehicle.commands), each with the picks it needs. Motion
-// commands ask for confirmation; Stop never does. A viewer sees the menu but
-// every button is disabled; a refusal from the server is shown in its words.
+// from the server (vehicle.commands), each with the picks it needs (forms.js).
+// Motion commands ask for confirmation; Stop never does. What cannot be done
+// now is greyed with the reason (Unplug with nothing plugged); a Stop in force
+// shows who gave it and offers Release; an offline vehicle says so before a
+// command is picked, and a command for it waits a while, saying until when.
+// The answer shown is the last word: a command the vehicle then refuses turns
+// the green "Sent" into one red message. A viewer sees every button disabled.
 
 import { api } from "./api.js";
-import { ago, batteryText, escapeHtml, STATUS_WORDS, statusOf, words } from "./status.js";
-
-export const COMMAND_LABELS = {
-  go_to_field: "Go to field",
-  follow_leader: "Follow leader",
-  follow_waypoints: "Follow waypoints",
-  go_to_charging_station: "Go to charging station",
-  plug_cable: "Plug cable",
-  unplug_cable: "Unplug cable",
-  stop: "Stop",
-};
-
-// Commands that need a pick before they can be sent.
-const FORMS = {
-  go_to_field: fieldForm,
-  follow_leader: leaderForm,
-  follow_waypoints: routeForm,
-  go_to_charging_station: stationForm,
-  plug_cable: plugForm,
-};
+import { COMMAND_LABELS, describe, dockedRobots, explainFollow, FORMS, readParams } from "./forms.js";
+import {
+  ago, batteryText, clockTime, escapeHtml, isOnline, STATUS_WORDS, statusOf, stopText, words,
+} from "./status.js";
+import { currentTask, progressText } from "./tasks.js";
 
 export class VehicleMenu {
   constructor({ sheet, store, farmLayer, config, onClose }) {
@@ -35,6 +24,7 @@ export class VehicleMenu {
     this.config = config;
     this.onClose = onClose;
     this.vehicleId = null;
+    this.sentTask = null; // the task this menu sent, watched until the vehicle answers
     sheet.querySelector("[data-close]").addEventListener("click", () => this.close());
   }
 
@@ -42,14 +32,23 @@ export class VehicleMenu {
     return this.store.vehicles.get(this.vehicleId);
   }
 
+  get offline() {
+    return !isOnline(this.vehicle, this.config.offline_after);
+  }
+
   open(id) {
     this.vehicleId = id;
+    this.sentTask = null;
     const vehicle = this.vehicle;
     this.sheet.hidden = false;
     this.sheet.dataset.vehicle = id;
     this.title.textContent = vehicle.name;
     this.body.innerHTML = `<p class="kind">${escapeHtml(this.config.kinds[vehicle.kind] || words(vehicle.kind))}</p>
-      <dl class="facts"></dl><div class="actions"></div><div class="result" aria-live="polite"></div>`;
+      <div class="notes"></div><dl class="facts"></dl><div class="actions"></div>
+      <div class="result" aria-live="polite"></div>`;
+    this.body.querySelector(".notes").addEventListener("click", (event) => {
+      if (event.target.closest("[data-release]")) this.confirmRelease();
+    });
     this.refresh();
     this.showMenu();
   }
@@ -73,7 +72,51 @@ export class VehicleMenu {
       <dt>Doing</dt><dd>${escapeHtml(words(vehicle.state))}</dd>
       ${vehicle.speed != null ? `<dt>Speed</dt><dd>${vehicle.speed.toFixed(1)} m/s</dd>` : ""}
       <dt>Last seen</dt><dd>${ago(vehicle.last_seen)}</dd>
-      ${task ? `<dt>Task</dt><dd>${escapeHtml(COMMAND_LABELS[task.kind] || task.kind)} · ${escapeHtml(words(task.state))} · ${Math.round(task.progress * 100)} %</dd>` : ""}`;
+      ${task ? `<dt>Task</dt><dd>${escapeHtml(COMMAND_LABELS[task.kind] || task.kind)} · ${escapeHtml(words(task.state))} · ${escapeHtml(progressText(task))}</dd>` : ""}`;
+    this.showNotes();
+    this.showWhatIsPossible();
+    this.watchSentTask();
+  }
+
+  // A Stop in force (with Release), the vehicle offline, or why it waits: before any pick.
+  showNotes() {
+    const box = this.body.querySelector(".notes");
+    if (box.querySelector(".confirm")) return; // a Release being confirmed stays put
+    const vehicle = this.vehicle;
+    const notes = [];
+    if (vehicle.stop) {
+      const release = this.config.can_command
+        ? `<button type="button" class="primary small" data-release>Release</button>` : "";
+      notes.push(`<div class="note stop-note"><strong>${escapeHtml(stopText(vehicle))}</strong>${release}</div>`);
+    }
+    if (this.offline) {
+      notes.push(`<div class="note offline-note"><strong>${escapeHtml(vehicle.name)} is offline</strong>
+        (last report ${ago(vehicle.last_seen)}). A command waits up to ${this.config.offline_command_wait} s
+        for it to come back, then gives up. Stop always goes through.</div>`);
+    }
+    if (vehicle.waiting && !this.offline) {
+      notes.push(`<div class="note waiting-note">${escapeHtml(words(vehicle.waiting))}</div>`);
+    }
+    const html = notes.join("");
+    if (box.dataset.shown !== html) {
+      box.dataset.shown = html;
+      box.innerHTML = html;
+    }
+  }
+
+  confirmRelease() {
+    const box = this.body.querySelector(".notes");
+    box.innerHTML = `<div class="confirm"><p>${escapeHtml(describe(this.store, this.vehicle, "release", {}))}</p>
+      <div class="form-actions"><button type="button" data-cancel>Cancel</button>
+      <button type="button" class="primary" data-confirm>Release</button></div></div>`;
+    box.dataset.shown = "";
+    const done = () => { box.innerHTML = ""; this.refresh(); };
+    box.querySelector("[data-cancel]").addEventListener("click", done);
+    box.querySelector("[data-confirm]").addEventListener("click", async () => {
+      box.innerHTML = "";
+      await this.send("release", {});
+    });
+    box.querySelector("[data-confirm]").focus();
   }
 
   showMenu() {
@@ -89,16 +132,34 @@ export class VehicleMenu {
     actions.innerHTML = `<ul class="menu" aria-label="Commands for ${escapeHtml(vehicle.name)}">
       ${vehicle.commands.map((command) => `<li><button type="button" data-command="${command}"
         class="${command === "stop" ? "danger" : ""}"${disabled}>${COMMAND_LABELS[command] || words(command)}</button></li>`).join("")}
-      </ul>${this.config.can_command ? "" : `<p class="menu-note">You are a ${escapeHtml(this.config.role)} of this farm: you can see the commands but not send them.</p>`}`;
+      </ul><p class="menu-note why-not" hidden></p>${this.config.can_command ? "" : `<p class="menu-note">You are a ${escapeHtml(this.config.role)} of this farm: you can see the commands but not send them.</p>`}`;
     for (const button of actions.querySelectorAll("[data-command]")) {
       button.addEventListener("click", () => this.choose(button.dataset.command));
     }
+    this.showWhatIsPossible();
+  }
+
+  // Grey what the vehicle cannot do now, and say why under the menu.
+  showWhatIsPossible() {
+    const buttons = this.body.querySelectorAll(".menu [data-command]");
+    if (!buttons.length || !this.config.can_command) return;
+    const reasons = [];
+    for (const button of buttons) {
+      const why = whyNot(this.store, this.vehicle, button.dataset.command);
+      button.disabled = Boolean(why);
+      button.title = why;
+      if (why) reasons.push(`${COMMAND_LABELS[button.dataset.command]}: ${why}.`);
+    }
+    const note = this.body.querySelector(".why-not");
+    note.textContent = reasons.join(" ");
+    note.hidden = !reasons.length;
   }
 
   choose(command) {
     this.result("");
     if (!FORMS[command]) {
-      this.send(command, {});
+      if (this.offline && command !== "stop") this.confirmOffline(command, {}, this.body.querySelector(".actions"));
+      else this.send(command, {});
       return;
     }
     const actions = this.body.querySelector(".actions");
@@ -110,6 +171,7 @@ export class VehicleMenu {
     const form = actions.querySelector("form");
     form.querySelector("[data-back]").addEventListener("click", () => this.showMenu());
     form.addEventListener("change", () => this.previewPick(form));
+    form.addEventListener("input", () => explainFollow(form, this.store, this.vehicle));
     form.addEventListener("submit", (event) => {
       event.preventDefault();
       this.confirmOrSend(form, command);
@@ -119,6 +181,7 @@ export class VehicleMenu {
 
   previewPick(form) {
     form.querySelector(".confirm").hidden = true;
+    explainFollow(form, this.store, this.vehicle);
     const routeId = form.elements.route_id?.value;
     const fieldId = form.elements.field_id?.value;
     if (routeId) this.farmLayer.previewRoute(this.store.routes.find((r) => String(r.id) === routeId));
@@ -127,37 +190,104 @@ export class VehicleMenu {
 
   confirmOrSend(form, command) {
     const params = readParams(form);
+    if (this.offline) {
+      this.confirmOffline(command, params, form);
+      return;
+    }
     if (!this.config.motion_commands.includes(command)) {
       this.send(command, params);
       return;
     }
-    const box = form.querySelector(".confirm");
+    this.ask(form, describe(this.store, this.vehicle, command, params), "Confirm",
+      () => this.send(command, params));
+  }
+
+  // An offline vehicle: the command is sent only to wait, and the farmer is told until when.
+  confirmOffline(command, params, where) {
+    const vehicle = this.vehicle;
+    const until = clockTime(new Date(Date.now() + this.config.offline_command_wait * 1000));
+    const what = describe(this.store, vehicle, command, params).replace(/ Send it\?$/, "");
+    this.ask(where, `${vehicle.name} is offline. ${what} It waits for ${vehicle.name} to come back`
+      + ` until about ${until}, then gives up.`, "Send and wait", () => this.send(command, params, true));
+  }
+
+  ask(where, question, yes, onYes) {
+    let box = where.querySelector(".confirm");
+    if (!box) {
+      box = document.createElement("div");
+      box.className = "confirm";
+      where.append(box);
+    }
     box.hidden = false;
-    box.innerHTML = `<p>${escapeHtml(describe(this.store, this.vehicle, command, params))}</p>
+    box.innerHTML = `<p>${escapeHtml(question)}</p>
       <div class="form-actions"><button type="button" data-cancel>Cancel</button>
-      <button type="button" class="primary" data-confirm>Confirm</button></div>`;
+      <button type="button" class="primary" data-confirm>${escapeHtml(yes)}</button></div>`;
     box.querySelector("[data-cancel]").addEventListener("click", () => { box.hidden = true; });
-    box.querySelector("[data-confirm]").addEventListener("click", () => this.send(command, params));
+    box.querySelector("[data-confirm]").addEventListener("click", onYes);
     box.querySelector("[data-confirm]").focus();
   }
 
-  async send(command, params) {
+  async send(command, params, wait = false) {
     const vehicle = this.vehicle;
+    const body = { vehicle: vehicle.id, kind: command, params };
+    if (wait) body.when_offline = "wait";
+    let answer;
     try {
-      const task = await api("/api/v1/tasks/", { method: "POST",
-        body: { vehicle: vehicle.id, kind: command, params } });
-      if (task && task.id) this.store.upsertTask(task);
-      this.showMenu();
-      this.result(command === "stop" ? `${vehicle.name} is told to stop.`
-        : `Sent: ${COMMAND_LABELS[command]}. Follow it in the task list.`, "ok");
+      answer = await api("/api/v1/tasks/", { method: "POST", body });
     } catch (problem) {
+      this.refused(command, params, problem);
+      return;
+    }
+    this.sentTask = answer && answer.id ? answer.id : null;
+    if (this.sentTask) this.store.upsertTask(answer);
+    this.showMenu();
+    if (command === "stop") this.result(`${vehicle.name} is told to stop.`, "ok");
+    else if (command === "release") {
+      this.result(`${vehicle.name} is released: it stays still until you give it a task.`, "ok");
+    } else if (wait) {
+      this.result(`Waiting for ${vehicle.name} to come back, gives up at ${clockTime(answer.expires_at)}.`, "wait");
+    } else this.result(`Sent: ${COMMAND_LABELS[command]}. Follow it in the task list.`, "ok");
+  }
+
+  refused(command, params, problem) {
+    if (problem.field !== "when_offline") {
       this.result(problem.message, "alert");
+      return;
+    }
+    // It went offline since the menu was drawn: nothing was sent; offer to wait.
+    const vehicle = this.vehicle;
+    this.result(`${vehicle.name} is offline: the command was not sent.`, "alert");
+    const box = this.body.querySelector(".result .alert");
+    const retry = document.createElement("button");
+    retry.type = "button";
+    retry.className = "small";
+    retry.textContent = `Send and wait ${this.config.offline_command_wait} s`;
+    retry.addEventListener("click", () => this.send(command, params, true));
+    box.append(" ", retry);
+  }
+
+  // The vehicle's own answer to what this menu sent: a refusal replaces "Sent".
+  watchSentTask() {
+    const task = this.sentTask && this.store.tasks.get(this.sentTask);
+    if (!task || task.vehicle !== this.vehicleId) return;
+    const vehicle = this.vehicle;
+    const label = COMMAND_LABELS[task.kind] || words(task.kind);
+    if (task.state === "failed") {
+      this.sentTask = null;
+      this.result(`${vehicle.name} refused ${label}: ${task.message || "no reason given"}`, "alert");
+    } else if (task.state === "expired") {
+      this.sentTask = null;
+      this.result(`${vehicle.name} did not come back in time: ${label} gave up at ${clockTime(task.expires_at)}.`, "alert");
+    } else if (task.state === "running" && this.resultKind === "wait") {
+      this.result(`${vehicle.name} is back and on it: ${label}.`, "ok");
     }
   }
 
   result(text, kind = "ok") {
+    this.resultKind = text ? kind : "";
     const box = this.body.querySelector(".result");
-    box.innerHTML = text ? `<div class="${kind}" role="${kind === "alert" ? "alert" : "status"}">${escapeHtml(text)}</div>` : "";
+    const role = kind === "alert" ? "alert" : "status";
+    box.innerHTML = text ? `<div class="${kind}" role="${role}">${escapeHtml(text)}</div>` : "";
   }
 
   // The manned tractor's menu: the roof camera's latest frame, refreshed live.
@@ -184,6 +314,18 @@ export class VehicleMenu {
   }
 }
 
+// Why a command cannot be given now ("" when it can): the station's cable.
+function whyNot(store, vehicle, command) {
+  if (command === "unplug_cable" && vehicle.state !== "plugged") {
+    return "nothing is plugged in";
+  }
+  if (command === "plug_cable") {
+    if (vehicle.state !== "at_wall") return `the cable is busy (${words(vehicle.state).toLowerCase()})`;
+    if (!dockedRobots(store, vehicle).length) return "no robot is standing at the station";
+  }
+  return "";
+}
+
 function cameraView(vehicle) {
   return `<p class="battery-big">Battery <strong>${batteryText(vehicle.battery)}</strong></p>
     <h3>Roof camera</h3>
@@ -191,75 +333,4 @@ function cameraView(vehicle) {
     <p class="camera-missing" hidden>No camera picture yet.</p>
     <p class="camera-time menu-note"></p>
     <p><a class="button-link" href="/cab/${vehicle.id}/">Cab screen for the tractor's tablet</a></p>`;
-}
-
-export function currentTask(store, vehicleId) {
-  const open = [...store.tasks.values()].filter((t) => t.vehicle === vehicleId && isOpen(t))
-    .sort((a, b) => a.id - b.id);
-  return open.find((t) => t.state !== "queued") || open[0];
-}
-
-export function isOpen(task) {
-  return ["queued", "sent", "running"].includes(task.state);
-}
-
-function options(items, label, emptyText) {
-  if (!items.length) return `<option value="">${emptyText}</option>`;
-  return items.map((item) => `<option value="${item.id}">${escapeHtml(label(item))}</option>`).join("");
-}
-
-function fieldForm(store) {
-  return `<label>Field <select name="field_id">${options(store.fields, (f) => `${f.name} (${f.area_ha.toFixed(1)} ha)`, "No fields yet: draw one on the map")}</select></label>`;
-}
-
-function leaderForm(store) {
-  const leaders = [...store.vehicles.values()].filter((v) => v.kind === "manned_tractor");
-  const mode = (value, text) => `<label><input type="radio" name="mode" value="${value}"
-    ${value === "back" ? "checked" : ""}><span>${text}</span></label>`;
-  return `<label>Leader <select name="leader_id">${options(leaders, (v) => v.name, "No manned tractor on this farm")}</select></label>
-    <fieldset class="plain"><legend>Where to follow</legend><div class="segmented">
-    ${mode("back", "Behind")}${mode("left", "Left")}${mode("right", "Right")}</div></fieldset>
-    <label>Distance (m) <input name="lambda_m" type="number" inputmode="decimal" value="7" step="0.5"></label>`;
-}
-
-function routeForm(store) {
-  return `<label>Route <select name="route_id">${options(store.routes, (r) => `${r.name} (${r.waypoint_count} points, ${Math.round(r.length_m)} m)`, "No routes yet: upload one")}</select></label>
-    <p class="menu-note">The route is drawn on the map: check it before you confirm.</p>`;
-}
-
-function stationForm(store) {
-  const stations = [...store.vehicles.values()].filter((v) => v.kind === "charging_station");
-  return `<label>Charging station <select name="station_id">${options(stations, (v) => v.name, "No charging station on this farm")}</select></label>`;
-}
-
-function plugForm(store) {
-  const robots = [...store.vehicles.values()].filter((v) => v.kind === "robot_tractor");
-  return `<label>Robot <select name="robot_id"><option value="">The robot at the station</option>
-    ${robots.map((v) => `<option value="${v.id}">${escapeHtml(v.name)}</option>`).join("")}</select></label>`;
-}
-
-function readParams(form) {
-  const params = {};
-  for (const [name, value] of new FormData(form)) {
-    if (value === "") continue;
-    params[name] = name === "mode" ? value : Number(value);
-  }
-  return params;
-}
-
-function describe(store, vehicle, command, params) {
-  const byId = (items, id) => items.find((item) => item.id === id)?.name || "?";
-  const vehicles = [...store.vehicles.values()];
-  switch (command) {
-    case "go_to_field":
-      return `${vehicle.name} will drive by itself to ${byId(store.fields, params.field_id)}. Send it?`;
-    case "follow_leader":
-      return `${vehicle.name} will follow ${byId(vehicles, params.leader_id)} (${params.mode}, ${params.lambda_m} m). Send it?`;
-    case "follow_waypoints":
-      return `${vehicle.name} will drive the route ${byId(store.routes, params.route_id)} by itself. Send it?`;
-    case "go_to_charging_station":
-      return `${vehicle.name} will drive to ${byId(vehicles, params.station_id)} and charge. Send it?`;
-    default:
-      return `${COMMAND_LABELS[command]} for ${vehicle.name}?`;
-  }
 }

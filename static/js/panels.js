@@ -1,10 +1,14 @@
 // The task panel (each vehicle's current and queued tasks, live, and history)
 // and the events panel (with acknowledge). Both update in place while their
 // shape stays the same, so a button under the farmer's thumb is not replaced.
+// A vehicle that waits says why under its name; a following task says how it
+// goes instead of a percentage; a command waiting for an offline vehicle says
+// until when.
 
 import { api } from "./api.js";
-import { COMMAND_LABELS, isOpen } from "./menu.js";
+import { COMMAND_LABELS } from "./forms.js";
 import { ago, escapeHtml, STATUS_WORDS, statusOf, words } from "./status.js";
+import { isOpen, progressText, waitText } from "./tasks.js";
 
 const HISTORY_PER_VEHICLE = 8;
 
@@ -55,6 +59,7 @@ export class TaskPanel {
     const status = statusOf(vehicle, this.config.offline_after);
     return `<section class="vehicle-tasks" data-vehicle="${vehicle.id}">
       <h3>${escapeHtml(vehicle.name)} <span class="chip status-${status}" data-status="${status}">${STATUS_WORDS[status]}</span></h3>
+      <p class="waiting" ${this.waiting(vehicle) ? "" : "hidden"}>${escapeHtml(this.waiting(vehicle))}</p>
       ${open.length ? open.map((t, i) => this.task(t, i === 0 ? "Now" : "Queued")).join("")
         : `<p class="empty">Nothing to do.</p>`}
       ${history.length ? `<details class="history" data-vehicle="${vehicle.id}"><summary>History (${history.length})</summary>
@@ -64,14 +69,28 @@ export class TaskPanel {
   task(task, place) {
     const cancel = isOpen(task) && this.config.can_command
       ? `<button type="button" class="small" data-cancel-task="${task.id}">Cancel</button>` : "";
-    return `<article class="task state-${task.state}" data-task="${task.id}" data-state="${task.state}"
+    return `<article class="task state-${task.state}" data-task="${task.id}" data-state="${task.state}" data-kind="${task.kind}"
       data-progress="${task.progress}">
       <div class="line"><span class="what">${place ? `${place}: ` : ""}${escapeHtml(this.label(task))}</span>${cancel}</div>
       <div class="line"><span class="state">${escapeHtml(words(task.state))}</span>
-        <span class="percent">${Math.round(task.progress * 100)} %</span></div>
+        <span class="percent">${escapeHtml(progressText(task))}</span></div>
       <div class="progress" role="progressbar" aria-valuemin="0" aria-valuemax="100"
         aria-valuenow="${Math.round(task.progress * 100)}"><div style="width:${task.progress * 100}%"></div></div>
-      <div class="message">${escapeHtml(task.message || "")}</div></article>`;
+      <div class="message">${escapeHtml(this.message(task))}</div></article>`;
+  }
+
+  // What the task's line under the bar says: waiting for its vehicle, or the vehicle's words.
+  message(task) {
+    const vehicle = this.store.vehicles.get(task.vehicle);
+    const waiting = waitText(task, vehicle, this.config.offline_after);
+    if (waiting) return waiting.charAt(0).toUpperCase() + waiting.slice(1);
+    // A following task's words are its progress already.
+    return task.kind === "follow_leader" && task.state === "running" ? "" : task.message || "";
+  }
+
+  waiting(vehicle) {
+    return vehicle.waiting && statusOf(vehicle, this.config.offline_after) !== "offline"
+      ? words(vehicle.waiting) : "";
   }
 
   // What and where: the route, field, leader or station, when the page knows it.
@@ -92,10 +111,10 @@ export class TaskPanel {
     element.dataset.state = task.state;
     element.dataset.progress = task.progress;
     element.querySelector(".state").textContent = words(task.state);
-    element.querySelector(".percent").textContent = `${percent} %`;
+    element.querySelector(".percent").textContent = progressText(task);
     element.querySelector(".progress").setAttribute("aria-valuenow", percent);
     element.querySelector(".progress > div").style.width = `${task.progress * 100}%`;
-    element.querySelector(".message").textContent = task.message || "";
+    element.querySelector(".message").textContent = this.message(task);
   }
 
   updateVehicle(vehicle) {
@@ -105,6 +124,9 @@ export class TaskPanel {
     chip.className = `chip status-${status}`;
     chip.dataset.status = status;
     chip.textContent = STATUS_WORDS[status];
+    const waiting = chip.closest(".vehicle-tasks").querySelector(".waiting");
+    waiting.textContent = this.waiting(vehicle);
+    waiting.hidden = !waiting.textContent;
   }
 
   async cancel(id) {

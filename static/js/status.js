@@ -69,3 +69,19 @@ export const STATUS_COLOURS = {
   moving: "#1e8e3e", idle: "#1a73e8", charging: "#c88a00", holding: "#e8710a",
   offline: "#80868b", error: "#d93025",
 };
+
+// "14:05": the time of day a farmer reads on a clock (24 h), in the browser's zone.
+export function clockTime(iso) {
+  if (!iso) return "";
+  return new Date(iso).toLocaleTimeString([], { hour: "2-digit", minute: "2-digit", hourCycle: "h23" });
+}
+
+// "Stopped by farmer (Stop all) at 14:05", or "" when no Stop is in force.
+export function stopText(vehicle) {
+  const note = vehicle.stopped;
+  if (!vehicle.stop) return "";
+  if (!note) return "Stopped";
+  const how = note.how && note.how !== "Stop" ? ` (${note.how})` : "";
+  const by = note.by ? ` by ${note.by}` : "";
+  return `Stopped${by}${how}${note.at ? ` at ${clockTime(note.at)}` : ""}`;
+}

@@ -1,5 +1,6 @@
 // Vehicles on the map: a symbol rotated to the heading, the name and battery,
 // a colour per status, and a trail of the last minutes that fades with age.
+// Vehicles that overlap at this zoom are spread apart (spread.js).
 
 import { turnsWithHeading, vehicleSvg } from "./icons.js";
 import { batteryText, clock, escapeHtml, STATUS_COLOURS, statusOf } from "./status.js";
@@ -9,7 +10,7 @@ const TRAIL_BANDS = 5; // one polyline per band, older bands fainter
 const BATTERY_LOW = 25;
 
 export class VehicleLayer {
-  constructor(map, offlineAfter, onSelect) {
+  constructor(map, offlineAfter, onSelect, spreader) {
     this.map = map;
     this.offlineAfter = offlineAfter;
     this.onSelect = onSelect;
@@ -17,6 +18,23 @@ export class VehicleLayer {
     this.trails = new Map();
     this.trailLayer = L.layerGroup().addTo(map);
     this.selected = null;
+    this.spreader = spreader;
+    spreader?.add(() => this.faces());
+  }
+
+  // What the spreader moves: each vehicle's picture; the station first in a pile.
+  faces() {
+    return [...this.markers.values()].filter((entry) => entry.vehicle).map((entry) => ({
+      marker: entry.marker,
+      face: this.element(entry.vehicle.id),
+      order: entry.vehicle.kind === "charging_station" ? 0 : 1,
+      name: entry.vehicle.name,
+    }));
+  }
+
+  // The vehicle's picture on the map (where the farmer sees it, spread or not).
+  element(id) {
+    return this.markers.get(id)?.marker.getElement()?.querySelector(".vehicle") || null;
   }
 
   upsert(vehicle) {
@@ -32,7 +50,10 @@ export class VehicleLayer {
     const moved = !entry.vehicle || entry.vehicle.lat !== vehicle.lat || entry.vehicle.lon !== vehicle.lon;
     entry.vehicle = vehicle;
     entry.marker.setLatLng([vehicle.lat, vehicle.lon]);
-    if (moved) this.addTrailPoint(vehicle.id, clock.serverNow(), vehicle.lat, vehicle.lon);
+    if (moved) {
+      this.addTrailPoint(vehicle.id, clock.serverNow(), vehicle.lat, vehicle.lon);
+      this.spreader?.soon();
+    }
     this.paint(entry);
   }
 
