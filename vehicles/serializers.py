@@ -6,11 +6,20 @@ from fleet.models import Farm
 from vehicles.models import Event, TelemetrySample, Vehicle, VehicleKey
 
 
+class StopNoteSerializer(serializers.Serializer):
+    """The Stop in force: who gave it, when, and how ("Stop" or "Stop all")."""
+
+    by = serializers.CharField()
+    at = serializers.CharField(allow_null=True)
+    how = serializers.CharField()
+
+
 class VehicleSerializer(serializers.ModelSerializer):
     farm = serializers.SlugRelatedField(slug_field="slug", queryset=Farm.objects.all())
     commands = serializers.ListField(child=serializers.CharField(), read_only=True)
     online = serializers.SerializerMethodField()
     stop = serializers.BooleanField(source="stop_requested", read_only=True)
+    stopped = StopNoteSerializer(source="stop_note", read_only=True, allow_null=True)
 
     class Meta:
         model = Vehicle
@@ -31,6 +40,7 @@ class VehicleSerializer(serializers.ModelSerializer):
             "extras",
             "online",
             "stop",
+            "stopped",
             "last_seen",
             "commands",
         ]

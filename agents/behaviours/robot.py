@@ -198,6 +198,8 @@ class RobotBehaviour(StateMachine):
         else:
             # Released without a task: it stays where it is, even on a low battery.
             self.may_leave_to_charge = False
+            if self.visit is not None and self.visit.phase == "driving" and not self._carried():
+                self.visit = None  # its own trip to the station ends here too
             self.go(IDLE, "stop lifted; nothing to resume")
 
     def _carrying(self) -> Key | None:

@@ -148,15 +148,16 @@ store.listeners.push((what) => {
   menu.refresh();
 });
 
-// The part of the map the vehicle menu leaves free: beside it on a desk, above it on a phone.
+// The part of the map the vehicle menu leaves free: beside it on a desk, above it on a
+// phone, with room for a vehicle's symbol and name at the edge (and the vehicle bar).
 function uncoveredPadding() {
   const sheet = $("vehicle-sheet");
   if (sheet.hidden) return { padding: [40, 40] };
   if (window.innerWidth <= 700) {
-    return { paddingTopLeft: [30, 30], paddingBottomRight: [30, sheet.offsetHeight + 30] };
+    return { paddingTopLeft: [60, 80], paddingBottomRight: [60, sheet.offsetHeight + 50] };
   }
-  return { paddingTopLeft: [sheet.offsetLeft + sheet.offsetWidth + 30, 40],
-    paddingBottomRight: [40, 40] };
+  return { paddingTopLeft: [sheet.offsetLeft + sheet.offsetWidth + 70, 80],
+    paddingBottomRight: [70, 60] };
 }
 
 // --- live messages ---

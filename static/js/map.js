@@ -124,8 +124,9 @@ export class FarmLayer {
     if (!this.before) this.before = { center: this.map.getCenter(), zoom: this.map.getZoom() };
   }
 
-  // A route drawn before the farmer confirms sending a robot along it.
-  previewRoute(route) {
+  // A route drawn before the farmer confirms sending a robot along it, fitted
+  // into view with the robot (`also`, [lat, lon]) so both are in sight.
+  previewRoute(route, also = null) {
     this.preview.clearLayers();
     this.remember();
     if (!route || !route.points.length) return;
@@ -135,17 +136,22 @@ export class FarmLayer {
       fillOpacity: 1, weight: 2 }).bindTooltip("Start").addTo(this.preview);
     L.circleMarker(route.points.at(-1), { radius: 7, color: "#fff", fillColor: "#d93025",
       fillOpacity: 1, weight: 2 }).bindTooltip("End").addTo(this.preview);
-    this.map.fitBounds(line.getBounds(), { ...this.padding(), maxZoom: 18 });
+    this.fit(line.getBounds(), also);
   }
 
-  highlightField(field) {
+  highlightField(field, also = null) {
     this.preview.clearLayers();
     this.remember();
     if (!field) return;
     const shape = L.geoJSON(field.boundary, {
       style: { color: "#6a1b9a", weight: 4, fillOpacity: 0.1 },
     }).addTo(this.preview);
-    this.map.fitBounds(shape.getBounds(), { ...this.padding(), maxZoom: 18 });
+    this.fit(shape.getBounds(), also);
+  }
+
+  fit(bounds, also) {
+    if (also) bounds.extend(also);
+    this.map.fitBounds(bounds, { ...this.padding(), maxZoom: 18 });
   }
 
   clearPreview() {

@@ -184,8 +184,10 @@ export class VehicleMenu {
     explainFollow(form, this.store, this.vehicle);
     const routeId = form.elements.route_id?.value;
     const fieldId = form.elements.field_id?.value;
-    if (routeId) this.farmLayer.previewRoute(this.store.routes.find((r) => String(r.id) === routeId));
-    else if (fieldId) this.farmLayer.highlightField(this.store.fields.find((f) => String(f.id) === fieldId));
+    const vehicle = this.vehicle;
+    const here = vehicle.lat != null ? [vehicle.lat, vehicle.lon] : null;
+    if (routeId) this.farmLayer.previewRoute(this.store.routes.find((r) => String(r.id) === routeId), here);
+    else if (fieldId) this.farmLayer.highlightField(this.store.fields.find((f) => String(f.id) === fieldId), here);
   }
 
   confirmOrSend(form, command) {

@@ -127,6 +127,20 @@ def test_a_released_robot_on_a_low_battery_stays_where_it_is():
         rig.close()
 
 
+def test_released_on_its_own_way_to_charge_it_stays_where_it_is():
+    rig = Rig(battery=BatteryModel(level=20.0), station=True)
+    try:
+        rig.robot.on_answer(answer(None))
+        rig.run(3.0)
+        assert rig.robot.state == GOING_TO_CHARGING_STATION
+        rig.robot.on_answer(answer(None, stop=True))
+        rig.robot.on_answer(answer(None, stop=False))
+        assert rig.robot.state == IDLE and rig.robot.visit is None
+        halts(rig)
+    finally:
+        rig.close()
+
+
 def test_a_task_withdrawn_on_the_way_to_charge_halts_there_and_then():
     battery = BatteryModel(level=25.5, drain_pct_per_m=0.05, charge_pct_per_s=2.0)
     rig = Rig(battery=battery, station=True)

@@ -103,9 +103,11 @@ def test_on_a_tablet_the_menu_never_covers_the_vehicle_it_commands(open_page, li
     page.get_by_role("navigation", name="Vehicles").get_by_role("button", name="Alsvinn").click()
     sheet = page.locator("#vehicle-sheet")
     expect(sheet.locator("h2")).to_have_text("Alsvinn")
-    sheet.get_by_role("button", name="Follow waypoints").click()  # a taller menu
-    expect(sheet.locator("form")).to_be_visible()
-    assert not overlap(robot.bounding_box(), sheet.bounding_box())
+    assert robot.bounding_box()["x"] > sheet.bounding_box()["x"] + sheet.bounding_box()["width"]
+    # A taller menu with a route drawn: the route and the robot fit beside the menu.
+    sheet.get_by_role("button", name="Follow waypoints").click()
+    expect(page.locator("path.route-preview")).to_have_count(1)
+    page.wait_for_function("() => new Promise((done) => requestAnimationFrame(() => done(true)))")
     assert robot.bounding_box()["x"] > sheet.bounding_box()["x"] + sheet.bounding_box()["width"]
 
 

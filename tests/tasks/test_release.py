@@ -71,3 +71,15 @@ def test_release_all_lifts_every_stop_of_the_farm_and_no_other(world):
     assert Vehicle.objects.get(pk=world.robot_b.pk).stop_requested, "farm B keeps its Stop"
     again = world.client(world.operator).post(url)
     assert again.status_code == 400 and "no vehicle" in again.json()["error"]
+
+
+def test_the_api_shows_the_stop_and_the_schema_has_release_and_when_offline(world, tmp_path):
+    from django.core.management import call_command
+
+    stop_all(world)
+    shown = world.client(world.viewer).get(f"/api/v1/vehicles/{world.robot.id}/").json()
+    assert shown["stop"] is True and shown["stopped"]["how"] == "Stop all"
+    call_command("spectacular", "--validate", "--fail-on-warn", "--file", str(tmp_path / "s.yml"))
+    schema = (tmp_path / "s.yml").read_text()
+    assert "/api/v1/farms/{slug}/release-all" in schema
+    assert "when_offline" in schema and "- release" in schema
