@@ -193,6 +193,9 @@ class Task(models.Model):
             "message": self.message,
             "revision": self.revision,
             "route": self.route_id,
+            "field": self.field_id,
+            "leader": self.leader_id,
+            "station": self.station_id,
             "created_at": iso_ms(self.created_at),
             "finished_at": iso_ms(self.finished_at),
             "expires_at": iso_ms(self.expires_at),  # a command waiting gives up then

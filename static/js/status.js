@@ -33,7 +33,9 @@ export function statusOf(vehicle, offlineAfterS) {
   if (vehicle.state === "error") return "error";
   if (CHARGING.has(vehicle.state)) return "charging";
   if (vehicle.stop || HOLDING.has(vehicle.state)) return "holding";
-  if (vehicle.speed != null ? Math.abs(vehicle.speed) > 0.1 : MOVING.has(vehicle.state)) {
+  // A station reports no speed of its arm: its state says whether the cable moves.
+  const bySpeed = vehicle.speed != null && vehicle.kind !== "charging_station";
+  if (bySpeed ? Math.abs(vehicle.speed) > 0.1 : MOVING.has(vehicle.state)) {
     return "moving";
   }
   return "idle";

@@ -15,8 +15,8 @@ ZOOMS = [14, 16, 18, 20]
 
 
 def dock_the_robot(live) -> None:
-    """Alsvinn stands on the station, as it does while it charges."""
-    live.agents["Alsvinn"].report(*STATION, heading=0, battery=40, state="charging")
+    """Alsvinn stands on the station, as it does while it charges (a metre off it)."""
+    live.agents["Alsvinn"].report(STATION[0] - 0.00001, STATION[1], heading=0, state="charging")
 
 
 def overlap(a: dict, b: dict) -> bool:
@@ -26,6 +26,16 @@ def overlap(a: dict, b: dict) -> bool:
         and a["y"] < b["y"] + b["height"]
         and b["y"] < a["y"] + a["height"]
     )
+
+
+WHOLE_PICTURE_TAPPABLE = """(face) => {
+  const box = face.getBoundingClientRect();
+  const points = [[0.5, 0.5], [0.2, 0.2], [0.8, 0.2], [0.2, 0.8], [0.8, 0.8]];
+  return points.every(([fx, fy]) => {
+    const hit = document.elementFromPoint(box.left + fx * box.width, box.top + fy * box.height);
+    return hit !== null && face.contains(hit);
+  });
+}"""
 
 
 def at_zoom(page, zoom: float) -> None:
@@ -42,12 +52,15 @@ def test_the_station_opens_with_a_tap_while_a_robot_is_docked_on_it(open_page, l
     dock_the_robot(live)
     station = page.locator('.vehicle[data-name="ACS"]')
     robot = page.locator('.vehicle[data-name="Alsvinn"]')
-    expect(robot).to_have_attribute("data-lat", str(STATION[0]))
+    expect(robot).to_have_attribute("data-lat", str(STATION[0] - 0.00001))
     sheet = page.locator("#vehicle-sheet")
     for zoom in ZOOMS:
         at_zoom(page, zoom)
         expect(station).to_have_attribute("data-spread", "true")
         assert not overlap(station.bounding_box(), robot.bounding_box()), zoom
+        # Nothing lies over either picture: a tap anywhere on it reaches it.
+        assert station.evaluate(WHOLE_PICTURE_TAPPABLE), zoom
+        assert robot.evaluate(WHOLE_PICTURE_TAPPABLE), zoom
         if viewport == PHONE:
             station.tap()
         else:

@@ -154,3 +154,28 @@ def phone(open_page):
     page.locator('.vehicle[data-name="Alsvinn"]').tap()
     expect(page.locator("#vehicle-sheet")).to_be_visible()
     shoot(page, "dashboard-phone-menu")
+
+
+def test_tablet_and_stop_screenshots(open_page, live):
+    """A tablet with the menu beside its robot; after Stop all, a phone with the Stop
+    in force (Release in the menu, Release all beside Stop all), the robot docked."""
+    FOLDER.mkdir(parents=True, exist_ok=True)
+    stage(live)
+    with still_reporting(live):
+        page = open_page(viewport={"width": 768, "height": 1024})
+        expect(page.locator('.vehicle[data-name="Alsvinn"]')).to_be_visible()
+        page.get_by_role("navigation", name="Vehicles").get_by_role(
+            "button", name="Alsvinn"
+        ).click()
+        expect(page.locator("#vehicle-sheet")).to_be_visible()
+        shoot(page, "dashboard-tablet-menu")
+        live.agents["Alsvinn"].report(
+            YARD[0], YARD[1] + 0.00018, heading=0, battery=41, state="charging"
+        )
+        live.api().post("/api/v1/farms/apelsvoll/stop-all")
+        phone_page = open_page(viewport=PHONE)
+        expect(phone_page.get_by_role("button", name="Release all")).to_be_visible()
+        phone_page.locator('.vehicle[data-name="ACS"]').tap()
+        expect(phone_page.locator("#vehicle-sheet .stop-note")).to_be_visible()
+        shoot(phone_page, "dashboard-phone-stopped")
+    live.reset()
