@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -320,7 +321,9 @@ class RobotBehaviour(StateMachine):
 
     def _report(self, task: RobotTask, status: str, message: str = "", force: bool = False) -> None:
         now = self._now()
-        force = force or message != task.said  # a change of words is news at once
+        # New words are news at once; a new figure in the same words ("joining (24 m to
+        # go)") waits its turn, or a joining follower would report at every tick.
+        force = force or _gist(message) != _gist(task.said)
         if not force and status == "running" and now - self._last_status_at < STATUS_EVERY_S:
             return
         self._last_status_at = now
@@ -716,6 +719,10 @@ class RobotBehaviour(StateMachine):
             "state": self.state,
             "extras": extras,
         }
+
+
+def _gist(message: str) -> str:
+    return re.sub(r"[0-9.]+", "#", message)
 
 
 def _server_time(answer: dict[str, Any]) -> float:

@@ -324,3 +324,28 @@ def test_a_plug_that_succeeded_is_not_started_again_by_a_late_answer(station):
     station.charger.on_answer(answer(None))
     assert station.charger.state == "plugged"
     assert station.status.statuses(20) == ["running", "succeeded"]
+
+
+def test_a_joining_follower_reports_its_distance_at_most_once_a_second(rig):
+    leader = M2MSocket("Arvaker")
+    try:
+        params = {"leader_m2m": leader.endpoint, "mode": "back", "lambda_m": 5.0}
+        rig.robot.on_answer(answer(directive(5, "follow_leader", params)))
+        lat, lon = rig.latlon(60.0, 0.0)  # a standing tractor far ahead: a long join
+        for _ in range(50):
+            leader.send(
+                rig.sock.address,
+                "pose",
+                lat=lat,
+                lon=lon,
+                heading=90.0,
+                speed=0.0,
+                yaw_rate=0.0,
+                in_field=False,
+            )
+            time.sleep(0.001)
+            rig.run(0.1)
+        joining = [e for e in rig.status.entries if e["message"].startswith("joining")]
+        assert 3 <= len(joining) <= 6, [e["message"] for e in joining]  # 5 s of joining
+    finally:
+        leader.close()
