@@ -31,6 +31,7 @@ from agents.behaviours.common import (
     route_xy,
 )
 from agents.clock import parse_iso_utc
+from agents.control.advice import TROUBLE_SLOT_ERROR_M
 from agents.control.follower import LeaderState, field_mode, make_follower
 from agents.control.kinematics import Limits, Pose
 from agents.control.pure_pursuit import PurePursuit
@@ -64,7 +65,7 @@ HOLDING_WORDS = {
 }
 
 STATUS_EVERY_S = 1.0  # running progress is re-sent at most this often
-IN_SLOT_M = 0.5  # nearer than this to its slot a follower is "in the slot" (the cab's too)
+IN_SLOT_M = TROUBLE_SLOT_ERROR_M  # nearer than this to its slot it is "in the slot", as on the cab
 LEADER_STOPPED_MPS = 0.1
 TASK_KINDS = {
     "go_to_field": GOING_TO_FIELD,
@@ -675,7 +676,7 @@ class RobotBehaviour(StateMachine):
             return words if words.startswith("waiting") else ""
         level = self.hw.battery.level_pct()
         visit = self.visit
-        if visit is not None and visit.parked is not None:
+        if visit is not None and visit.parked is not None and visit.phase != "driving":
             if visit.phase == "queued":
                 return f"waiting: queued at {visit.station.name}"
             return f"waiting: charging before it carries on ({level:.0f} %)"
