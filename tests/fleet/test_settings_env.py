@@ -29,6 +29,8 @@ def start(**env) -> subprocess.CompletedProcess:
     "name, value",
     [
         ("OFFLINE_AFTER", "soon"),
+        ("OFFLINE_COMMAND_WAIT", "a minute"),
+        ("OFFLINE_COMMAND_WAIT", "0"),
         ("DEBUG", "maybe"),
         ("DATABASE_URL", "mysql2://x"),
         ("REDIS_URL", "localhost:6379"),
