@@ -33,7 +33,9 @@ export function statusOf(vehicle, offlineAfterS) {
   if (vehicle.state === "error") return "error";
   if (CHARGING.has(vehicle.state)) return "charging";
   if (vehicle.stop || HOLDING.has(vehicle.state)) return "holding";
-  if (vehicle.speed != null ? Math.abs(vehicle.speed) > 0.1 : MOVING.has(vehicle.state)) {
+  // A station reports no speed of its arm: its state says whether the cable moves.
+  const bySpeed = vehicle.speed != null && vehicle.kind !== "charging_station";
+  if (bySpeed ? Math.abs(vehicle.speed) > 0.1 : MOVING.has(vehicle.state)) {
     return "moving";
   }
   return "idle";
@@ -69,3 +71,19 @@ export const STATUS_COLOURS = {
   moving: "#1e8e3e", idle: "#1a73e8", charging: "#c88a00", holding: "#e8710a",
   offline: "#80868b", error: "#d93025",
 };
+
+// "14:05": the time of day a farmer reads on a clock (24 h), in the browser's zone.
+export function clockTime(iso) {
+  if (!iso) return "";
+  return new Date(iso).toLocaleTimeString([], { hour: "2-digit", minute: "2-digit", hourCycle: "h23" });
+}
+
+// "Stopped by farmer (Stop all) at 14:05", or "" when no Stop is in force.
+export function stopText(vehicle) {
+  const note = vehicle.stopped;
+  if (!vehicle.stop) return "";
+  if (!note) return "Stopped";
+  const how = note.how && note.how !== "Stop" ? ` (${note.how})` : "";
+  const by = note.by ? ` by ${note.by}` : "";
+  return `Stopped${by}${how}${note.at ? ` at ${clockTime(note.at)}` : ""}`;
+}
