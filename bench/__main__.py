@@ -3,6 +3,8 @@
 Each configuration runs in its own process against its own throwaway database
 (a temporary SQLite file; a temporary PostgreSQL database), which is removed
 afterwards. Figures are printed as tables and written to bench/results/*.json.
+Last, `servers`: the ASGI servers side by side (bench/servers.py), which chose
+the one behind `python -m fleet.server`.
 """
 
 from __future__ import annotations
@@ -21,13 +23,16 @@ from bench.suite import BENCHMARKS
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench")
     parser.add_argument("--config", choices=["embedded", "services", "all"], default="all")
+    every = [*BENCHMARKS, "servers"]
     parser.add_argument(
-        "--only", default=",".join(BENCHMARKS), help=f"comma-separated, from {','.join(BENCHMARKS)}"
+        "--only", default=",".join(every), help=f"comma-separated, from {','.join(every)}"
     )
     parser.add_argument("--scale", default="1.0", help="run length factor (0.3 for a smoke run)")
     args = parser.parse_args(argv)
+    only = args.only.split(",")
+    suite_only = ",".join(name for name in only if name != "servers")
     failed = 0
-    for make in _configs(args.config):
+    for make in _configs(args.config) if suite_only else ():
         config = make()
         if config is None:
             continue
@@ -41,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
                     "--config",
                     config.name,
                     "--only",
-                    args.only,
+                    suite_only,
                     "--scale",
                     args.scale,
                 ],
@@ -49,6 +54,8 @@ def main(argv: list[str] | None = None) -> int:
             )
         finally:
             discard(config)
+    if "servers" in only:
+        failed += subprocess.call([sys.executable, "-m", "bench.servers"])
     summary.main([])
     return 1 if failed else 0
 

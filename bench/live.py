@@ -43,11 +43,8 @@ def run(ctx, seconds: float = 15.0) -> dict:
     figures |= {"server_workers": ctx.server.workers}
     figures |= _measure(ctx, ctx.server, agents, seconds)
     figures["twenty_vehicles"] = _light(ctx, ctx.server, agents, seconds)
-    if ctx.config_name == "embedded":
-        # The in-memory channel layer lives inside one process, so the embedded
-        # stack is one (docs/deployment.md). Two show what a dashboard then misses.
-        with Server(workers=2) as two:
-            figures["two_workers"] = _measure(ctx, two, agents, seconds)
+    # The embedded stack is one process: its in-memory channel layer lives inside
+    # it, and `python -m fleet.server` refuses --workers there (docs/deployment.md).
     _show(ctx.config_name, figures)
     return figures
 

@@ -1,10 +1,10 @@
 """The stack under test: a configuration (embedded or PostgreSQL+Redis) and a real server.
 
-The server is a subprocess, as deployed (docs/deployment.md): one uvicorn
-process for the embedded default, whose in-memory channel layer lives inside it,
-two workers for PostgreSQL+Redis (BENCH_WORKERS overrides). It has its own
-temporary database and the bench's URLconf, which is the project's plus one
-trivial view to measure what the framework alone costs.
+The server is a subprocess started as deployed, `python -m fleet.server`
+(docs/deployment.md): one process for the embedded default, whose in-memory
+channel layer lives inside it, two workers for PostgreSQL+Redis (BENCH_WORKERS
+overrides). It has its own temporary database and the bench's URLconf, which is
+the project's plus one trivial view to measure what the framework alone costs.
 """
 
 from __future__ import annotations
@@ -96,7 +96,7 @@ def free_port() -> int:
 
 
 class Server:
-    """uvicorn serving fleet's ASGI app (HTTP and websockets) on a loopback port."""
+    """`python -m fleet.server` (HTTP and websockets) on a loopback port."""
 
     def __init__(self, workers: int = 2) -> None:
         self.workers = workers
@@ -111,23 +111,13 @@ class Server:
         command = [
             sys.executable,
             "-m",
-            "uvicorn",
-            "fleet.asgi:application",
+            "fleet.server",
             "--host",
             "127.0.0.1",
             "--port",
             str(self.port),
             "--workers",
             str(self.workers),
-            "--loop",
-            "uvloop",
-            "--http",
-            "httptools",
-            "--ws",
-            "websockets-sansio",
-            "--log-level",
-            "warning",
-            "--no-access-log",
         ]
         self.process = subprocess.Popen(command, cwd=ROOT, env=os.environ.copy())
         self._wait_ready()

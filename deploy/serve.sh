@@ -1,19 +1,20 @@
 #!/usr/bin/env bash
 # make serve: the production shape on this machine, against PostgreSQL and Redis on
-# 127.0.0.1: migrate, collect static files, seed the demo farm, then several Daphne
-# processes, a Celery worker per queue and Celery beat. Ctrl-C stops them all.
+# 127.0.0.1: migrate, collect static files, seed the demo farm, then several server
+# processes (python -m fleet.server), a Celery worker per queue and Celery beat.
+# Ctrl-C stops them all.
 #
-#   DAPHNES=2 FIRST_PORT=8001 make serve      (the defaults)
+#   SERVERS=2 FIRST_PORT=8001 make serve      (the defaults)
 #   DATABASE_URL=... REDIS_URL=... make serve (other servers)
 #
-# There is no proxy here: every Daphne answers on its own port and they share
+# There is no proxy here: every server process answers on its own port and they share
 # everything (open the map on one, drive a vehicle through another). In
 # production nginx spreads the load over them: see deploy/ and docs/deployment.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 BIN=${BIN:-.venv/bin}
-DAPHNES=${DAPHNES:-2}
+SERVERS=${SERVERS:-2}
 FIRST_PORT=${FIRST_PORT:-8001}
 export DATABASE_URL=${DATABASE_URL:-postgres://postgres@127.0.0.1:5432/fleet}
 export REDIS_URL=${REDIS_URL:-redis://127.0.0.1:6379/0}
@@ -56,11 +57,11 @@ stop() {
 }
 trap stop EXIT INT TERM
 
-for ((i = 0; i < DAPHNES; i++)); do
+for ((i = 0; i < SERVERS; i++)); do
     port=$((FIRST_PORT + i))
-    "$BIN/python" -m daphne -b 127.0.0.1 -p "$port" fleet.asgi:application &
+    "$BIN/python" -m fleet.server --host 127.0.0.1 --port "$port" &
     pids+=($!)
-    echo "serve: Daphne on http://127.0.0.1:$port/"
+    echo "serve: fleet server on http://127.0.0.1:$port/"
 done
 "$BIN/celery" -A fleet worker -Q "$QUEUE" --concurrency 1 --hostname "quick@%h" \
     --loglevel WARNING &

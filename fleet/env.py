@@ -69,3 +69,27 @@ def env_url(name: str, schemes: tuple[str, ...]) -> str | None:
     if scheme not in schemes:
         raise BadSetting(f"{name}={value!r}: expected a URL starting with one of {schemes}")
     return value
+
+
+# Keys that have been in this repository or its docs, or are placeholders people keep.
+KNOWN_WEAK_SECRETS = {
+    "insecure-dev-key-not-for-production",
+    "change-me-to-50-random-characters",
+    "changeme",
+    "secret",
+}
+SECRET_MIN_LENGTH = 50  # as Django's own check --deploy asks
+
+
+def strong_secret(name: str, value: str) -> str:
+    """`value` if it is fit to sign sessions in production; otherwise BadSetting naming `name`."""
+    how = 'make one with: python -c "import secrets; print(secrets.token_urlsafe(50))"'
+    if value in KNOWN_WEAK_SECRETS or value.startswith("django-insecure-"):
+        raise BadSetting(f"{name} is a well-known placeholder, refused in production; {how}")
+    if len(value) < SECRET_MIN_LENGTH or len(set(value)) < 5:
+        raise BadSetting(
+            f"{name} is too weak for production ({len(value)} characters, "
+            f"{len(set(value))} different): at least {SECRET_MIN_LENGTH} characters "
+            f"and 5 different; {how}"
+        )
+    return value

@@ -12,7 +12,16 @@ from pathlib import Path
 import dj_database_url
 import leaflet
 
-from fleet.env import BadSetting, env_bool, env_float, env_int, env_list, env_str, env_url
+from fleet.env import (
+    BadSetting,
+    env_bool,
+    env_float,
+    env_int,
+    env_list,
+    env_str,
+    env_url,
+    strong_secret,
+)
 
 BASE_DIR = Path(__file__).resolve().parent.parent
 VAR_DIR = Path(env_str("FLEET_VAR_DIR", str(BASE_DIR / "var")) or "")
@@ -27,16 +36,30 @@ SECRET_KEY = env_str("SECRET_KEY", "insecure-dev-key-not-for-production" if _rel
 if not SECRET_KEY:
     raise BadSetting("SECRET_KEY is required (or set FLEET_PROFILE=dev for a development run)")
 DEBUG = env_bool("DEBUG", False)
+if not _relaxed:
+    # A production server that shows tracebacks and settings to anyone, or signs
+    # sessions with a guessable key, is refused at start-up rather than run.
+    if DEBUG:
+        raise BadSetting(
+            "DEBUG is refused in production (FLEET_PROFILE=production): an error page would "
+            "show every visitor the settings and code; unset DEBUG"
+        )
+    strong_secret("SECRET_KEY", SECRET_KEY)
 ALLOWED_HOSTS = env_list("ALLOWED_HOSTS", ["127.0.0.1", "localhost", "testserver"])
 CSRF_TRUSTED_ORIGINS = env_list("CSRF_TRUSTED_ORIGINS", [])
 # Behind the TLS-terminating reverse proxy (deploy/nginx): trust its X-Forwarded-Proto,
-# so Django knows the browser spoke HTTPS (CSRF origin checks, secure cookies).
+# so Django knows the browser spoke HTTPS (CSRF origin checks, secure cookies), send
+# plain HTTP on to HTTPS, and tell browsers to use nothing else (HSTS). Every one can
+# be turned off by its variable; `manage.py check --deploy` then says what it costs.
 if env_bool("BEHIND_TLS_PROXY", False):
     SECURE_PROXY_SSL_HEADER = ("HTTP_X_FORWARDED_PROTO", "https")
     SESSION_COOKIE_SECURE = CSRF_COOKIE_SECURE = True
+    SECURE_SSL_REDIRECT = env_bool("SECURE_SSL_REDIRECT", True)
+    SECURE_HSTS_SECONDS = env_int("SECURE_HSTS_SECONDS", 365 * 24 * 3600, 0)
+    SECURE_HSTS_INCLUDE_SUBDOMAINS = env_bool("SECURE_HSTS_INCLUDE_SUBDOMAINS", True)
+    SECURE_HSTS_PRELOAD = env_bool("SECURE_HSTS_PRELOAD", True)
 
 INSTALLED_APPS = [
-    "daphne",
     "django.contrib.admin",
     "django.contrib.auth",
     "django.contrib.contenttypes",
@@ -47,6 +70,7 @@ INSTALLED_APPS = [
     "drf_spectacular",
     "drf_spectacular_sidecar",
     "channels",
+    "axes",
     "fleet",
     "vehicles",
     "tasks",
@@ -54,12 +78,16 @@ INSTALLED_APPS = [
 
 MIDDLEWARE = [
     "django.middleware.security.SecurityMiddleware",
+    # Static files straight from the process: one server without a proxy is a whole
+    # deployment (compressed, and cached for a year under their hashed names).
+    "whitenoise.middleware.WhiteNoiseMiddleware",
     "django.contrib.sessions.middleware.SessionMiddleware",
     "django.middleware.common.CommonMiddleware",
     "django.middleware.csrf.CsrfViewMiddleware",
     "django.contrib.auth.middleware.AuthenticationMiddleware",
     "django.contrib.messages.middleware.MessageMiddleware",
     "django.middleware.clickjacking.XFrameOptionsMiddleware",
+    "axes.middleware.AxesMiddleware",  # last: it turns a lock-out into its answer
 ]
 
 ROOT_URLCONF = "fleet.urls"
@@ -161,6 +189,20 @@ AUTH_PASSWORD_VALIDATORS = [
 if PROFILE == "test":
     # Fast hashing for the suite's throwaway users; never outside tests.
     PASSWORD_HASHERS = ["django.contrib.auth.hashers.MD5PasswordHasher"]
+# Log-in throttling (django-axes): after LOGIN_FAILURE_LIMIT wrong passwords for one
+# name from one address, that name cannot log in from there for LOGIN_LOCKOUT_MINUTES,
+# even with the right password. By name and address together, so nobody can lock the
+# farmer out from elsewhere. `manage.py axes_reset_username NAME` lifts it early.
+AUTHENTICATION_BACKENDS = [
+    "axes.backends.AxesStandaloneBackend",
+    "django.contrib.auth.backends.ModelBackend",
+]
+AXES_FAILURE_LIMIT = env_int("LOGIN_FAILURE_LIMIT", 10, 1)
+AXES_COOLOFF_TIME = env_float("LOGIN_LOCKOUT_MINUTES", 15.0, 1.0) / 60.0  # hours
+AXES_LOCKOUT_PARAMETERS = [["username", "ip_address"]]
+AXES_RESET_ON_SUCCESS = True
+AXES_LOCKOUT_CALLABLE = "fleet.lockout.locked_out"
+AXES_VERBOSE = False
 LOGIN_URL = "login"
 LOGIN_REDIRECT_URL = "home"
 LOGOUT_REDIRECT_URL = "login"
@@ -175,6 +217,19 @@ STATIC_URL = "static/"
 # the files: its app would pull in GeoDjango (GDAL), which the fleet does not need.
 STATICFILES_DIRS = [BASE_DIR / "static", Path(leaflet.__file__).parent / "static"]
 STATIC_ROOT = VAR_DIR / "static"
+STORAGES = {
+    "default": {"BACKEND": "django.core.files.storage.FileSystemStorage"},
+    # Production serves what collectstatic made: hashed names, gzip and Brotli. The
+    # other profiles serve the source folders as they are, with no collectstatic.
+    "staticfiles": {
+        "BACKEND": "fleet.static.HashedStaticFiles"
+        if not _relaxed
+        else "django.contrib.staticfiles.storage.StaticFilesStorage"
+    },
+}
+WHITENOISE_USE_FINDERS = _relaxed
+if _relaxed:
+    STATIC_ROOT.mkdir(parents=True, exist_ok=True)  # WhiteNoise looks there too
 MEDIA_ROOT = VAR_DIR / "media"
 
 REST_FRAMEWORK = {
@@ -258,6 +313,11 @@ UPLOAD_MAX_BYTES = env_int("UPLOAD_MAX_BYTES", 10 * 1024 * 1024, 1)
 UPLOAD_MAX_POINTS = env_int("UPLOAD_MAX_POINTS", 100_000, 2)
 UPLOAD_MAX_JUMP_M = env_float("UPLOAD_MAX_JUMP_M", 500.0, 1.0)
 CAMERA_MAX_BYTES = env_int("CAMERA_MAX_BYTES", 2 * 1024 * 1024, 1)
+# Request bodies by route, refused with 413 before anything reads them (fleet/body_limit.py).
+PAGE_BODY_MAX_BYTES = env_int("PAGE_BODY_MAX_BYTES", 64 * 1024, 1024)
+API_BODY_MAX_BYTES = env_int("API_BODY_MAX_BYTES", 1024 * 1024, 1024)
+AGENT_REPORT_MAX_BYTES = env_int("AGENT_REPORT_MAX_BYTES", 2 * 1024 * 1024, 1024)
+UPLOAD_BODY_MAX_BYTES = UPLOAD_MAX_BYTES + 64 * 1024  # the file and its multipart envelope
 DATA_UPLOAD_MAX_MEMORY_SIZE = UPLOAD_MAX_BYTES + 1024 * 1024
 
 EMAIL_BACKEND = env_str("EMAIL_BACKEND", "django.core.mail.backends.console.EmailBackend")

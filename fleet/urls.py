@@ -1,10 +1,8 @@
 """URLs: pages, the farmer API (/api/v1/), the agent protocol (/api/agent/v1/), docs."""
 
-from django.conf import settings
 from django.contrib import admin
 from django.contrib.auth import views as auth_views
-from django.contrib.staticfiles.views import serve as serve_static
-from django.urls import include, path, re_path
+from django.urls import include, path
 from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerView
 from rest_framework.routers import DefaultRouter
 
@@ -53,8 +51,3 @@ urlpatterns = [
     path("api/schema/", SpectacularAPIView.as_view(), name="schema"),
     path("api/docs/", SpectacularSwaggerView.as_view(url_name="schema"), name="docs"),
 ]
-
-if settings.PROFILE != "production":
-    # Daphne serves no static files by itself; demo, dev and test runs have no proxy
-    # in front, so Django serves them (production: collectstatic behind the proxy).
-    urlpatterns += [re_path(r"^static/(?P<path>.*)$", serve_static, {"insecure": True})]

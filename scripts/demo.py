@@ -1,4 +1,4 @@
-"""make demo: migrate, seed the demo farm, run Daphne and the simulated fleet together.
+"""make demo: migrate, seed the demo farm, run the server and the simulated fleet together.
 
 Ctrl-C stops both cleanly. Nothing but Python is needed: SQLite, the in-memory
 channel layer and in-process jobs are the embedded default.
@@ -45,14 +45,13 @@ def main() -> None:
         [
             PY,
             "-m",
-            "daphne",
-            "-b",
+            "fleet.server",
+            "--host",
             HOST,
-            "-p",
+            "--port",
             str(PORT),
             "--access-log",
             str(VAR / "access.log"),
-            "fleet.asgi:application",
         ],
         cwd=ROOT,
     )

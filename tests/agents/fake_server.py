@@ -3,7 +3,7 @@
 It runs `http.server` in a thread on 127.0.0.1, stores samples idempotently by
 (boot_id, seq), hands out whatever directive and stop flag a test sets, and can
 go away and come back on the same port. With `keep_alive` it speaks HTTP/1.1 and
-keeps connections open, as Daphne does; it counts the connections it accepted,
+keeps connections open, as the fleet server does; it counts the connections it accepted,
 and `close_idle_connections()` drops the open ones, as a server's keep-alive
 timeout or a restart does.
 """

@@ -1,4 +1,4 @@
-"""A real Daphne server and one Chromium for the whole browser session.
+"""A real fleet server (python -m fleet.server) and one Chromium for the whole browser session.
 
 The server is the integration suite's FleetServer (tests/integration/conftest.py)
 on its own SQLite copy of the seeded demo farm, plus what these tests need: a

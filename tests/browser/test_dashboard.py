@@ -1,4 +1,4 @@
-"""The farmer's live map in a real Chromium against a real Daphne server."""
+"""The farmer's live map in a real Chromium against a real fleet server (python -m fleet.server)."""
 
 import time
 

@@ -53,7 +53,9 @@ def test_its_keys_report_for_their_own_vehicle(db, tmp_path):
 
 def test_the_demo_login_reaches_the_dashboard(client, db):
     call_command("seed_demo")
-    assert client.login(username="farmer", password="apelsvoll")
+    # Through the log-in form, as a person logs in (the throttle needs the request).
+    answer = client.post("/login/", {"username": "farmer", "password": "apelsvoll"})
+    assert answer.status_code == 302
     response = client.get("/", follow=True)
     assert response.status_code == 200
     assert response.redirect_chain[-1][0] == "/farms/apelsvoll/"

@@ -1,8 +1,10 @@
 """Settings read the environment; a bad value stops start-up naming the variable."""
 
 import os
+import secrets
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -40,11 +42,71 @@ def test_a_bad_value_names_the_variable(name, value):
     assert name in result.stderr
 
 
+STRONG = secrets.token_urlsafe(50)
+REPO = Path(__file__).resolve().parents[2]
+
+
 def test_production_needs_a_secret_key():
     result = start()
     assert result.returncode != 0 and "SECRET_KEY is required" in result.stderr
-    ok = start(SECRET_KEY="x" * 50, OFFLINE_AFTER="7.5")
+    ok = start(SECRET_KEY=STRONG, OFFLINE_AFTER="7.5")
     assert ok.returncode == 0 and ok.stdout.strip() == "7.5"
+
+
+@pytest.mark.parametrize(
+    "key",
+    [
+        "x",
+        "short-but-random-Qm3v9",
+        "x" * 60,
+        "change-me-to-50-random-characters",
+        "django-insecure-" + secrets.token_urlsafe(50),
+    ],
+    ids=[
+        "one-letter",
+        "short",
+        "one-character-repeated",
+        "the-example-placeholder",
+        "django-insecure",
+    ],
+)
+def test_production_refuses_a_short_or_known_weak_secret_key(key):
+    result = start(SECRET_KEY=key)
+    assert result.returncode != 0
+    assert "BadSetting: SECRET_KEY is" in result.stderr
+    assert "secrets.token_urlsafe(50)" in result.stderr  # and how to make a good one
+
+
+def test_production_refuses_debug_naming_it():
+    result = start(SECRET_KEY=STRONG, DEBUG="1")
+    assert result.returncode != 0 and "BadSetting: DEBUG is refused in production" in result.stderr
+    # The relaxed profiles may debug.
+    assert start(FLEET_PROFILE="dev", DEBUG="1").returncode == 0
+
+
+def check_deploy(**env) -> subprocess.CompletedProcess:
+    full = {k: v for k, v in os.environ.items() if k not in {"FLEET_PROFILE", "DEBUG"}}
+    production = {"SECRET_KEY": STRONG, "ALLOWED_HOSTS": "fleet.example.org"}
+    return subprocess.run(
+        [sys.executable, "manage.py", "check", "--deploy", "--fail-level", "WARNING"],
+        cwd=REPO,
+        env=full | {"DJANGO_SETTINGS_MODULE": "fleet.settings"} | production | env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+def test_check_deploy_is_clean_behind_the_tls_proxy():
+    result = check_deploy(BEHIND_TLS_PROXY="1")
+    assert result.returncode == 0, result.stderr
+    assert "no issues" in result.stdout
+
+
+def test_check_deploy_says_what_turning_off_hsts_and_the_redirect_costs():
+    result = check_deploy(BEHIND_TLS_PROXY="1", SECURE_HSTS_SECONDS="0", SECURE_SSL_REDIRECT="0")
+    assert result.returncode != 0
+    assert "security.W004" in result.stderr and "security.W008" in result.stderr
 
 
 def test_the_helpers(monkeypatch):

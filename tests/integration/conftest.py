@@ -1,6 +1,6 @@
 """A real fleet server in a real process, for tests that drive agents over real sockets.
 
-`fleet_server` gives a Daphne process on a free port with its own SQLite file,
+`fleet_server` gives a `python -m fleet.server` process on a free port with its own SQLite file,
 migrated and seeded with the demo farm (`seed_demo --keys-file`). It can be
 killed and started again on the same port and database (`restart()`), and
 offers a logged-in farmer (`farmer()`, the session API with CSRF), `manage()`
@@ -39,8 +39,9 @@ SERVER_ROOT = Path(os.environ.get("FLEET_SERVER_ROOT") or REPO)
 PYTHON = sys.executable
 
 
-def daphne_command(port: int) -> list[str]:
-    return [PYTHON, "-m", "daphne", "-b", "127.0.0.1", "-p", str(port), "fleet.asgi:application"]
+def server_command(port: int) -> list[str]:
+    """The server as deployed (fleet/server.py), so the tests run what production runs."""
+    return [PYTHON, "-m", "fleet.server", "--host", "127.0.0.1", "--port", str(port)]
 
 
 FARMER = ("farmer", "apelsvoll")
@@ -91,10 +92,10 @@ class FleetServer:
         return f"http://127.0.0.1:{self.port}"
 
     def start(self, timeout_s: float = 20.0) -> None:
-        self.log_path = self.workdir / f"daphne-{self.port}-{time.monotonic_ns()}.log"
+        self.log_path = self.workdir / f"server-{self.port}-{time.monotonic_ns()}.log"
         log = self.log_path.open("wb")
         self.process = subprocess.Popen(
-            daphne_command(self.port),
+            server_command(self.port),
             cwd=SERVER_ROOT,
             env=server_env(self.db_path),
             stdout=log,

@@ -1,10 +1,10 @@
 """Several server processes on the real PostgreSQL and Redis (127.0.0.1), as in production.
 
-Two Daphne processes share a fresh PostgreSQL database and Redis; a Celery worker
-and Celery beat run beside them. Shown here: an agent report posted to one Daphne
-reaches a browser's websocket on the other; the worker takes a job from Redis and
-its result lands in the database; beat drives the liveness sweep, so a silent
-vehicle becomes offline with exactly one Event.
+Two server processes (`python -m fleet.server`) share a fresh PostgreSQL database
+and Redis; a Celery worker and Celery beat run beside them. Shown here: an agent
+report posted to one server reaches a browser's websocket on the other; the
+worker takes a job from Redis and its result lands in the database; beat drives
+the liveness sweep, so a silent vehicle becomes offline with exactly one Event.
 
 Skips when PostgreSQL or Redis is not answering, unless FLEET_REQUIRE_SERVICES=1
 (CI sets it when both are up), where a missing service fails the test instead.
@@ -31,7 +31,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from tests.integration.conftest import daphne_command
+from tests.integration.conftest import server_command
 
 pytestmark = [pytest.mark.integration, pytest.mark.services]
 
@@ -133,9 +133,9 @@ class Stack:
         self.processes.append((process, log))
         return log
 
-    def daphne(self) -> int:
+    def server(self) -> int:
         port = free_port()
-        self.start(f"daphne-{port}", *daphne_command(port))
+        self.start(f"server-{port}", *server_command(port))
         self.ports.append(port)
         return port
 
@@ -207,7 +207,7 @@ def stack(postgres, redis_url, tmp_path_factory) -> Iterator[Stack]:
     stack.keys = json.loads((workdir / "keys.json").read_text())
     try:
         for _ in range(2):
-            stack.daphne()
+            stack.server()
         stack.start(
             "worker",
             CELERY,
@@ -233,7 +233,7 @@ def stack(postgres, redis_url, tmp_path_factory) -> Iterator[Stack]:
             str(workdir / "beat"),
         )
         for port in stack.ports:
-            stack.wait_until(lambda port=port: answers(port), f"Daphne on port {port}")
+            stack.wait_until(lambda port=port: answers(port), f"the server on port {port}")
         yield stack
     finally:
         stack.stop()
@@ -336,7 +336,7 @@ def vehicle_id(stack: Stack, name: str) -> int:
 # --- what must hold -------------------------------------------------------------------------
 
 
-def test_a_report_to_one_daphne_reaches_a_browser_on_the_other(stack):
+def test_a_report_to_one_server_reaches_a_browser_on_the_other(stack):
     first, second = stack.ports
     robot = vehicle_id(stack, "Alsvinn")
     cookie = session_cookie(second)
@@ -445,7 +445,7 @@ def farmer_command(port: int, body: dict) -> None:
         assert answer.status_code in (200, 201), answer.text[-500:]
 
 
-def test_a_stop_through_one_daphne_rings_the_doorbell_waiting_on_the_other(stack):
+def test_a_stop_through_one_server_rings_the_doorbell_waiting_on_the_other(stack):
     first, second = stack.ports
     url = f"http://127.0.0.1:{first}/api/agent/v1/wait"
     headers = {"Authorization": f"Bearer {stack.keys['Alsvinn']}"}
