@@ -57,9 +57,16 @@ class Rig:
             self.clock.advance(dt)
             self.station.tick(dt, 0.0)
 
-    def heard(self, name: str) -> list:
-        time.sleep(0.02)
-        return [(m.type, m.body) for m in self.robot(name).poll()]
+    def heard(self, name: str, timeout_s: float = 5.0) -> list:
+        """What the station has said to `name` since last asked: at least one message,
+        unless none comes within `timeout_s`."""
+        sock, got = self.robot(name), []
+        deadline = time.monotonic() + timeout_s
+        while not got and time.monotonic() < deadline:
+            got = sock.poll()
+            if not got:
+                time.sleep(0.002)
+        return [(m.type, m.body) for m in got + sock.poll()]
 
     def close(self) -> None:
         for sock in [self.sock, *self.robots.values()]:

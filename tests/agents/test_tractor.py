@@ -49,27 +49,33 @@ def test_the_driver_works_the_rows_at_about_6_kmh_and_faster_in_the_turns():
         sock.close()
 
 
+def arrived(sock: M2MSocket, at_least: int = 1, timeout_s: float = 5.0) -> list:
+    """Datagrams waiting on `sock`: at least `at_least` of them, unless the time runs out."""
+    got: list = []
+    deadline = time.monotonic() + timeout_s
+    while len(got) < at_least and time.monotonic() < deadline:
+        got.extend(sock.poll())
+        time.sleep(0.002)
+    return got + sock.poll()
+
+
 def test_it_streams_its_pose_to_a_subscriber_and_says_when_it_is_in_the_field():
     clock = ManualClock()
     vehicle, sock, tractor = make(clock)
     follower = M2MSocket("Alsvinn")
     try:
         follower.send(sock.address, "subscribe")
-        time.sleep(0.02)
-        for message in sock.poll():
+        for message in arrived(sock):
             tractor.on_message(message)
         run(vehicle, tractor, clock, 60.0)
-        time.sleep(0.05)
-        poses = [m for m in follower.poll() if m.type == "pose"]
+        poses = [m for m in arrived(follower, at_least=25) if m.type == "pose"]
         assert 25 <= len(poses) <= 31  # 10 Hz for the 3 s a subscription lasts
         assert tractor.sample()["extras"]["followers"] == 0  # it went quiet: dropped
         follower.send(sock.address, "subscribe")
-        time.sleep(0.02)
-        for message in sock.poll():
+        for message in arrived(sock):
             tractor.on_message(message)
         run(vehicle, tractor, clock, 200.0)
-        time.sleep(0.05)
-        assert any(m.body["in_field"] for m in follower.poll() if m.type == "pose")
+        assert any(m.body["in_field"] for m in arrived(follower) if m.type == "pose")
     finally:
         sock.close()
         follower.close()

@@ -7,6 +7,7 @@ delaying the first one.
 
 import asyncio
 import json
+import time
 
 import pytest
 from asgiref.sync import sync_to_async
@@ -314,7 +315,20 @@ async def test_a_map_left_open_for_longer_than_the_layer_keeps_groups_stays_live
         pytest.skip("this channel layer keeps no group expiry to shorten")
     monkeypatch.setattr(layer, "group_expiry", 1)
     monkeypatch.setattr("fleet.live.REJOIN_S", 0.3)
+    joins: list[float] = []
+    group_add = layer.group_add
+
+    async def counted_group_add(group, channel):
+        joins.append(time.monotonic())
+        await group_add(group, channel)
+
+    monkeypatch.setattr(layer, "group_add", counted_group_add)
     socket, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
-    await asyncio.sleep(2.0)
+    # Past the first join's "day", and joined again since: the case under test.
+    first = joins[0]
+    deadline = time.monotonic() + 30
+    while not (time.monotonic() > first + 1.5 and joins[-1] > first + 1.0):
+        assert time.monotonic() < deadline, "the feed never joined its group again"
+        await asyncio.sleep(0.05)
     await layer.group_send(farm_group(world.farm_a.id), vehicle_message(world.robot.id, 61.5))
     assert [m["lat"] for m in await messages_of_next_frame(socket)] == [61.5]

@@ -15,7 +15,12 @@ from tests.integration.conftest import (
 pytestmark = pytest.mark.integration
 
 SPEEDUP = 20.0
-ROUTE_M = [(35.0, 15.0), (55.0, 15.0), (55.0, 28.0)]
+# Idle, the battery drains 0.002 %/s: at 20x that is 0.04 % a real second, so 27 %
+# leaves 50 real seconds between the robot's start and its task, however busy the
+# machine. Driving drains 0.02 %/m, so it crosses 25 % after about 100 m: half-way
+# along the route's second leg, while it follows the route (the case under test).
+BATTERY_PCT = "27.0"
+ROUTE_M = [(35.0, 15.0), (135.0, 15.0), (135.0, 28.0), (55.0, 28.0)]
 
 
 def collapse(states: list[str]) -> list[str]:
@@ -24,6 +29,12 @@ def collapse(states: list[str]) -> list[str]:
 
 
 def test_low_battery_drive_to_station_plug_charge_unplug_and_resume(fleet_server, agents, tmp_path):
+    # Everything slow comes first (a manage.py process, the farmer's log-in), so the
+    # robot's idle time before its task is one report and one command.
+    route = [demo_farm.latlon(*p) for p in ROUTE_M]
+    route_id = import_route(fleet_server, route_file(tmp_path, "long", route), "long")
+    farmer = fleet_server.farmer()
+    alsvinn, acs = fleet_server.vehicle_id("Alsvinn"), fleet_server.vehicle_id("ACS")
     station_lat, station_lon = demo_farm.latlon(*demo_farm.CHARGING_STATION_M)
     station_port = free_udp_port()
     charger = AgentProcess(
@@ -41,12 +52,13 @@ def test_low_battery_drive_to_station_plug_charge_unplug_and_resume(fleet_server
         "--m2m-port",
         str(station_port),
     )
+    agents.append(charger)
     robot = start_robot(
         fleet_server,
         agents,
         tmp_path,
         "--battery",
-        "25.3",
+        BATTERY_PCT,
         "--charge-rate",
         "3.0",
         "--station-lat",
@@ -57,17 +69,12 @@ def test_low_battery_drive_to_station_plug_charge_unplug_and_resume(fleet_server
         f"127.0.0.1:{station_port}",
         speedup=SPEEDUP,
     )
-    agents.append(charger)
-    alsvinn, acs = fleet_server.vehicle_id("Alsvinn"), fleet_server.vehicle_id("ACS")
-    wait_until(lambda: robot.stats().get("posts_ok"), 15, "the robot's first report")
-    route = [demo_farm.latlon(*p) for p in ROUTE_M]
-    route_id = import_route(fleet_server, route_file(tmp_path, "long", route), "long")
-    farmer = fleet_server.farmer()
+    wait_until(lambda: robot.stats().get("posts_ok"), 30, "the robot's first report")
     task = farmer.command(alsvinn, "follow_waypoints", route_id=route_id)
 
     final = wait_until(
         lambda: (t := farmer.task(task["id"]))["state"] in ("succeeded", "failed") and t,
-        60,  # a guard against hanging, not a speed claim: a loaded machine runs 20x slower
+        120,  # a guard against hanging, not a speed claim: a loaded machine runs 20x slower
         f"task end; robot log:\n{robot.log_tail()}",
     )
     assert final["state"] == "succeeded", final
@@ -83,7 +90,11 @@ def test_low_battery_drive_to_station_plug_charge_unplug_and_resume(fleet_server
     # hold for its lease now and then; that is the lease working, not the cycle failing.
     holds = {r[2] for r in robot_rows if r[0] == "holding"}
     assert holds <= {"link_lost"}
-    assert collapse([r[0] for r in robot_rows if r[0] not in ("idle", "holding")]) == [
+    states = collapse([r[0] for r in robot_rows if r[0] not in ("idle", "holding")])
+    assert states[:1] == ["following_waypoints"], (
+        f"the battery ran low before the task began: {states}, first samples {robot_rows[:3]}"
+    )
+    assert states == [
         "following_waypoints",
         "going_to_charging_station",
         "charging",

@@ -1,7 +1,6 @@
 """Killing and restarting the server mid-mission loses no sample and stores none twice."""
 
 import json
-import time
 
 import pytest
 
@@ -36,16 +35,22 @@ def test_a_server_killed_mid_mission_loses_no_sample(fleet_server, agents, tmp_p
     farmer = fleet_server.farmer()
     task = farmer.command(alsvinn, "follow_waypoints", route_id=route_id)
     wait_until(
-        lambda: any(r[1] == "following_waypoints" for r in stored(fleet_server, alsvinn, boot_id)),
-        10,
+        lambda: (
+            sum(r[1] == "following_waypoints" for r in stored(fleet_server, alsvinn, boot_id)) >= 5
+        ),
+        20,
         "driving",
     )
 
-    time.sleep(1.0)
     fleet_server.kill()  # mid-mission, without warning
-    time.sleep(2.5)  # 25 s of virtual time: longer than the 10 s lease
+    # Away for longer than the 10 s lease: the robot holds, and keeps its samples.
+    wait_until(
+        lambda: (s := robot.stats()).get("state") == "holding" and s["buffered"] > 0,
+        30,
+        f"the robot holding with samples kept; agent log:\n{robot.log_tail()}",
+    )
     buffered = robot.stats()["buffered"]
-    assert buffered > 0 and robot.alive()
+    assert robot.alive()
     fleet_server.start()  # same port, same database
 
     final = wait_until(

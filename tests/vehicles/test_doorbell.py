@@ -42,10 +42,18 @@ async def farmer_says(world, body: dict) -> int:
     return answer.status_code
 
 
+async def listening(vehicle_id: int, timeout_s: float = 10.0) -> None:
+    """Until the doorbell holds a wait for this vehicle: it hears whatever comes next."""
+    deadline = time.monotonic() + timeout_s
+    while vehicle_id not in doorbell._bells().waiting:
+        assert time.monotonic() < deadline, "the wait never started listening"
+        await asyncio.sleep(0.01)
+
+
 async def waiting(world, revision) -> asyncio.Task:
-    """A wait that has started listening (the first answer would come within 0.1 s)."""
+    """A wait that has started listening."""
     pending = asyncio.ensure_future(wait(world.robot_key, revision))
-    await asyncio.sleep(0.3)
+    await listening(world.robot.id)
     assert not pending.done(), "the doorbell answered before anything happened"
     return pending
 
@@ -133,7 +141,7 @@ async def test_an_agent_that_hangs_up_ends_its_wait_at_once(world):
     revision = await revision_of(world.robot)
     call = ApplicationCommunicator(application, request)
     await call.send_input({"type": "http.request", "body": orjson.dumps({"revision": revision})})
-    await asyncio.sleep(0.3)
+    await listening(world.robot.id)
     await call.send_input({"type": "http.disconnect"})
     await call.wait(timeout=3)  # not the 20 s the wait would take
     assert not doorbell._bells().waiting

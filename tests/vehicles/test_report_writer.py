@@ -6,6 +6,7 @@ server does, so they need committed data (transaction=True).
 
 import asyncio
 import threading
+import time
 
 import orjson
 import pytest
@@ -19,6 +20,13 @@ from vehicles.report_writer import ReportWriter
 
 pytestmark = pytest.mark.django_db(transaction=True)
 URL = "/api/agent/v1/report"
+
+
+async def until(check, what: str, timeout_s: float = 10.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not check():
+        assert time.monotonic() < deadline, f"gave up waiting for {what}"
+        await asyncio.sleep(0.01)
 
 
 @pytest.fixture
@@ -71,21 +79,22 @@ async def test_concurrent_reports_of_several_vehicles_are_all_stored(world, writ
 
 async def test_a_report_that_fails_is_rolled_back_alone_and_the_group_commits(world):
     writer = ReportWriter(threads=1, sqlite=connection.vendor == "sqlite")
-    gate = threading.Event()
+    gate, holding = threading.Event(), threading.Event()
 
     def note(text: str, fail: bool = False):
-        gate.wait(5)  # the first job holds the writer so that the others form one group
+        holding.set()
+        gate.wait(10)  # the first job holds the writer so that the others form one group
         Event.objects.create(farm_id=world.farm_a.id, kind=EventKind.TASK_FAILED, message=text)
         if fail:
             raise ValueError(f"{text} went wrong")
         return text
 
     first = asyncio.ensure_future(writer.run(note, "first"))
-    await asyncio.sleep(0.2)
+    assert await asyncio.to_thread(holding.wait, 10), "the first job never started"
     rest = [
         asyncio.ensure_future(writer.run(note, name, name == "bad")) for name in ("a", "bad", "b")
     ]
-    await asyncio.sleep(0.2)
+    await until(lambda: writer.jobs.qsize() == 3, "the other three queued behind it")
     gate.set()
     assert await first == "first"
     outcomes = await asyncio.gather(*rest, return_exceptions=True)
