@@ -137,6 +137,9 @@ class GroupReader:
                 continue
             except Exception:  # noqa: BLE001 - the layer's server is away; try again
                 log.warning("%s: channel layer unavailable, retrying", self.what, exc_info=True)
+                # A Redis that comes back may have lost its groups (a restart without
+                # persistence): join again at once, not in an hour.
+                self.joined = float("-inf")
                 await asyncio.sleep(1.0)
                 continue
             self.on_message(message)
