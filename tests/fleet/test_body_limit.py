@@ -5,6 +5,9 @@ what the layer lets through and what it answers. The real server with a 400 MB
 body is tests/integration/test_hostile_body.py.
 """
 
+import asyncio
+import concurrent.futures
+import functools
 import json
 
 import pytest
@@ -89,6 +92,18 @@ class Client:
         return json.loads(b"".join(m.get("body", b"") for m in self.sent if "body" in m))
 
 
+def in_own_loop(test):
+    """The async test run by asyncio.run in a thread of its own: the browser tests'
+    Playwright keeps an event loop running in the main thread for the rest of the session."""
+
+    @functools.wraps(test)
+    def run() -> None:
+        with concurrent.futures.ThreadPoolExecutor(max_workers=1) as pool:
+            pool.submit(asyncio.run, test()).result()
+
+    return run
+
+
 def scope(path: str, length: int | None) -> dict:
     headers = [(b"content-type", b"application/x-www-form-urlencoded")]
     if length is not None:
@@ -96,6 +111,7 @@ def scope(path: str, length: int | None) -> dict:
     return {"type": "http", "method": "POST", "path": path, "headers": headers}
 
 
+@in_own_loop
 async def test_a_declared_length_over_the_limit_is_refused_unread():
     app, client = Recorder(), Client([b"x" * MB] * 400)
     await BodyLimit(app)(scope("/login/", 400 * MB), client.receive, client.send)
@@ -106,6 +122,7 @@ async def test_a_declared_length_over_the_limit_is_refused_unread():
     assert (b"connection", b"close") in start["headers"]
 
 
+@in_own_loop
 async def test_a_chunked_body_is_cut_off_just_past_the_limit():
     app, client = Recorder(), Client([b"x" * 16 * 1024] * 25_600)  # 400 MB without a length
     await BodyLimit(app)(scope("/login/", None), client.receive, client.send)
@@ -114,6 +131,7 @@ async def test_a_chunked_body_is_cut_off_just_past_the_limit():
     assert len(client.sent) == 2, "the app's own answer is dropped"
 
 
+@in_own_loop
 async def test_bodies_within_the_limit_reach_the_app_whole():
     upload = b"x" * (settings.UPLOAD_MAX_BYTES - 1)
     path = "/api/v1/farms/apelsvoll/routes/upload"
@@ -123,6 +141,7 @@ async def test_bodies_within_the_limit_reach_the_app_whole():
         assert client.status == 200 and app.body == upload
 
 
+@in_own_loop
 async def test_an_agent_report_over_its_limit_is_refused_and_names_it():
     app, client = Recorder(), Client([b"{}"])
     length = settings.AGENT_REPORT_MAX_BYTES + 1
@@ -130,6 +149,7 @@ async def test_an_agent_report_over_its_limit_is_refused_and_names_it():
     assert client.status == 413 and "an agent's report" in client.answer["error"]
 
 
+@in_own_loop
 async def test_websockets_pass_untouched():
     seen = []
 

@@ -91,7 +91,9 @@ class FleetServer:
     def url(self) -> str:
         return f"http://127.0.0.1:{self.port}"
 
-    def start(self, timeout_s: float = 20.0) -> None:
+    def start(self, timeout_s: float = 120.0) -> None:
+        """Start the server and wait until it answers. The deadline is against hanging:
+        beside a CPU-heavy process, Django's first page alone can take seconds."""
         self.log_path = self.workdir / f"server-{self.port}-{time.monotonic_ns()}.log"
         log = self.log_path.open("wb")
         self.process = subprocess.Popen(
@@ -106,7 +108,7 @@ class FleetServer:
             if self.process.poll() is not None:
                 raise RuntimeError(f"the server exited:\n{self.log_path.read_text()[-3000:]}")
             try:
-                httpx.get(self.url + "/login/", timeout=1.0)
+                httpx.get(self.url + "/login/", timeout=10.0)
                 return
             except httpx.HTTPError:
                 time.sleep(0.1)
