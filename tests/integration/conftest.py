@@ -112,6 +112,7 @@ class FleetServer:
                 return
             except httpx.HTTPError:
                 time.sleep(0.1)
+        self.stop()  # never left running behind a failed test
         raise RuntimeError(f"the server did not answer within {timeout_s:.0f} s")
 
     def kill(self) -> None:
