@@ -219,7 +219,7 @@ STATICFILES_DIRS = [BASE_DIR / "static", Path(leaflet.__file__).parent / "static
 STATIC_ROOT = VAR_DIR / "static"
 STORAGES = {
     "default": {"BACKEND": "django.core.files.storage.FileSystemStorage"},
-    # Production serves what collectstatic made: hashed names, gzip and Brotli. The
+    # Production serves what collectstatic made: hashed names, compressed. The
     # other profiles serve the source folders as they are, with no collectstatic.
     "staticfiles": {
         "BACKEND": "fleet.static.HashedStaticFiles"
