@@ -17,11 +17,11 @@ from django.views.decorators.http import require_POST
 from fleet.live import held_messages, send_held, send_to_farm
 from vehicles.doorbell import wait_for_command
 from vehicles.ingest import ingest_for_key, sample_rows, vehicle_for_key
+from vehicles.jpeg import jpeg_problem
 from vehicles.models import CameraFrame, Vehicle, iso_ms
-from vehicles.report import Limits, Report, read_report
+from vehicles.report import Limits, Problem, Report, read_report
 from vehicles.report_writer import ReportWriter
 
-JPEG_MAGIC = b"\xff\xd8\xff"
 logger = logging.getLogger(__name__)
 
 _SQLITE = settings.DATABASES["default"]["ENGINE"].endswith("sqlite3")
@@ -64,13 +64,13 @@ async def _vehicle(request: HttpRequest) -> Vehicle | None:
     return await sync_to_async(vehicle_for_key)(secret) if secret else None
 
 
-def _parse(raw: bytes):
-    try:
-        return orjson.loads(raw)
-    except orjson.JSONDecodeError:
-        # Python's json writes NaN and Infinity; read them so the 400 can say
-        # which sample and field carried one instead of "not JSON".
-        return json.loads(raw)
+JSON_ONLY = {"error": "the body must be JSON (Content-Type: application/json)"}
+
+
+def is_json(content_type: str | None) -> bool:
+    """The agent API takes JSON only: a form or text body is a 415, whatever it holds."""
+    media_type = (content_type or "").partition(";")[0].strip().lower()
+    return media_type == "application/json"
 
 
 STORE_FAILED = {"error": "the report could not be stored just now; send it again"}
@@ -87,19 +87,24 @@ def _unauthorised() -> HttpResponse:
 @csrf_exempt
 @require_POST
 async def report(request: HttpRequest) -> HttpResponse:
-    status, answer = await answer_report(_bearer(request), request.body)
+    status, answer = await answer_report(
+        _bearer(request), request.body, request.headers.get("Content-Type")
+    )
     return _unauthorised() if status == 401 else _json(answer, status)
 
 
-async def answer_report(secret: str | None, raw: bytes) -> tuple[int, dict]:
+async def answer_report(
+    secret: str | None, raw: bytes, content_type: str | None = "application/json"
+) -> tuple[int, dict]:
     """(status, JSON body) for a report: shared by the Django view and the lean
     ASGI route (vehicles/agent_asgi.py) so both check and answer alike.
 
     The body is read before the key is checked so that both the key lookup and
     the ingest take one trip to the database thread, not two (a trip costs
     about a millisecond under load, bench/). The answers keep their order:
-    401 for a bad key whatever the body, then 400 for a bad body."""
-    refusal, parsed = _read(raw)
+    401 for a bad key whatever the body, then 415 for a body that is not JSON,
+    then 400 for a bad one."""
+    refusal, parsed = ((415, JSON_ONLY), None) if not is_json(content_type) else _read(raw)
     samples = len(parsed.samples) if parsed else 0
     try:
         rows = sample_rows(parsed) if parsed else []
@@ -118,7 +123,10 @@ async def answer_report(secret: str | None, raw: bytes) -> tuple[int, dict]:
 
 
 async def answer_wait(
-    secret: str | None, raw: bytes, gone: asyncio.Future | None = None
+    secret: str | None,
+    raw: bytes,
+    gone: asyncio.Future | None = None,
+    content_type: str | None = "application/json",
 ) -> tuple[int, dict]:
     """(status, JSON body) for the doorbell (vehicles/doorbell.py): the vehicle's
     command revision, as soon as it differs from the one the agent sent."""
@@ -128,6 +136,8 @@ async def answer_wait(
         )
         if vehicle is None:
             return 401, UNAUTHORISED
+        if not is_json(content_type):
+            return 415, JSON_ONLY
         known, problem = _known_revision(raw)
         if problem:
             return 400, {"error": "invalid wait", "problems": [problem]}
@@ -162,26 +172,34 @@ def _known_revision(raw: bytes) -> tuple[int | None, dict | None]:
 
 def _read(raw: bytes) -> tuple[tuple[int, dict] | None, Report | None]:
     """The checked report, or the 400 that names what is wrong with it."""
-    try:
-        body = _parse(raw)
-    except ValueError as problem:
-        return (
-            400,
-            {
-                "error": "invalid report",
-                "problems": [{"sample": None, "field": "body", "message": f"not JSON: {problem}"}],
-            },
-        ), None
     limits = Limits(
         settings.MAX_SAMPLES_PER_REPORT, settings.MAX_SAMPLE_AGE_DAYS, settings.MAX_SAMPLE_FUTURE_S
     )
-    parsed = read_report(body, limits, timezone.now())
+    try:
+        parsed = read_report(orjson.loads(raw), limits, timezone.now())
+    except orjson.JSONDecodeError as refused:
+        parsed = _read_refused(raw, refused, limits)
     if parsed.problems:
-        return (
-            400,
-            {"error": "invalid report", "problems": [p.as_dict() for p in parsed.problems]},
-        ), None
+        return _invalid([p.as_dict() for p in parsed.problems]), None
     return None, parsed
+
+
+def _read_refused(raw: bytes, refused: ValueError, limits: Limits) -> Report:
+    """A body orjson refused: Python's json reads NaN and Infinity, so the 400 can say
+    which sample and field carried one instead of "not JSON". Only the problems are
+    taken from that reading; a body orjson refuses is never stored."""
+    not_json = Problem(None, "body", f"not JSON: {refused}")
+    try:
+        body = json.loads(raw)
+    except (ValueError, RecursionError):  # RecursionError: nested deeper than ~1,000
+        return Report("", [], [], None, problems=[not_json])
+    parsed = read_report(body, limits, timezone.now(), lenient_json=True)
+    parsed.problems = parsed.problems or [not_json]
+    return parsed
+
+
+def _invalid(problems: list[dict]) -> tuple[int, dict]:
+    return 400, {"error": "invalid report", "problems": problems}
 
 
 @csrf_exempt
@@ -190,11 +208,16 @@ async def camera(request: HttpRequest) -> HttpResponse:
     vehicle = await _vehicle(request)
     if vehicle is None:
         return _unauthorised()
+    media_type = request.content_type.strip().lower()
+    if media_type != "image/jpeg":
+        return _json({"error": "the body must be a JPEG image (Content-Type: image/jpeg)"}, 415)
     body = request.body
     if len(body) > settings.CAMERA_MAX_BYTES:
         return _json({"error": f"frame larger than {settings.CAMERA_MAX_BYTES} bytes"}, 413)
-    if not body.startswith(JPEG_MAGIC):
-        return _json({"error": "the body must be a JPEG image"}, 400)
+    # Decoding takes a few milliseconds: off the thread that serves the database.
+    problem = await sync_to_async(jpeg_problem, thread_sensitive=False)(body)
+    if problem:
+        return _json({"error": problem}, 400)
     await sync_to_async(_keep_frame)(vehicle, body)
     return HttpResponse(status=204)
 

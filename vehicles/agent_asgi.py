@@ -40,7 +40,7 @@ async def _report(scope, receive, send) -> None:
     if body is None:
         await _answer(send, 413, TOO_LARGE)
         return
-    await _reply(send, *await answer_report(_bearer(scope), body))
+    await _reply(send, *await answer_report(_bearer(scope), body, _header(scope, b"content-type")))
 
 
 async def _wait(scope, receive, send) -> None:
@@ -51,7 +51,9 @@ async def _wait(scope, receive, send) -> None:
         return
     gone = asyncio.ensure_future(_hung_up(receive))
     try:
-        status, answer = await answer_wait(_bearer(scope), body, gone)
+        status, answer = await answer_wait(
+            _bearer(scope), body, gone, _header(scope, b"content-type")
+        )
     finally:
         gone.cancel()
     await _reply(send, status, answer)
@@ -83,9 +85,14 @@ async def _body(receive, limit: int) -> bytes | None:
 
 
 def _bearer(scope) -> str | None:
+    authorization = _header(scope, b"authorization")
+    return bearer_secret(authorization) if authorization is not None else None
+
+
+def _header(scope, wanted: bytes) -> str | None:
     for name, value in scope.get("headers", []):
-        if name == b"authorization":
-            return bearer_secret(value.decode("latin-1"))
+        if name == wanted:
+            return value.decode("latin-1")
     return None
 
 

@@ -158,6 +158,8 @@ def _ingest(vehicle: Vehicle, report: Report, samples: list[list], now) -> dict:
     _save_reported(vehicle)
     rules.after_report(vehicle, before, now)
     apply_task_status(vehicle, report.task_status)
+    if report.set_aside:
+        rules.samples_set_aside(vehicle, report.set_aside)
     directive = None if vehicle.stop_requested else current_directive(vehicle, now)
     if moved or not before.online:
         send_to_farm(vehicle.farm_id, "vehicle", vehicle.live_state())
@@ -176,9 +178,10 @@ def _save_reported(vehicle: Vehicle) -> None:
 
 
 def sample_rows(report: Report) -> list[list]:
-    """The samples' columns after vehicle_id, adapted as the ORM would (times, JSON)."""
-    ops = connection.ops
-    adapt_time, adapt_json = ops.adapt_datetimefield_value, ops.adapt_json_value
+    """The samples' columns after vehicle_id, adapted as the ORM would (times); the
+    extras go as the JSON text vehicles.report measured (both databases cast text
+    to their JSON column, and orjson wrote it faster than the ORM would)."""
+    adapt_time = connection.ops.adapt_datetimefield_value
     return [
         [
             report.boot_id,
@@ -190,7 +193,7 @@ def sample_rows(report: Report) -> list[list]:
             s["speed"],
             s["battery"],
             s["state"],
-            None if s["extras"] is None else adapt_json(s["extras"], None),
+            s["extras_json"],
         ]
         for s in report.samples
     ]

@@ -221,6 +221,7 @@ class EventKind(models.TextChoices):
     IMPORT_FAILED = "import_failed", "File import failed"
     STOP = "stop", "Stop"
     UNCOVERED_STRIP = "uncovered_strip", "Strip left uncovered"
+    SAMPLES_SET_ASIDE = "samples_set_aside", "Samples set aside by the vehicle"
 
 
 class EventQuerySet(models.QuerySet):

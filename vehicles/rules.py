@@ -217,6 +217,16 @@ def import_failed(*, farm_id: int, file_name: str, problem: str, by=None) -> Eve
 # --- the machinery ----------------------------------------------------------------
 
 
+def samples_set_aside(vehicle: Vehicle, notices: list[dict]) -> Event:
+    """A vehicle set aside samples it could not send (docs/protocol.md): the farmer hears
+    what was wrong, since those samples never reach the track."""
+    shown = "; ".join(f"seq {n['seq']}: {n['reason']}" for n in notices[:3])
+    more = f" and {len(notices) - 3} more" if len(notices) > 3 else ""
+    count = f"{len(notices)} sample{'s' if len(notices) != 1 else ''}"
+    message = f"{vehicle.name} set aside {count} it could not send ({shown}{more})"
+    return record(EventKind.SAMPLES_SET_ASIDE, message, farm_id=vehicle.farm_id, vehicle=vehicle)
+
+
 def _observe(vehicle: Vehicle, seen: dict[str, tuple[bool, str]], now) -> None:
     rows = {c.name: c for c in Condition.objects.filter(vehicle=vehicle, name__in=list(seen))}
     for name, (active, subject) in seen.items():

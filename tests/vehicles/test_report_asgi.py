@@ -61,3 +61,32 @@ async def test_other_paths_still_go_to_django(world):
         application, "GET", "/api/v1/farms/", headers=[(b"host", b"testserver")]
     ).get_response()
     assert answer["status"] == 403  # Django REST framework's answer to an anonymous caller
+
+
+@pytest.mark.parametrize("path", [URL, "/api/agent/v1/wait"])
+@pytest.mark.parametrize(
+    "content_type", [b"text/plain", b"application/x-www-form-urlencoded", None]
+)
+async def test_the_lean_routes_take_json_only(world, path, content_type):
+    headers = [(b"authorization", f"Bearer {world.robot_key}".encode())]
+    if content_type is not None:
+        headers.append((b"content-type", content_type))
+    body = orjson.dumps({"boot_id": "boot-0001", "samples": [sample(1)], "revision": None})
+    answer = await HttpCommunicator(
+        application, "POST", path, body=body, headers=headers
+    ).get_response()
+    assert answer["status"] == 415
+    assert b"application/json" in answer["body"]
+    assert await TelemetrySample.objects.acount() == 0
+
+
+async def test_nan_in_extras_through_the_lean_route_is_a_400_naming_it(world):
+    body = b'{"boot_id": "boot-0001", "samples": [%s]}' % orjson.dumps(
+        sample(1, extras={"x": 1.5})
+    ).replace(b"1.5", b"NaN")
+    status, answer, _ = await post(world.robot_key, body)
+    assert status == 400
+    assert {"sample": 0, "field": "extras.x"} in [
+        {k: p[k] for k in ("sample", "field")} for p in answer["problems"]
+    ]
+    assert await TelemetrySample.objects.acount() == 0
