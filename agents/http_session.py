@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import http.client
 import json
+import random
 import socket
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -17,7 +18,9 @@ from urllib.parse import urlsplit
 
 @dataclass
 class Backoff:
-    """Exponential back-off in real seconds: 0.2, 0.4, ... up to `max_s`."""
+    """Exponential back-off in real seconds: 0.2, 0.4, ... up to `max_s`, each delay
+    drawn from the upper half of its step, so a fleet that lost the server at the same
+    moment does not come back to it in the same instant."""
 
     first_s: float = 0.2
     max_s: float = 2.0
@@ -27,7 +30,7 @@ class Backoff:
         self.current_s = (
             self.first_s if self.current_s == 0 else min(self.max_s, self.current_s * 2)
         )
-        return self.current_s
+        return self.current_s * random.uniform(0.5, 1.0)
 
     def reset(self) -> None:
         self.current_s = 0.0

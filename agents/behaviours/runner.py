@@ -139,6 +139,7 @@ class AgentRunner:
             "buffer_dropped": self.link.buffer.dropped,
             "posts_ok": link.posts_ok,
             "posts_failed": link.posts_failed,
+            "set_aside": self.link.buffer.set_aside_count(),
             "frames_sent": link.frames_sent,
             "m2m_received": self.m2m.received,
             "m2m_dropped": dict(self.m2m.dropped),

@@ -14,6 +14,7 @@ import json
 import socket
 import threading
 import time
+from collections.abc import Callable
 from datetime import UTC, datetime
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import Any
@@ -48,6 +49,11 @@ class FakeFleetServer:
         self.config = dict(DEFAULT_CONFIG)
         self.port = 0
         self.broken_answers = 0  # answer this many reports with a 200 that is not JSON
+        # Refuse a report as the real server does (400, nothing stored): called with the
+        # report's body, it gives the problems ({"sample", "field", "message"}) or [].
+        self.refuse: Callable[[dict[str, Any]], list[dict[str, Any]]] | None = None
+        self.refused = 0
+        self.set_aside: list[dict[str, Any]] = []  # the notices reports carried
         self.failures: list[int] = []  # answer the next reports with these statuses (503, ...)
         self.stalls = 0  # leave this many reports unanswered for `stall_s`
         self.stall_s = 0.0
@@ -122,10 +128,14 @@ class FakeFleetServer:
                 else None
             )
 
+    def problems(self, body: dict[str, Any]) -> list[dict[str, Any]]:
+        return self.refuse(body) if self.refuse else []
+
     def answer(self, body: dict[str, Any]) -> dict[str, Any]:
         boot = body["boot_id"]
         with self.lock:
             self.reports.append(body)
+            self.set_aside.extend(body.get("set_aside", []))
             for sample in body["samples"]:
                 key = (boot, sample["seq"])
                 if key in self.samples:
@@ -185,11 +195,20 @@ class _Handler(BaseHTTPRequestHandler):
             self.fake.broken_answers -= 1
             self._send_raw(200, b"<html>a proxy's error page</html>")
         elif path == "/api/agent/v1/report":
-            self._send(200, self.fake.answer(json.loads(data)))
+            self._report(json.loads(data))
         elif path == "/api/agent/v1/wait" and self.fake.doorbell:
             self._send(200, self.fake.wait_answer(json.loads(data)))
         else:
             self._send(404, {"error": "not found"})
+
+    def _report(self, body: dict[str, Any]) -> None:
+        problems = self.fake.problems(body)
+        if problems:  # nothing of it is stored, as the real server's atomic batch
+            with self.fake.lock:
+                self.fake.refused += 1
+            self._send(400, {"error": "invalid report", "problems": problems})
+        else:
+            self._send(200, self.fake.answer(body))
 
     def _take(self, counter: str) -> bool:
         with self.fake.lock:

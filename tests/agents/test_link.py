@@ -187,9 +187,13 @@ def test_camera_frames_are_posted_as_jpeg(fake_server, tmp_path):
 
 def test_back_off_doubles_up_to_a_ceiling_and_resets():
     backoff = Backoff(first_s=0.2, max_s=1.0)
-    assert [backoff.fail() for _ in range(5)] == pytest.approx([0.2, 0.4, 0.8, 1.0, 1.0])
+    steps = []
+    for _ in range(5):
+        backoff.fail()
+        steps.append(backoff.current_s)
+    assert steps == pytest.approx([0.2, 0.4, 0.8, 1.0, 1.0])
     backoff.reset()
-    assert backoff.fail() == pytest.approx(0.2)
+    assert 0.1 <= backoff.fail() <= 0.2
 
 
 def test_an_answer_that_is_not_json_keeps_the_samples_and_the_link_alive(fake_server, tmp_path):
