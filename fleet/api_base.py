@@ -6,6 +6,7 @@ from rest_framework.permissions import IsAuthenticated
 
 from fleet.models import CAN_COMMAND
 from fleet.permissions import FarmRole, farms_of, require_role
+from fleet.query import farm_param
 
 
 class FarmScopedViewSet(viewsets.ModelViewSet):
@@ -19,7 +20,7 @@ class FarmScopedViewSet(viewsets.ModelViewSet):
 
     def get_queryset(self):
         objects = self.model.objects.filter(farm__in=farms_of(self.request.user))
-        farm = self.request.query_params.get("farm")
+        farm = farm_param(self.request)
         return objects.filter(farm__slug=farm) if farm else objects
 
     @staticmethod

@@ -8,9 +8,10 @@ gets a fresh snapshot when it catches up, as after a reconnect.
 """
 
 import asyncio
+import json
 
 from channels.db import database_sync_to_async
-from channels.generic.websocket import AsyncJsonWebsocketConsumer
+from channels.generic.websocket import AsyncJsonWebsocketConsumer, AsyncWebsocketConsumer
 from django.conf import settings
 from django.utils import timezone
 
@@ -22,6 +23,11 @@ from vehicles.models import Event, Vehicle, iso_ms
 RECENT_TASKS = 30
 RECENT_EVENTS = 30
 CLOSE_FORBIDDEN = 4403
+CLOSE_NOT_FOUND = 4404
+CLOSE_TOO_LARGE = 4413
+# A browser sends pings ({"type": "ping"}, a few dozen bytes); anything near this is not one.
+MAX_FRAME_BYTES = 4096
+NOT_JSON = {"type": "error", "error": 'frames must be JSON text, like {"type": "ping"}'}
 # Frames waiting for a slow browser before it is resynchronised with a snapshot:
 # about two seconds of a busy farm at the default LIVE_TICK (20 ms).
 MAX_BACKLOG = 100
@@ -87,6 +93,21 @@ class LiveConsumer(AsyncJsonWebsocketConsumer):
             else:
                 await self.send(text_data=self.outbox.pop(0))
 
+    async def receive(self, text_data=None, bytes_data=None, **kwargs):
+        """A frame from the browser: JSON text of a few bytes, or an answer saying so;
+        a frame far larger than a ping closes the socket (4413), never an error (1011)."""
+        if len(text_data or bytes_data or "") > MAX_FRAME_BYTES:
+            await self.close(code=CLOSE_TOO_LARGE)
+            return
+        try:
+            content = json.loads(text_data) if text_data is not None else None
+        except ValueError:
+            content = None
+        if content is None:
+            await self.send_json(NOT_JSON)
+            return
+        await self.receive_json(content)
+
     async def receive_json(self, content, **kwargs):
         # The browser pings to notice a dead link (phones drop sockets silently)
         # and to keep its clock offset fresh for judging who is offline.
@@ -129,3 +150,11 @@ def _recent_tasks(farm_id: int) -> list[dict]:
     open_ids = set(tasks.open().values_list("id", flat=True))
     recent = list(tasks.exclude(id__in=open_ids)[:RECENT_TASKS])
     return [t.as_message() for t in [*tasks.filter(id__in=open_ids), *recent]]
+
+
+class NoSuchSocket(AsyncWebsocketConsumer):
+    """Any websocket path that is not a farm's live map: refused at the handshake (a
+    close before accept is a 403), not a 500 from the router finding no route."""
+
+    async def connect(self):
+        await self.close(code=CLOSE_NOT_FOUND)

@@ -1,7 +1,7 @@
 """Farmer API: routes, tasks (create through dispatch, cancel) and Stop all."""
 
 from django.shortcuts import get_object_or_404
-from drf_spectacular.utils import extend_schema
+from drf_spectacular.utils import extend_schema, extend_schema_view
 from rest_framework import mixins, status, viewsets
 from rest_framework.decorators import action, api_view
 from rest_framework.exceptions import NotFound
@@ -10,8 +10,9 @@ from rest_framework.response import Response
 
 from fleet.models import CAN_COMMAND
 from fleet.permissions import FarmRole, farms_of, require_command
+from fleet.query import choice_param, farm_param, filter_parameters, flag_param, id_param
 from tasks import services
-from tasks.models import Route, Task
+from tasks.models import Purpose, Route, State, Task
 from tasks.serializers import (
     CommandSerializer,
     RouteSerializer,
@@ -22,6 +23,9 @@ from vehicles.models import Vehicle
 from vehicles.report_writer import farmers_turn
 
 
+@extend_schema_view(
+    list=extend_schema(parameters=filter_parameters(farm="slug", purpose=Purpose.values))
+)
 class RouteViewSet(
     mixins.ListModelMixin,
     mixins.RetrieveModelMixin,
@@ -34,8 +38,8 @@ class RouteViewSet(
 
     def get_queryset(self):
         routes = Route.objects.filter(farm__in=farms_of(self.request.user)).select_related("farm")
-        farm = self.request.query_params.get("farm")
-        purpose = self.request.query_params.get("purpose")
+        farm = farm_param(self.request)
+        purpose = choice_param(self.request, "purpose", Purpose.values)
         if farm:
             routes = routes.filter(farm__slug=farm)
         return routes.filter(purpose=purpose) if purpose else routes
@@ -45,6 +49,11 @@ class RouteViewSet(
         return obj.farm_id
 
 
+@extend_schema_view(
+    list=extend_schema(
+        parameters=filter_parameters(farm="slug", vehicle="id", state=State.values, open="flag")
+    )
+)
 class TaskViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.GenericViewSet):
     serializer_class = TaskSerializer
 
@@ -54,15 +63,15 @@ class TaskViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.Gen
             .select_related("vehicle", "created_by")
             .prefetch_related("history__by")
         )
-        for name, lookup in (
-            ("farm", "vehicle__farm__slug"),
-            ("vehicle", "vehicle_id"),
-            ("state", "state"),
+        request = self.request
+        for lookup, value in (
+            ("vehicle__farm__slug", farm_param(request)),
+            ("vehicle_id", id_param(request, "vehicle")),
+            ("state", choice_param(request, "state", State.values)),
         ):
-            value = self.request.query_params.get(name)
-            if value:
+            if value is not None:
                 tasks = tasks.filter(**{lookup: value})
-        if self.request.query_params.get("open") in {"1", "true"}:
+        if flag_param(request, "open"):
             tasks = tasks.open()
         return tasks
 

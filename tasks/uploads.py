@@ -7,9 +7,7 @@ is a 400 `{"error": ..., "where": ...}` naming the place, never a 500.
 
 from django.http import HttpResponse
 from django.shortcuts import get_object_or_404
-from django.utils.dateparse import parse_datetime
 from django.utils.text import slugify
-from django.utils.timezone import is_naive, make_aware
 from drf_spectacular.types import OpenApiTypes
 from drf_spectacular.utils import OpenApiParameter, extend_schema
 from rest_framework import serializers, status
@@ -20,6 +18,7 @@ from rest_framework.views import APIView
 
 from fleet.models import CAN_COMMAND, Field
 from fleet.permissions import farms_of, require_role
+from fleet.query import moment
 from fleet.serializers import FieldSerializer
 from tasks import imports
 from tasks.formats import EXPORT_FORMATS, FileProblem, write_route
@@ -296,10 +295,10 @@ def _time(request, name: str):
     text = request.query_params.get(name)
     if not text:
         return None
-    value = parse_datetime(text.replace(" ", "+"))  # a '+' in a query string arrives as ' '
-    if value is None:
-        raise FileProblem(f"{name} must be an ISO 8601 time, like 2023-05-10T08:00:00Z", name)
-    return make_aware(value) if is_naive(value) else value
+    try:
+        return moment(text, zone_required=False)  # without a zone: UTC
+    except ValueError as problem:
+        raise FileProblem(f"{name} {problem}", name) from None
 
 
 def _track_rows(vehicle: Vehicle, start, end) -> list[tuple]:

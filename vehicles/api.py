@@ -3,9 +3,8 @@
 from asgiref.sync import sync_to_async
 from django.core.handlers.asgi import ASGIRequest
 from django.http import Http404, HttpResponse, StreamingHttpResponse
-from django.utils.dateparse import parse_datetime
 from drf_spectacular.types import OpenApiTypes
-from drf_spectacular.utils import OpenApiParameter, extend_schema
+from drf_spectacular.utils import OpenApiParameter, extend_schema, extend_schema_view
 from rest_framework import mixins, status, viewsets
 from rest_framework.decorators import action
 from rest_framework.exceptions import NotFound, ValidationError
@@ -18,6 +17,7 @@ from fleet.api_base import FarmScopedViewSet
 from fleet.live import send_to_farm
 from fleet.models import CAN_COMMAND, CAN_MANAGE
 from fleet.permissions import farms_of, require_manage, require_role
+from fleet.query import farm_param, filter_parameters, flag_param, time_param
 from vehicles import tracks
 from vehicles.models import CameraFrame, Event, Vehicle, VehicleKey
 from vehicles.serializers import (
@@ -27,16 +27,6 @@ from vehicles.serializers import (
     VehicleKeySerializer,
     VehicleSerializer,
 )
-
-
-def _time_param(request, name: str):
-    value = request.query_params.get(name)
-    if value is None:
-        return None
-    moment = parse_datetime(value.replace(" ", "+"))
-    if moment is None or moment.tzinfo is None:
-        raise ValidationError({name: f"{value!r} is not an ISO 8601 time with a zone"})
-    return moment
 
 
 class GPXRenderer(BaseRenderer):
@@ -155,7 +145,7 @@ class VehicleViewSet(FarmScopedViewSet):
         """The recorded track in a time range, simplified to at most max_points; as GPX
         every recorded position, streamed."""
         vehicle = self.get_object()
-        start, end = _time_param(request, "start"), _time_param(request, "end")
+        start, end = time_param(request, "start"), time_param(request, "end")
         if start is not None and end is not None and end < start:
             raise ValidationError({"end": "must not be before start"})
         try:
@@ -190,6 +180,7 @@ class VehicleViewSet(FarmScopedViewSet):
         return response
 
 
+@extend_schema_view(list=extend_schema(parameters=filter_parameters(farm="slug", open="flag")))
 class EventViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.GenericViewSet):
     serializer_class = EventSerializer
 
@@ -197,10 +188,10 @@ class EventViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.Ge
         events = Event.objects.filter(farm__in=farms_of(self.request.user)).select_related(
             "farm", "vehicle"
         )
-        farm = self.request.query_params.get("farm")
+        farm = farm_param(self.request)
         if farm:
             events = events.filter(farm__slug=farm)
-        if self.request.query_params.get("open") in {"1", "true"}:
+        if flag_param(self.request, "open"):
             events = events.unacknowledged()
         return events
 

@@ -318,3 +318,43 @@ async def test_a_map_left_open_for_longer_than_the_layer_keeps_groups_stays_live
     await asyncio.sleep(2.0)
     await layer.group_send(farm_group(world.farm_a.id), vehicle_message(world.robot.id, 61.5))
     assert [m["lat"] for m in await messages_of_next_frame(socket)] == [61.5]
+
+
+@pytest.mark.parametrize(
+    "path",
+    [
+        "/ws/farms/farm-a/live/../live/",
+        "/ws/farms/farm-a/live",
+        "/ws/farms/farm a/live/",
+        "/ws/nowhere/",
+        "/ws/farms/%00/live/",
+    ],
+)
+async def test_a_path_that_matches_no_socket_is_refused_at_the_handshake(world, cookies, path):
+    communicator = WebsocketCommunicator(application, path, headers=[ORIGIN, cookies["owner"]])
+    connected, code = await communicator.connect()
+    await communicator.disconnect()
+    assert not connected and code == 4404
+
+
+@pytest.mark.parametrize(
+    "frame",
+    [{"text_data": "not json"}, {"text_data": "{"}, {"bytes_data": b"\x00\x01"}],
+    ids=["text", "half-json", "binary"],
+)
+async def test_a_frame_that_is_not_json_is_answered_with_an_error_and_the_map_stays_live(
+    world, cookies, sockets, frame
+):
+    socket, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
+    await socket.send_to(**frame)
+    error = await socket.receive_json_from(timeout=1)
+    assert error["type"] == "error" and "JSON" in error["error"]
+    await socket.send_json_to({"type": "ping"})
+    assert (await socket.receive_json_from(timeout=1))["type"] == "pong"
+
+
+async def test_an_oversized_frame_closes_the_socket_with_a_4xxx_code(world, cookies, sockets):
+    socket, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
+    await socket.send_to(text_data='{"type": "ping", "pad": "' + "x" * 70_000 + '"}')
+    closed = await socket.receive_output(timeout=2)
+    assert closed == {"type": "websocket.close", "code": 4413}
