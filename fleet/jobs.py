@@ -6,10 +6,12 @@ worker never looks for a row that is not there yet or was rolled back.
 
 import logging
 import smtplib
+from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 
 from celery import shared_task
-from django.db import transaction
+from django.conf import settings
+from django.db import close_old_connections, connections, transaction
 
 from fleet.notifications import send_event_email
 from vehicles.models import Event
@@ -24,6 +26,31 @@ def send_on_commit(job, *args) -> None:
     never turns the request that caused it into an error after its data committed.
     """
     transaction.on_commit(partial(job.delay, *args), robust=True)
+
+
+# Heavy jobs without a broker: one at a time on a thread of the server process, so a
+# long one never runs inside the request that asked for it (nor two at once on 2 cores).
+_in_process = ThreadPoolExecutor(max_workers=1, thread_name_prefix="heavy-job")
+
+
+def send_heavy_on_commit(job, *args) -> None:
+    """Queue a long `job(*args)` when the current transaction commits: on the heavy
+    queue with a broker; without one (the embedded default), on the process's job
+    thread. Its progress and outcome are the job's own to record."""
+    if not settings.CELERY_TASK_ALWAYS_EAGER:
+        send_on_commit(job, *args)
+        return
+    transaction.on_commit(partial(_in_process.submit, _run_in_process, job, args), robust=True)
+
+
+def _run_in_process(job, args: tuple) -> None:
+    close_old_connections()
+    try:
+        job(*args)  # a Celery task called directly runs here and now
+    except Exception:  # noqa: BLE001 - logged; the thread must go on to the next job
+        log.exception("job %s failed", getattr(job, "name", job))
+    finally:
+        connections.close_all()  # this thread's connection, not left open
 
 
 @shared_task(

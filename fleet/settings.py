@@ -258,6 +258,14 @@ UPLOAD_MAX_BYTES = env_int("UPLOAD_MAX_BYTES", 10 * 1024 * 1024, 1)
 UPLOAD_MAX_POINTS = env_int("UPLOAD_MAX_POINTS", 100_000, 2)
 UPLOAD_MAX_JUMP_M = env_float("UPLOAD_MAX_JUMP_M", 500.0, 1.0)
 CAMERA_MAX_BYTES = env_int("CAMERA_MAX_BYTES", 2 * 1024 * 1024, 1)
+# Coverage planning's bounds (tasks/coverage.py): a plan over one is refused, naming it.
+# A plan in a request is smaller and shorter; a larger one runs as a job.
+COVERAGE_MAX_AREA_HA = env_float("COVERAGE_MAX_AREA_HA", 1000.0, 1.0)
+COVERAGE_MAX_SWATHS = env_int("COVERAGE_MAX_SWATHS", 1000, 1)
+COVERAGE_REQUEST_MAX_SWATHS = env_int("COVERAGE_REQUEST_MAX_SWATHS", 300, 1)
+COVERAGE_MAX_DISTANCE_KM = env_float("COVERAGE_MAX_DISTANCE_KM", 20.0, 0.1)
+COVERAGE_JOB_TIME_LIMIT_S = env_float("COVERAGE_JOB_TIME_LIMIT_S", 120.0, 0.0)
+COVERAGE_REQUEST_TIME_LIMIT_S = env_float("COVERAGE_REQUEST_TIME_LIMIT_S", 15.0, 0.0)
 DATA_UPLOAD_MAX_MEMORY_SIZE = UPLOAD_MAX_BYTES + 1024 * 1024
 
 EMAIL_BACKEND = env_str("EMAIL_BACKEND", "django.core.mail.backends.console.EmailBackend")

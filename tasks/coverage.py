@@ -11,10 +11,16 @@ least 2R apart, else a bulb (Ω) turn that first swings away.
 All geometry is in the farm's UTM metres (agents.geo.UtmFrame), in a frame
 turned so that the swaths run along x. `angle_deg` is the swaths' compass
 bearing in [0, 180): 0 means north-south swaths, 90 east-west.
+
+The work is bounded (Bounds): a field larger than the area cap, or that needs more
+swaths than the swath cap, or that lies outside the farm's fence or far from its
+yard, is refused before any swath is cut, with the limit named; a plan that runs
+past its time limit stops at the next check.
 """
 
 import heapq
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -30,6 +36,44 @@ from agents.geo import UtmFrame
 XY = tuple[float, float]
 # Below this length a swath piece is a corner scrap, not worth a turn.
 MIN_SWATH_M = 1.0
+FENCE_SHARE = 0.5  # at least half of a field must lie inside the farm's fence
+
+
+class PlanRefused(ValueError):
+    """A plan over a limit; `where` names the input at fault (the API answers 400)."""
+
+    def __init__(self, message: str, where: str = "") -> None:
+        super().__init__(message)
+        self.where = where
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """What one plan may take on (settings.COVERAGE_*)."""
+
+    max_area_ha: float = 1000.0
+    max_swaths: int = 1000
+    time_limit_s: float | None = None
+    fence_lonlat: BaseGeometry | None = None  # the farm's fence
+    yard_latlon: tuple[float, float] | None = None  # the farm's yard, for a farm without one
+    max_distance_m: float = 20_000.0
+    instead: str = ""  # what to do instead, said with a refusal for swaths or time
+
+
+class _Budget:
+    """The plan's time limit, checked between steps (a thread cannot be stopped from
+    outside; Celery's own limit is the backstop on a worker)."""
+
+    def __init__(self, limit_s: float | None, instead: str = "") -> None:
+        self.limit_s = limit_s
+        self.deadline = None if limit_s is None else time.monotonic() + limit_s
+        self.instead = f"; {instead}" if instead else ""
+
+    def check(self) -> None:
+        if self.deadline is not None and time.monotonic() > self.deadline:
+            raise PlanRefused(
+                f"the plan went past its time limit of {self.limit_s:g} s{self.instead}"
+            )
 
 
 @dataclass
@@ -89,29 +133,37 @@ def plan_coverage(
     followers: int = 0,
     on_progress: Callable[[float], None] | None = None,
     start_latlon: tuple[float, float] | None = None,
+    bounds: Bounds | None = None,
 ) -> CoveragePlan:
-    """The route, its coverage and length for one field; ValueError if it cannot be planned.
+    """The route, its coverage and length for one field; ValueError if it cannot be planned
+    (PlanRefused, naming the limit, if it is over one of `bounds`).
 
     With `start_latlon` (the field's entry) the work begins at the swath end nearest to it.
     """
     _check_inputs(working_width_m, headland_m, min_turn_radius_m, followers)
+    bounds = bounds or Bounds()
+    budget = _Budget(bounds.time_limit_s, bounds.instead)
     progress = on_progress or (lambda fraction: None)
-    centre = boundary_lonlat.centroid
-    utm = UtmFrame.around(centre.y, centre.x)
-    field_xy = shapely.transform(boundary_lonlat, lambda c: _to_xy(utm, c))
+    utm, field_xy = _in_metres(boundary_lonlat)
+    _check_place(utm, field_xy, bounds)
     inner_xy = _inner(field_xy, headland_m)
     width = working_width_m * (followers + 1)
+    allowed = _check_swaths(
+        inner_xy, (field_xy.centroid.x, field_xy.centroid.y), width, angle_deg, bounds
+    )
     if angle_deg is None:
-        angle_deg = best_angle(inner_xy, field_xy, width, progress)
+        angle_deg = best_angle(inner_xy, field_xy, width, progress, allowed, budget)
     progress(0.5)
     frame = _Frame(utm, (field_xy.centroid.x, field_xy.centroid.y), 90.0 - angle_deg)
     field_rot, inner_rot = frame.to_rotated(field_xy), frame.to_rotated(inner_xy)
     room = _room(field_rot, turn_depth_m(width, min_turn_radius_m))
-    cells = _cells(_rows(inner_rot, room, width), field_rot, width / 2, min_turn_radius_m)
+    rows = _rows(inner_rot, room, width, budget)
+    budget.check()
+    cells = _cells(rows, field_rot, width / 2, min_turn_radius_m)
     progress(0.7)
     leader_offset = working_width_m / 2 if followers % 2 else 0.0
     route = _Router(field_rot, headland_m, min_turn_radius_m, leader_offset)
-    path = route.drive(cells, frame.to_rotated_xy(start_latlon) if start_latlon else None)
+    path = route.drive(cells, frame.to_rotated_xy(start_latlon) if start_latlon else None, budget)
     progress(0.9)
     swaths = [s for cell in cells for s in cell]
     plan = CoveragePlan(
@@ -133,6 +185,96 @@ def plan_coverage(
 def _to_xy(utm: UtmFrame, lonlat: np.ndarray) -> np.ndarray:
     xs, ys = utm.many_to_xy(lonlat[:, 1], lonlat[:, 0])
     return np.column_stack([xs, ys])
+
+
+def _in_metres(boundary_lonlat: BaseGeometry) -> tuple[UtmFrame, BaseGeometry]:
+    centre = boundary_lonlat.centroid
+    utm = UtmFrame.around(centre.y, centre.x)
+    return utm, shapely.transform(boundary_lonlat, lambda c: _to_xy(utm, c))
+
+
+# --- bounds ---------------------------------------------------------------------
+
+
+def check_bounds(
+    boundary_lonlat: BaseGeometry,
+    working_width_m: float,
+    headland_m: float,
+    angle_deg: float | None,
+    followers: int,
+    bounds: Bounds,
+) -> None:
+    """PlanRefused if the plan would be over one of `bounds`: the checks plan_coverage
+    starts with, for a caller that wants the answer before it queues the plan."""
+    _check_inputs(working_width_m, headland_m, 0.0, followers)
+    utm, field_xy = _in_metres(boundary_lonlat)
+    _check_place(utm, field_xy, bounds)
+    inner_xy = _inner(field_xy, headland_m)
+    centre = (field_xy.centroid.x, field_xy.centroid.y)
+    _check_swaths(inner_xy, centre, working_width_m * (followers + 1), angle_deg, bounds)
+
+
+def _check_place(utm: UtmFrame, field_xy: BaseGeometry, bounds: Bounds) -> None:
+    area_ha = field_xy.area / 10_000.0
+    if area_ha > bounds.max_area_ha:
+        raise PlanRefused(
+            f"the field is {area_ha:,.0f} ha; coverage is planned for fields of at most "
+            f"{bounds.max_area_ha:,.0f} ha",
+            "field",
+        )
+    if bounds.fence_lonlat is not None:
+        fence_xy = shapely.transform(bounds.fence_lonlat, lambda c: _to_xy(utm, c))
+        inside = field_xy.intersection(fence_xy).area / field_xy.area if field_xy.area else 0
+        if inside < FENCE_SHARE:
+            raise PlanRefused(
+                f"{100 * (1 - inside):.0f} % of the field lies outside the farm's fence; "
+                f"at least {100 * FENCE_SHARE:.0f} % must lie inside it",
+                "field",
+            )
+    elif bounds.yard_latlon is not None:
+        yard = Point(utm.to_xy(*bounds.yard_latlon))
+        away_m = field_xy.distance(yard)
+        if away_m > bounds.max_distance_m:
+            raise PlanRefused(
+                f"the field is {away_m / 1000:,.1f} km from the farm; coverage is planned "
+                f"for fields within {bounds.max_distance_m / 1000:g} km of it",
+                "field",
+            )
+
+
+def _swath_counts(inner_xy: BaseGeometry, origin: XY, width: float) -> np.ndarray:
+    """How many swaths each whole-degree bearing 0..179 needs (cheap: from the convex
+    hull's corners, whose extent across the swaths is the field's)."""
+    corners = np.asarray(inner_xy.convex_hull.exterior.coords) - np.asarray(origin)
+    phi = np.radians(90.0 - np.arange(180.0))[:, None]
+    # The y of each corner once the field is turned by -phi (as _Frame.to_rotated does).
+    across = -np.sin(phi) * corners[:, 0] + np.cos(phi) * corners[:, 1]
+    height = across.max(axis=1) - across.min(axis=1)
+    counts = np.ceil((height - width) / width - 1e-9) + 1
+    return np.where(height <= width, 1, counts).astype(int)
+
+
+def _check_swaths(
+    inner_xy: BaseGeometry, origin: XY, width: float, angle_deg: float | None, bounds: Bounds
+) -> np.ndarray:
+    """The bearings whose swaths are within the cap; PlanRefused if none is (or the
+    given angle is not)."""
+    counts = _swath_counts(inner_xy, origin, width)
+    if angle_deg is not None:
+        phi = math.radians(90.0 - angle_deg)
+        corners = np.asarray(inner_xy.convex_hull.exterior.coords) - np.asarray(origin)
+        across = -math.sin(phi) * corners[:, 0] + math.cos(phi) * corners[:, 1]
+        needed = len(_offsets(float(across.min()), float(across.max()), width))
+    else:
+        needed = int(counts.min())
+    if needed > bounds.max_swaths:
+        advice = f"; {bounds.instead}" if bounds.instead else ""
+        raise PlanRefused(
+            f"a {width:g} m working width needs {needed:,} swaths here; a plan may have at "
+            f"most {bounds.max_swaths:,}{advice}",
+            "working_width_m",
+        )
+    return counts <= bounds.max_swaths
 
 
 def _check_inputs(width: float, headland: float, radius: float, followers: int) -> None:
@@ -171,12 +313,19 @@ def best_angle(
     field_xy: BaseGeometry,
     width: float,
     progress: Callable[[float], None] = lambda f: None,
+    allowed: np.ndarray | None = None,
+    budget: _Budget | None = None,
 ) -> float:
-    """The bearing that needs the fewest swath pieces (turns); ties go to the longest edge."""
+    """The bearing that needs the fewest swath pieces (turns); ties go to the longest edge.
+    Only the `allowed` bearings are tried (those within the swath cap)."""
     origin = (field_xy.centroid.x, field_xy.centroid.y)
     edge = _longest_edge_bearing(field_xy)
     best: tuple[float, float, float] | None = None
     for step, bearing in enumerate(range(0, 180)):
+        if allowed is not None and not allowed[bearing]:
+            continue
+        if budget is not None:
+            budget.check()
         rotated = affinity.rotate(inner_xy, -(90.0 - bearing), origin=origin)
         turns = _piece_count(rotated, width)
         cost = (turns, _bearing_gap(bearing, edge), float(bearing))
@@ -228,10 +377,14 @@ def _offsets(miny: float, maxy: float, width: float) -> list[float]:
     return [miny + width / 2 + k * spacing for k in range(count)]
 
 
-def _rows(inner_rot: BaseGeometry, room: BaseGeometry, width: float) -> list[list[_Swath]]:
+def _rows(
+    inner_rot: BaseGeometry, room: BaseGeometry, width: float, budget: _Budget
+) -> list[list[_Swath]]:
     minx, miny, maxx, maxy = inner_rot.bounds
     rows = []
-    for y in _offsets(miny, maxy, width):
+    for n, y in enumerate(_offsets(miny, maxy, width)):
+        if n % 50 == 0:
+            budget.check()
         swaths = _pieces(LineString([(minx - 1, y), (maxx + 1, y)]), inner_rot, y)
         strip = box(minx - 1, y - width / 2, maxx + 1, y + width / 2).intersection(inner_rot)
         swaths = [_stretched(s, swaths, strip, room) for s in swaths]
@@ -374,25 +527,24 @@ class _Router:
         self.free_check = self.free.buffer(0.01)
         shapely.prepare(self.free_check)
 
-    def drive(self, cells: list[list[_Swath]], start: XY | None) -> list[XY]:
+    def drive(self, cells: list[list[_Swath]], start: XY | None, budget: _Budget) -> list[XY]:
+        """The cells one after the other, each time the one whose start is nearest."""
         path: list[XY] = []
-        remaining = list(cells)
-        while remaining:
+        # Each cell can be entered at either end swath, driving either way: four options.
+        options = [(n, first, d) for n in range(len(cells)) for first in (0, -1) for d in (1, -1)]
+        starts = np.array([self._start(cells[n][first], d) for n, first, d in options])
+        left = np.ones(len(options), dtype=bool)
+        while left.any():
+            budget.check()
             here = path[-1] if path else start
-            cell, first, direction = self._nearest(remaining, here)
-            remaining.remove(cell)
-            order = cell if first == 0 else cell[::-1]
+            n, first, direction = options[_nearest(starts, left, here)]
+            left[4 * n : 4 * n + 4] = False
+            order = cells[n] if first == 0 else cells[n][::-1]
             swaths_path = self._cell_path(order, direction)
             if path:
                 path += self._transit(path[-1], swaths_path[0])[1:-1]
             path += swaths_path
         return path
-
-    def _nearest(self, cells: list[list[_Swath]], here: XY | None) -> tuple[list[_Swath], int, int]:
-        options = [(c, first, d) for c in cells for first in (0, -1) for d in (1, -1)]
-        if here is None:
-            return options[0]
-        return min(options, key=lambda o: math.dist(here, self._start(o[0][o[1]], o[2])))
 
     def _start(self, swath: _Swath, direction: int) -> XY:
         y = swath.y + direction * self.offset
@@ -423,6 +575,19 @@ class _Router:
             )
             return [a, b]
         return found
+
+
+def _nearest(starts: np.ndarray, left: np.ndarray, here: XY | None) -> int:
+    """The option whose start is nearest `here` (the first of equals), among those left;
+    in numpy, since a field of 1,000 one-swath cells has 4,000 options at every step."""
+    if here is None:
+        return int(np.flatnonzero(left)[0])
+    distance = np.hypot(starts[:, 0] - here[0], starts[:, 1] - here[1])
+    distance[~left] = np.inf
+    nearest = distance.min()
+    # The near-equals again with math.dist, so a tie goes as it always went.
+    close = np.flatnonzero(distance <= nearest + 1e-9 * max(1.0, nearest))
+    return int(min(close, key=lambda k: math.dist(here, starts[k])))
 
 
 def headland_turn(at: XY, direction: int, dy: float, radius_m: float) -> list[XY]:

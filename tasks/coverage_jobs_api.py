@@ -14,7 +14,8 @@ from rest_framework.response import Response
 
 from fleet.models import CAN_COMMAND, Field
 from fleet.permissions import farms_of, require_role, role_in
-from tasks import jobs
+from tasks import coverage_bounds, jobs
+from tasks.coverage import PlanRefused
 from tasks.imports import CoverageRequest
 from tasks.uploads import CoverageSerializer
 
@@ -43,6 +44,11 @@ def start_coverage_job(request, pk: int):
     options = CoverageJobRequestSerializer(data=request.data)
     options.is_valid(raise_exception=True)
     plan = CoverageRequest(**options.validated_data)
+    try:
+        coverage_bounds.check(field, plan)  # now, not minutes later in the job
+    except (PlanRefused, ValueError) as refused:
+        where = getattr(refused, "where", "") or "field"
+        raise serializers.ValidationError({where: str(refused)}) from None
     job_id = jobs.start_coverage_plan(field=field, request=plan, by=request.user)
     return Response(_answer(job_id), status=status.HTTP_202_ACCEPTED)
 

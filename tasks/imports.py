@@ -18,7 +18,7 @@ from shapely.geometry import mapping
 
 from fleet.models import Farm, Field
 from fleet.shapes import polygon_from_geojson
-from tasks.coverage import CoveragePlan, plan_coverage
+from tasks.coverage import Bounds, CoveragePlan, plan_coverage
 from tasks.formats import FileProblem, Limits, ParsedField, ParsedRoute, read_field, read_route
 from tasks.formats.validate import check_inside
 from tasks.models import Purpose, Route
@@ -141,9 +141,16 @@ class CoverageRequest:
 
 
 def plan_field_coverage(
-    *, field: Field, request: CoverageRequest, save: bool = True, by=None, on_progress=None
+    *,
+    field: Field,
+    request: CoverageRequest,
+    save: bool = True,
+    by=None,
+    on_progress=None,
+    bounds: Bounds | None = None,
 ) -> tuple[Route | None, CoveragePlan]:
-    """A boustrophedon Route for Follow waypoints over the field's inner area."""
+    """A boustrophedon Route for Follow waypoints over the field's inner area, within
+    `bounds` (tasks/coverage_bounds.py)."""
     headland = field.headland_m if request.headland_m is None else request.headland_m
     plan = plan_coverage(
         polygon_from_geojson(field.boundary),
@@ -154,6 +161,7 @@ def plan_field_coverage(
         followers=request.followers,
         on_progress=on_progress,
         start_latlon=field.entry(),
+        bounds=bounds,
     )
     if not save:
         return None, plan

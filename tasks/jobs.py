@@ -16,9 +16,9 @@ from django.core.files.base import ContentFile
 from django.core.files.storage import default_storage
 from django.db import OperationalError
 
-from fleet.jobs import send_on_commit
+from fleet.jobs import send_heavy_on_commit, send_on_commit
 from fleet.models import Field
-from tasks import imports
+from tasks import coverage_bounds, imports
 from tasks.formats import FileProblem
 from tasks.imports import CoverageRequest
 from tasks.models import FINISHED_STATES, State, Task
@@ -35,7 +35,8 @@ def start_coverage_plan(*, field: Field, request: CoverageRequest, by=None) -> s
     """Queue a plan for `field`; the id to poll with coverage_progress()."""
     job_id = uuid.uuid4().hex
     _set_progress(job_id, state="queued", progress=0.0, field_id=field.id)
-    send_on_commit(plan_coverage_job, job_id, field.id, asdict(request), by.id if by else None)
+    args = (job_id, field.id, asdict(request), by.id if by else None)
+    send_heavy_on_commit(plan_coverage_job, *args)
     return job_id
 
 
@@ -54,7 +55,7 @@ def coverage_progress(job_id: str) -> dict | None:
 )
 def plan_coverage_job(job_id: str, field_id: int, request: dict, user_id: int | None) -> None:
     """Plan a field's coverage (tasks.coverage via tasks.imports), progress in the cache."""
-    field = Field.objects.filter(pk=field_id).first()
+    field = Field.objects.select_related("farm").filter(pk=field_id).first()
     if field is None:
         _set_progress(
             job_id, state="failed", progress=0.0, field_id=field_id, error="the field is gone"
@@ -67,6 +68,7 @@ def plan_coverage_job(job_id: str, field_id: int, request: dict, user_id: int | 
             request=CoverageRequest(**request),
             by=by,
             on_progress=_reporter(job_id, field_id),
+            bounds=coverage_bounds.bounds_for(field, in_request=False),
         )
     except (ValueError, SoftTimeLimitExceeded, FileProblem) as problem:
         error = str(problem) or "the plan took too long"

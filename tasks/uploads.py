@@ -20,7 +20,7 @@ from fleet.models import CAN_COMMAND, Field
 from fleet.permissions import farms_of, require_role
 from fleet.query import moment
 from fleet.serializers import FieldSerializer
-from tasks import imports
+from tasks import coverage_bounds, imports
 from tasks.formats import EXPORT_FORMATS, FileProblem, write_route
 from tasks.models import Purpose, Route
 from tasks.serializers import RouteSerializer
@@ -333,6 +333,7 @@ class FieldCoverage(APIView):
                 request=imports.CoverageRequest(**options),
                 save=not preview,
                 by=request.user,
+                bounds=coverage_bounds.bounds_for(field, in_request=True),
             )
         except (ValueError, FileProblem) as failed:
             return problem(getattr(failed, "message", str(failed)), getattr(failed, "where", ""))

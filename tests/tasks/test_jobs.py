@@ -1,11 +1,13 @@
 """Task jobs: coverage planning with progress, and the session analysis shell."""
 
 import sys
+import time
 import types
 
 import orjson
 import pytest
 from django.core.files.storage import default_storage
+from django.db import transaction
 
 from tasks import jobs, services
 from tasks.imports import CoverageRequest
@@ -17,17 +19,25 @@ def media(settings, tmp_path):
     settings.MEDIA_ROOT = tmp_path
 
 
-def test_a_coverage_plan_runs_on_commit_reports_progress_and_makes_a_route(
-    world, django_capture_on_commit_callbacks
-):
-    with django_capture_on_commit_callbacks(execute=True):
+def wait_for_end(job_id: str, timeout_s: float = 60.0) -> dict:
+    """The job's progress once it has ended (it runs on the process's job thread)."""
+    deadline = time.monotonic() + timeout_s
+    while (progress := jobs.coverage_progress(job_id))["state"] not in ("done", "failed"):
+        assert time.monotonic() < deadline, f"the job did not end: {progress}"
+        time.sleep(0.05)
+    return progress
+
+
+@pytest.mark.django_db(transaction=True)
+def test_a_coverage_plan_runs_on_commit_reports_progress_and_makes_a_route(world):
+    with transaction.atomic():
         job_id = jobs.start_coverage_plan(
             field=world.field,
             by=world.owner,
             request=CoverageRequest(working_width_m=6.0, min_turn_radius_m=3.0, name="Big one"),
         )
         assert jobs.coverage_progress(job_id)["state"] == "queued"
-    progress = jobs.coverage_progress(job_id)
+    progress = wait_for_end(job_id)
     assert progress["state"] == "done" and progress["progress"] == 1.0
     route = Route.objects.get(pk=progress["route_id"])
     assert route.name == "Big one" and route.field == world.field
@@ -120,15 +130,16 @@ def test_a_finished_follow_leader_task_gets_its_analysis_stored(
     assert stored == {"task": task.id, "rms_error_m": 0.12}
 
 
-def test_the_api_starts_a_plan_and_the_page_polls_it(world, django_capture_on_commit_callbacks):
+@pytest.mark.django_db(transaction=True)
+def test_the_api_starts_a_plan_and_the_page_polls_it(world):
     operator = world.client(world.operator)
-    with django_capture_on_commit_callbacks(execute=True):
-        started = operator.post(
-            f"/api/v1/fields/{world.field.id}/coverage/jobs",
-            {"working_width_m": 6.0, "min_turn_radius_m": 3.0},
-            format="json",
-        )
+    started = operator.post(
+        f"/api/v1/fields/{world.field.id}/coverage/jobs",
+        {"working_width_m": 6.0, "min_turn_radius_m": 3.0},
+        format="json",
+    )
     assert started.status_code == 202 and started.json()["state"] == "queued"
+    wait_for_end(started.json()["job"])
     polled = operator.get(f"/api/v1/coverage/jobs/{started.json()['job']}").json()
     assert polled["state"] == "done" and polled["progress"] == 1.0
     assert Route.objects.get(pk=polled["route_id"]).field == world.field
