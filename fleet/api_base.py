@@ -1,6 +1,7 @@
 """The farmer API's base for records that belong to one farm."""
 
 from django.db import IntegrityError, transaction
+from django.db.models import CheckConstraint
 from rest_framework import serializers, viewsets
 from rest_framework.permissions import IsAuthenticated
 
@@ -46,5 +47,22 @@ class FarmScopedViewSet(viewsets.ModelViewSet):
         try:
             with transaction.atomic():  # a savepoint, so the duplicate leaves nothing behind
                 serializer.save()
-        except IntegrityError:
+        except IntegrityError as refused:
+            field = checked_field(self.model, refused)
+            if field is not None:  # a check the serializer did not make first
+                raise serializers.ValidationError({field: "is out of range"}) from None
             raise serializers.ValidationError({"name": self.duplicate_message}) from None
+
+
+def checked_field(model, refused: IntegrityError) -> str | None:
+    """The field of the model's check constraint the database named, if it was one
+    (both SQLite and PostgreSQL name a check constraint; a unique one is the name)."""
+    for constraint in model._meta.constraints:
+        if isinstance(constraint, CheckConstraint) and constraint.name in str(refused):
+            return _first_field(constraint.condition)
+    return None
+
+
+def _first_field(condition) -> str:
+    child = condition.children[0]
+    return child[0].split("__")[0] if isinstance(child, tuple) else _first_field(child)

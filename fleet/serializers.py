@@ -3,7 +3,22 @@
 from rest_framework import serializers
 
 from fleet.models import Farm, Field, Place
+from fleet.permissions import farms_of
 from fleet.shapes import polygon_from_geojson
+
+
+class MemberFarm(serializers.SlugRelatedField):
+    """A farm by slug, looked up among the caller's farms only: to an outsider another
+    farm's slug and one that exists nowhere are the same "no such farm"."""
+
+    default_error_messages = {"does_not_exist": "no such farm", "invalid": "no such farm"}
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(slug_field="slug", queryset=Farm.objects.all(), **kwargs)
+
+    def get_queryset(self):
+        request = self.context.get("request")
+        return farms_of(request.user) if request is not None else Farm.objects.none()
 
 
 class FarmSerializer(serializers.ModelSerializer):
@@ -27,7 +42,7 @@ def _check_point(attrs: dict, prefix: str) -> None:
 
 
 class FieldSerializer(serializers.ModelSerializer):
-    farm = serializers.SlugRelatedField(slug_field="slug", queryset=Farm.objects.all())
+    farm = MemberFarm()
 
     class Meta:
         model = Field
@@ -45,6 +60,8 @@ class FieldSerializer(serializers.ModelSerializer):
             "exit_lon",
         ]
         read_only_fields = ["area_ha"]
+        # The database's check, said first and by name (fleet.models.Field).
+        extra_kwargs = {"headland_m": {"min_value": 0}}
 
     def validate_boundary(self, value):
         try:
@@ -71,12 +88,17 @@ class FieldSerializer(serializers.ModelSerializer):
 
 
 class PlaceSerializer(serializers.ModelSerializer):
-    farm = serializers.SlugRelatedField(slug_field="slug", queryset=Farm.objects.all())
+    farm = MemberFarm()
 
     class Meta:
         model = Place
         validators: list = []  # a duplicate name is answered from the database's constraint
         fields = ["id", "farm", "name", "kind", "lat", "lon", "radius_m"]
+
+    def validate_radius_m(self, value: float) -> float:
+        if not value > 0:
+            raise serializers.ValidationError("must be more than 0 m")
+        return value
 
     def validate(self, attrs):
         lat, lon = attrs.get("lat", 0), attrs.get("lon", 0)

@@ -196,6 +196,11 @@ SPECTACULAR_SETTINGS = {
     "SWAGGER_UI_FAVICON_HREF": "SIDECAR",
     "REDOC_DIST": "SIDECAR",
     "COMPONENT_SPLIT_REQUEST": True,
+    # The agent protocol is not REST framework views: written in by hand.
+    "POSTPROCESSING_HOOKS": [
+        "drf_spectacular.hooks.postprocess_schema_enums",
+        "vehicles.agent_schema.add_agent_api",
+    ],
     "ENUM_NAME_OVERRIDES": {
         "VehicleKindEnum": "vehicles.commands.Kind",
         "CommandKindEnum": "vehicles.commands.Command",

@@ -90,7 +90,7 @@ class VehicleViewSet(FarmScopedViewSet):
     @extend_schema(
         request=None, responses={200: VehicleKeySerializer(many=True), 201: NewKeySerializer}
     )
-    @action(detail=True, methods=["get", "post"])
+    @action(detail=True, methods=["get", "post"], pagination_class=None)  # a vehicle has a few
     def keys(self, request, pk=None):
         """List the vehicle's keys, or create one (its secret is shown this once)."""
         vehicle = self.get_object()

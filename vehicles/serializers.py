@@ -2,12 +2,12 @@
 
 from rest_framework import serializers
 
-from fleet.models import Farm
+from fleet.serializers import MemberFarm
 from vehicles.models import Event, TelemetrySample, Vehicle, VehicleKey
 
 
 class VehicleSerializer(serializers.ModelSerializer):
-    farm = serializers.SlugRelatedField(slug_field="slug", queryset=Farm.objects.all())
+    farm = MemberFarm()
     commands = serializers.ListField(child=serializers.CharField(), read_only=True)
     online = serializers.SerializerMethodField()
     stop = serializers.BooleanField(source="stop_requested", read_only=True)
@@ -80,7 +80,9 @@ class TrackPointSerializer(serializers.ModelSerializer):
 
 class EventSerializer(serializers.ModelSerializer):
     farm = serializers.SlugRelatedField(slug_field="slug", read_only=True)
-    vehicle_name = serializers.CharField(source="vehicle.name", default=None, read_only=True)
+    vehicle_name = serializers.CharField(
+        source="vehicle.name", default=None, read_only=True, allow_null=True
+    )
     acknowledged = serializers.SerializerMethodField()
 
     class Meta:

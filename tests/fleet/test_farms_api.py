@@ -1,6 +1,10 @@
 """/api/v1/farms/, /fields/ and /places/: scoped to members, fields validated."""
 
-from fleet.models import Field
+import pytest
+from django.db import IntegrityError
+
+from fleet.api_base import checked_field
+from fleet.models import Field, Place
 from tests.conftest import square
 
 
@@ -64,3 +68,63 @@ def test_only_owners_add_places(world):
         world.client(world.operator).post("/api/v1/places/", body, format="json").status_code == 403
     )
     assert world.client(world.owner).post("/api/v1/places/", body, format="json").status_code == 201
+
+
+def new_thing(listing: str, farm: str) -> dict:
+    return {
+        "fields": {"farm": farm, "name": "Probe", "boundary": square(60.88, 10.62)},
+        "places": {"farm": farm, "name": "Probe", "kind": "parking", "lat": 60.87, "lon": 10.61},
+        "vehicles": {"farm": farm, "name": "Probe", "kind": "robot_tractor"},
+    }[listing]
+
+
+@pytest.mark.parametrize("listing", ["fields", "places", "vehicles"])
+def test_an_outsider_cannot_tell_a_farm_that_exists_from_one_that_does_not(world, listing):
+    client = world.client(world.outsider)
+    theirs = client.post(f"/api/v1/{listing}/", new_thing(listing, "farm-a"), format="json")
+    nowhere = client.post(f"/api/v1/{listing}/", new_thing(listing, "no-such"), format="json")
+    assert theirs.status_code == nowhere.status_code == 400
+    assert theirs.json() == nowhere.json()
+    assert theirs.json()["field"] == "farm"
+
+
+@pytest.mark.parametrize("method", ["post", "patch"])
+def test_a_value_the_database_refuses_is_a_400_naming_its_field(world, method):
+    client = world.client(world.owner)
+    if method == "post":
+        body = new_thing("fields", "farm-a") | {"headland_m": -5}
+        answer = client.post("/api/v1/fields/", body, format="json")
+    else:
+        answer = client.patch(
+            f"/api/v1/fields/{world.field.id}/", {"headland_m": -5}, format="json"
+        )
+    assert answer.status_code == 400
+    assert answer.json()["field"] == "headland_m"
+    assert "name" not in answer.json()["error"]
+
+
+@pytest.mark.parametrize("radius", [0, -3])
+def test_a_place_needs_a_radius_above_zero(world, radius):
+    body = new_thing("places", "farm-a") | {"radius_m": radius}
+    answer = world.client(world.owner).post("/api/v1/places/", body, format="json")
+    assert answer.status_code == 400 and answer.json()["field"] == "radius_m"
+
+
+def test_a_duplicate_name_is_still_named_as_one(world):
+    body = new_thing("fields", "farm-a") | {"name": world.field.name}
+    answer = world.client(world.owner).post("/api/v1/fields/", body, format="json")
+    assert answer.status_code == 400 and answer.json()["field"] == "name"
+    assert "already has one" in answer.json()["error"]
+
+
+@pytest.mark.parametrize(
+    "model, error, field",
+    [
+        (Field, "CHECK constraint failed: field_headland_positive", "headland_m"),
+        (Place, 'violates check constraint "place_in_range"', "lat"),
+        (Place, 'violates check constraint "place_radius_positive"', "radius_m"),
+        (Field, "UNIQUE constraint failed: fleet_field.farm_id, fleet_field.name", None),
+    ],
+)
+def test_a_check_the_database_names_is_traced_to_its_field(model, error, field):
+    assert checked_field(model, IntegrityError(error)) == field
