@@ -15,7 +15,8 @@ class NotificationChoiceSerializer(serializers.Serializer):
     email_kinds = serializers.ListField(
         child=serializers.ChoiceField(EventKind.choices), max_length=len(EventKind.values)
     )
-    email = serializers.EmailField(read_only=True, help_text="Where the e-mails go")
+    # Text, not EmailField: a farmer without an address has "", which is no e-mail format.
+    email = serializers.CharField(read_only=True, help_text="Where the e-mails go ('' if none)")
 
 
 @extend_schema(request=NotificationChoiceSerializer, responses={200: NotificationChoiceSerializer})

@@ -1,9 +1,11 @@
 """What the farmer API shows of farms, fields and places."""
 
+import orjson
 from rest_framework import serializers
 
 from fleet.models import Farm, Field, Place
 from fleet.permissions import farms_of
+from fleet.query import SLUG
 from fleet.shapes import polygon_from_geojson
 
 
@@ -19,6 +21,20 @@ class MemberFarm(serializers.SlugRelatedField):
     def get_queryset(self):
         request = self.context.get("request")
         return farms_of(request.user) if request is not None else Farm.objects.none()
+
+    def to_internal_value(self, data):
+        # Checked before the lookup: PostgreSQL refuses a NUL in the query itself.
+        if not isinstance(data, str) or not SLUG.match(data):
+            self.fail("does_not_exist", slug_name=self.slug_field, value=data)
+        return super().to_internal_value(data)
+
+
+def storable_json(value):
+    """A JSON value as the database can keep it: no NUL in any text (PostgreSQL's jsonb
+    refuses one); DRF's parser has already refused NaN and Infinity."""
+    if b"\\u0000" in orjson.dumps(value):
+        raise serializers.ValidationError("must not contain a NUL character")
+    return value
 
 
 class FarmSerializer(serializers.ModelSerializer):
@@ -64,6 +80,7 @@ class FieldSerializer(serializers.ModelSerializer):
         extra_kwargs = {"headland_m": {"min_value": 0}}
 
     def validate_boundary(self, value):
+        storable_json(value)
         try:
             polygon_from_geojson(value)
         except ValueError as problem:

@@ -44,7 +44,11 @@ urlpatterns = [
         coverage_jobs_api.start_coverage_job,
         name="coverage-job-start",
     ),
-    path("api/v1/coverage/jobs/<str:job_id>", coverage_jobs_api.coverage_job, name="coverage-job"),
+    re_path(  # a job's id is a uuid4 in hex (tasks/jobs.py); anything else is no job
+        r"^api/v1/coverage/jobs/(?P<job_id>[0-9a-f]{32})$",
+        coverage_jobs_api.coverage_job,
+        name="coverage-job",
+    ),
     path("", include("tasks.upload_urls")),
     path("", include("tasks.analysis_urls")),
     path("cab/<int:vehicle_id>/", cab.cab, name="cab"),

@@ -2,6 +2,7 @@
 
 from rest_framework import serializers
 
+from fleet.serializers import storable_json
 from tasks.models import Route, Task, TaskEvent
 from vehicles.commands import Command
 
@@ -30,7 +31,7 @@ class RouteSerializer(serializers.ModelSerializer):
 
 
 class TaskEventSerializer(serializers.ModelSerializer):
-    by = serializers.StringRelatedField()
+    by = serializers.StringRelatedField(allow_null=True)  # null: the vehicle or the server
 
     class Meta:
         model = TaskEvent
@@ -39,7 +40,7 @@ class TaskEventSerializer(serializers.ModelSerializer):
 
 class TaskSerializer(serializers.ModelSerializer):
     vehicle_name = serializers.CharField(source="vehicle.name", read_only=True)
-    created_by = serializers.StringRelatedField()
+    created_by = serializers.StringRelatedField(allow_null=True)
     history = TaskEventSerializer(many=True, read_only=True)
 
     class Meta:
@@ -74,7 +75,7 @@ class CommandSerializer(serializers.Serializer):
 
     vehicle = serializers.IntegerField()
     kind = serializers.ChoiceField(choices=Command.choices)
-    params = serializers.DictField(required=False, default=dict)
+    params = serializers.DictField(required=False, default=dict, validators=[storable_json])
     queue = serializers.BooleanField(
         required=False,
         default=False,

@@ -30,7 +30,10 @@ from vehicles.models import TelemetrySample, Vehicle
 
 class ProblemSerializer(serializers.Serializer):
     error = serializers.CharField()
-    where = serializers.CharField(help_text="the row, line, feature or input at fault, or ''")
+    # Not always there: a body that is not even JSON is refused before any view runs.
+    where = serializers.CharField(
+        required=False, help_text="the row, line, feature or input at fault, or ''"
+    )
 
 
 class RouteUploadSerializer(serializers.Serializer):

@@ -320,7 +320,7 @@ def _set_aside(raw, problems: list[Problem]) -> list[dict]:
         )
         return []
     return [
-        {"boot_id": n["boot_id"], "seq": n["seq"], "reason": n["reason"][:MESSAGE_MAX_CHARS]}
+        {"boot_id": n["boot_id"], "seq": n.get("seq"), "reason": n["reason"][:MESSAGE_MAX_CHARS]}
         for n in raw
     ]
 
