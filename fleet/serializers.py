@@ -1,9 +1,40 @@
 """What the farmer API shows of farms, fields and places."""
 
+import orjson
 from rest_framework import serializers
 
 from fleet.models import Farm, Field, Place
+from fleet.permissions import farms_of
+from fleet.query import SLUG
 from fleet.shapes import polygon_from_geojson
+
+
+class MemberFarm(serializers.SlugRelatedField):
+    """A farm by slug, looked up among the caller's farms only: to an outsider another
+    farm's slug and one that exists nowhere are the same "no such farm"."""
+
+    default_error_messages = {"does_not_exist": "no such farm", "invalid": "no such farm"}
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(slug_field="slug", queryset=Farm.objects.all(), **kwargs)
+
+    def get_queryset(self):
+        request = self.context.get("request")
+        return farms_of(request.user) if request is not None else Farm.objects.none()
+
+    def to_internal_value(self, data):
+        # Checked before the lookup: PostgreSQL refuses a NUL in the query itself.
+        if not isinstance(data, str) or not SLUG.match(data):
+            self.fail("does_not_exist", slug_name=self.slug_field, value=data)
+        return super().to_internal_value(data)
+
+
+def storable_json(value):
+    """A JSON value as the database can keep it: no NUL in any text (PostgreSQL's jsonb
+    refuses one); DRF's parser has already refused NaN and Infinity."""
+    if b"\\u0000" in orjson.dumps(value):
+        raise serializers.ValidationError("must not contain a NUL character")
+    return value
 
 
 class FarmSerializer(serializers.ModelSerializer):
@@ -27,7 +58,7 @@ def _check_point(attrs: dict, prefix: str) -> None:
 
 
 class FieldSerializer(serializers.ModelSerializer):
-    farm = serializers.SlugRelatedField(slug_field="slug", queryset=Farm.objects.all())
+    farm = MemberFarm()
 
     class Meta:
         model = Field
@@ -45,8 +76,11 @@ class FieldSerializer(serializers.ModelSerializer):
             "exit_lon",
         ]
         read_only_fields = ["area_ha"]
+        # The database's check, said first and by name (fleet.models.Field).
+        extra_kwargs = {"headland_m": {"min_value": 0}}
 
     def validate_boundary(self, value):
+        storable_json(value)
         try:
             polygon_from_geojson(value)
         except ValueError as problem:
@@ -71,12 +105,17 @@ class FieldSerializer(serializers.ModelSerializer):
 
 
 class PlaceSerializer(serializers.ModelSerializer):
-    farm = serializers.SlugRelatedField(slug_field="slug", queryset=Farm.objects.all())
+    farm = MemberFarm()
 
     class Meta:
         model = Place
         validators: list = []  # a duplicate name is answered from the database's constraint
         fields = ["id", "farm", "name", "kind", "lat", "lon", "radius_m"]
+
+    def validate_radius_m(self, value: float) -> float:
+        if not value > 0:
+            raise serializers.ValidationError("must be more than 0 m")
+        return value
 
     def validate(self, attrs):
         lat, lon = attrs.get("lat", 0), attrs.get("lon", 0)

@@ -238,7 +238,7 @@ REST_FRAMEWORK = {
     ],
     "DEFAULT_PERMISSION_CLASSES": ["rest_framework.permissions.IsAuthenticated"],
     "DEFAULT_SCHEMA_CLASS": "drf_spectacular.openapi.AutoSchema",
-    "DEFAULT_PAGINATION_CLASS": "rest_framework.pagination.LimitOffsetPagination",
+    "DEFAULT_PAGINATION_CLASS": "fleet.query.BoundedPagination",
     "PAGE_SIZE": 100,
     "EXCEPTION_HANDLER": "fleet.api_errors.exception_handler",
 }
@@ -251,6 +251,11 @@ SPECTACULAR_SETTINGS = {
     "SWAGGER_UI_FAVICON_HREF": "SIDECAR",
     "REDOC_DIST": "SIDECAR",
     "COMPONENT_SPLIT_REQUEST": True,
+    # The agent protocol is not REST framework views: written in by hand.
+    "POSTPROCESSING_HOOKS": [
+        "drf_spectacular.hooks.postprocess_schema_enums",
+        "vehicles.agent_schema.add_agent_api",
+    ],
     "ENUM_NAME_OVERRIDES": {
         "VehicleKindEnum": "vehicles.commands.Kind",
         "CommandKindEnum": "vehicles.commands.Command",
@@ -320,6 +325,14 @@ PAGE_BODY_MAX_BYTES = env_int("PAGE_BODY_MAX_BYTES", 64 * 1024, 1024)
 API_BODY_MAX_BYTES = env_int("API_BODY_MAX_BYTES", 1024 * 1024, 1024)
 AGENT_REPORT_MAX_BYTES = env_int("AGENT_REPORT_MAX_BYTES", 2 * 1024 * 1024, 1024)
 UPLOAD_BODY_MAX_BYTES = UPLOAD_MAX_BYTES + 64 * 1024  # the file and its multipart envelope
+# Coverage planning's bounds (tasks/coverage.py): a plan over one is refused, naming it.
+# A plan in a request is smaller and shorter; a larger one runs as a job.
+COVERAGE_MAX_AREA_HA = env_float("COVERAGE_MAX_AREA_HA", 1000.0, 1.0)
+COVERAGE_MAX_SWATHS = env_int("COVERAGE_MAX_SWATHS", 1000, 1)
+COVERAGE_REQUEST_MAX_SWATHS = env_int("COVERAGE_REQUEST_MAX_SWATHS", 300, 1)
+COVERAGE_MAX_DISTANCE_KM = env_float("COVERAGE_MAX_DISTANCE_KM", 20.0, 0.1)
+COVERAGE_JOB_TIME_LIMIT_S = env_float("COVERAGE_JOB_TIME_LIMIT_S", 120.0, 0.0)
+COVERAGE_REQUEST_TIME_LIMIT_S = env_float("COVERAGE_REQUEST_TIME_LIMIT_S", 15.0, 0.0)
 DATA_UPLOAD_MAX_MEMORY_SIZE = UPLOAD_MAX_BYTES + 1024 * 1024
 
 EMAIL_BACKEND = env_str("EMAIL_BACKEND", "django.core.mail.backends.console.EmailBackend")

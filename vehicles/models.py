@@ -234,6 +234,7 @@ class EventKind(models.TextChoices):
     STOP = "stop", "Stop"
     RELEASE = "release", "Stop lifted"
     UNCOVERED_STRIP = "uncovered_strip", "Strip left uncovered"
+    SAMPLES_SET_ASIDE = "samples_set_aside", "Samples set aside by the vehicle"
 
 
 class EventQuerySet(models.QuerySet):
