@@ -323,7 +323,8 @@ CAMERA_MAX_BYTES = env_int("CAMERA_MAX_BYTES", 2 * 1024 * 1024, 1)
 # Request bodies by route, refused with 413 before anything reads them (fleet/body_limit.py).
 PAGE_BODY_MAX_BYTES = env_int("PAGE_BODY_MAX_BYTES", 64 * 1024, 1024)
 API_BODY_MAX_BYTES = env_int("API_BODY_MAX_BYTES", 1024 * 1024, 1024)
-AGENT_REPORT_MAX_BYTES = env_int("AGENT_REPORT_MAX_BYTES", 2 * 1024 * 1024, 1024)
+# 500 samples with the most extras a sample may carry (4 KiB each) come to 2.2 MB.
+AGENT_REPORT_MAX_BYTES = env_int("AGENT_REPORT_MAX_BYTES", 4 * 1024 * 1024, 1024)
 UPLOAD_BODY_MAX_BYTES = UPLOAD_MAX_BYTES + 64 * 1024  # the file and its multipart envelope
 # Coverage planning's bounds (tasks/coverage.py): a plan over one is refused, naming it.
 # A plan in a request is smaller and shorter; a larger one runs as a job.

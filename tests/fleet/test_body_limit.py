@@ -43,6 +43,29 @@ def test_the_limits_are_small_for_pages_and_fit_what_each_route_takes():
     assert settings.AGENT_REPORT_MAX_BYTES < settings.UPLOAD_BODY_MAX_BYTES
 
 
+def test_the_largest_valid_report_fits_under_the_agent_limit():
+    """A full report, each sample with the most extras the server takes, is never a 413."""
+    from vehicles.report import EXTRAS_MAX_BYTES
+
+    sample = {
+        "seq": 2**63 - 1,
+        "t": "2026-12-18T04:42:51.123+00:00",
+        "lat": -89.12345678,
+        "lon": -179.12345678,
+        "heading": 359.99,
+        "speed": 12.345,
+        "battery": 100.0,
+        "state": "x" * 32,
+        "extras": {"pad": "x" * (EXTRAS_MAX_BYTES - 12)},
+    }
+    report = {
+        "boot_id": "b" * 64,
+        "samples": [sample] * settings.MAX_SAMPLES_PER_REPORT,
+        "task_status": [],
+    }
+    assert len(json.dumps(report).encode()) < settings.AGENT_REPORT_MAX_BYTES
+
+
 class Recorder:
     """The app behind the layer: reads the whole body, answers 200, remembers what it saw."""
 
