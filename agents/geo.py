@@ -1,16 +1,21 @@
 """WGS84 <-> UTM for a farm, and the compass/maths heading conversions.
 
 Wire, database and browser speak latitude/longitude in degrees and compass
-headings (0 = north, clockwise). Control code speaks UTM metres and the
-paper's θ (radians counter-clockwise from east). These helpers are the only
-place the two meet. They live in agents/ (which never imports Django) so the
-vehicles and the server share one implementation; fleet.geo re-exports them.
+headings (0 = north, clockwise) from TRUE north, as receivers (HDT), ROS
+(REP 103 yaw from true east) and the browser give them. Control code speaks
+UTM metres and the paper's θ (radians counter-clockwise from grid east). UTM's
+grid north differs from true north by the meridian convergence γ (1.41° at
+Apelsvoll, 4.3° at 4° E in Norway's widened zone 32): `UtmFrame.theta_from_true`
+and `UtmFrame.true_from_theta` convert between the two for a position, with
+pyproj's own γ. These helpers are the only place the two meet. They live in
+agents/ (which never imports Django) so the vehicles and the server share one
+implementation; fleet.geo re-exports them.
 """
 
 import math
 from functools import lru_cache
 
-from pyproj import CRS, Transformer
+from pyproj import CRS, Proj, Transformer
 
 
 def utm_zone(lat: float, lon: float) -> int:
@@ -40,6 +45,19 @@ def _transformers(epsg: int) -> tuple[Transformer, Transformer]:
     return forward, back
 
 
+@lru_cache(maxsize=8)
+def _projection(epsg: int) -> Proj:
+    return Proj(CRS.from_epsg(epsg))
+
+
+@lru_cache(maxsize=4096)
+def _convergence_deg(epsg: int, lat_e4: int, lon_e4: int) -> float:
+    # Per ten-thousandth of a degree (about 10 m): γ changes by under 0.0001° across it,
+    # and a vehicle asks again only every few metres.
+    factors = _projection(epsg).get_factors(lon_e4 / 1e4, lat_e4 / 1e4)
+    return float(factors.meridian_convergence)
+
+
 class UtmFrame:
     """The metric frame of one farm: to_xy(lat, lon) and to_latlon(x, y)."""
 
@@ -58,6 +76,21 @@ class UtmFrame:
     def to_latlon(self, x: float, y: float) -> tuple[float, float]:
         lon, lat = self._back.transform(x, y)
         return float(lat), float(lon)
+
+    def convergence_deg(self, lat: float, lon: float) -> float:
+        """Meridian convergence γ at a point: true north lies γ anticlockwise of grid north.
+
+        Positive east of the zone's central meridian in the northern hemisphere.
+        """
+        return _convergence_deg(self.epsg, round(lat * 1e4), round(lon * 1e4))
+
+    def theta_from_true(self, heading_deg: float, lat: float, lon: float) -> float:
+        """A true compass heading at (lat, lon) -> θ in the grid, radians CCW from grid east."""
+        return compass_to_theta(heading_deg - self.convergence_deg(lat, lon))
+
+    def true_from_theta(self, theta_rad: float, lat: float, lon: float) -> float:
+        """θ in the grid at (lat, lon) -> the true compass heading in degrees [0, 360)."""
+        return (theta_to_compass(theta_rad) + self.convergence_deg(lat, lon)) % 360.0
 
     def many_to_xy(self, lats, lons):
         return self._forward.transform(lons, lats)

@@ -22,7 +22,7 @@ from agents.behaviours.common import XY
 from agents.control.drive_script import FieldLayout, drive_path, field_drive
 from agents.control.kinematics import Pose
 from agents.control.pure_pursuit import PurePursuit
-from agents.geo import UtmFrame, compass_to_theta
+from agents.geo import UtmFrame
 from agents.hardware.interface import NO_FIX, Fix
 from agents.m2m import M2MSocket, Message, PoseStreamer
 
@@ -127,7 +127,8 @@ class TractorBehaviour(StateMachine):
             return None
         assert fix.lat is not None and fix.lon is not None and fix.heading_deg is not None
         x, y = self.frame.to_xy(fix.lat, fix.lon)
-        return Pose(x, y, compass_to_theta(fix.heading_deg))
+        # The receiver's heading is a true one; the driver's script steers in the grid.
+        return Pose(x, y, self.frame.theta_from_true(fix.heading_deg, fix.lat, fix.lon))
 
     def _drive_script(self, pose: Pose | None) -> None:
         if self.stop_flag or pose is None:

@@ -1,8 +1,11 @@
 """A simulated vehicle: differential drive, RTK-like GNSS, battery, camera.
 
 Kinematics come from agents.control.kinematics.DiffDrive (speed, acceleration
-and turn-rate limits, first-order actuator lag). Time passes only through
-`step(dt_s)`, so the simulator runs at whatever speed the agent's clock runs.
+and turn-rate limits, first-order actuator lag), in the farm's UTM grid. Time
+passes only through `step(dt_s)`, so the simulator runs at whatever speed the
+agent's clock runs. Like a real receiver, the GNSS reports TRUE headings
+(compass degrees from true north), and the start heading is a true one too: a
+behaviour that forgot the meridian convergence would drive visibly askew.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ import threading
 from dataclasses import dataclass
 
 from agents.control.kinematics import DiffDrive, Limits, Pose
-from agents.geo import UtmFrame, compass_to_theta, theta_to_compass
+from agents.geo import UtmFrame
 from agents.hardware.interface import FIX_RTK, Fix
 
 RTK_SIGMA_M = 0.02  # a good RTK fix: about 2 cm horizontal
@@ -63,7 +66,7 @@ class SimGnss:
         y = pose.y + self._rng.gauss(0.0, self._sigma_m)
         lat, lon = self._vehicle.frame.to_latlon(x, y)
         noise_deg = self._rng.gauss(0.0, HEADING_SIGMA_DEG) if self._sigma_m > 0 else 0.0
-        heading = (theta_to_compass(pose.theta) + noise_deg) % 360.0
+        heading = (self._vehicle.frame.true_from_theta(pose.theta, lat, lon) + noise_deg) % 360.0
         return Fix(lat, lon, heading, abs(u), FIX_RTK, 0.0)
 
 
@@ -114,10 +117,12 @@ class SimVehicle:
         gnss_sigma_m: float = RTK_SIGMA_M,
         seed: int | None = None,
     ) -> None:
+        """`heading_deg` is the true compass heading the vehicle starts with."""
         self.frame = UtmFrame.around(lat, lon)
         x, y = self.frame.to_xy(lat, lon)
         self.limits = limits or Limits()
-        self.kinematics = DiffDrive(Pose(x, y, compass_to_theta(heading_deg)), self.limits)
+        theta = self.frame.theta_from_true(heading_deg, lat, lon)
+        self.kinematics = DiffDrive(Pose(x, y, theta), self.limits)
         self.u_cmd = 0.0
         self.r_cmd = 0.0
         self.odometer_m = 0.0

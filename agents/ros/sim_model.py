@@ -11,7 +11,7 @@ import math
 import random
 
 from agents.control.kinematics import DiffDrive, Limits, Pose
-from agents.geo import UtmFrame, compass_to_theta, theta_to_compass
+from agents.geo import UtmFrame, compass_to_theta
 
 DRAIN_PCT_PER_M = 0.02
 DRAIN_PCT_PER_S = 0.002
@@ -31,9 +31,8 @@ class SimRobotModel:
     ) -> None:
         self.frame = UtmFrame.around(lat, lon)
         self.origin_xy = self.frame.to_xy(lat, lon)
-        self.body = DiffDrive(
-            Pose(*self.origin_xy, compass_to_theta(heading_deg)), limits or Limits()
-        )
+        theta = self.frame.theta_from_true(heading_deg, lat, lon)  # a true heading to start
+        self.body = DiffDrive(Pose(*self.origin_xy, theta), limits or Limits())
         self.battery_pct = battery_pct
         self.cmd_timeout_s = cmd_timeout_s
         self.noise_m = noise_m
@@ -67,12 +66,23 @@ class SimRobotModel:
         return self.frame.to_latlon(pose.x + dx, pose.y + dy)
 
     def odom_xy(self) -> tuple[float, float]:
-        """Position in the odom frame: ENU metres from where the robot started."""
-        return self.body.pose.x - self.origin_xy[0], self.body.pose.y - self.origin_xy[1]
+        """Position in the odom frame: metres from where the robot started, east and north
+        by the same (true) axes as the yaw, so the grid offset is turned by -γ."""
+        dx, dy = self.body.pose.x - self.origin_xy[0], self.body.pose.y - self.origin_xy[1]
+        gamma = math.radians(self.frame.convergence_deg(*self.frame.to_latlon(*self.origin_xy)))
+        c, s = math.cos(gamma), math.sin(gamma)
+        return c * dx + s * dy, -s * dx + c * dy
 
     @property
     def heading_deg(self) -> float:
-        return theta_to_compass(self.body.pose.theta)
+        """The true compass heading (what a dual-antenna receiver reads)."""
+        pose = self.body.pose
+        return self.frame.true_from_theta(pose.theta, *self.frame.to_latlon(pose.x, pose.y))
+
+    @property
+    def yaw_rad(self) -> float:
+        """REP 103 yaw: counter-clockwise from TRUE east, as an Imu or Odometry carries it."""
+        return compass_to_theta(self.heading_deg)
 
     @property
     def speed_mps(self) -> float:

@@ -27,14 +27,22 @@ def test_the_robot_never_exceeds_its_speed_limit_and_accelerates_gradually():
     assert vehicle.speed_mps == pytest.approx(1.8, abs=1e-6)
 
 
-def test_heading_east_means_the_robot_moves_east():
+def test_true_east_means_the_robot_moves_along_its_parallel_not_along_the_grid():
     vehicle = SimVehicle("Alsvinn", *FARM, heading_deg=90.0, gnss_sigma_m=0.0)
-    start = vehicle.true_pose
     drive(vehicle, 1.0, 0.0, 10.0)
-    end = vehicle.true_pose
-    assert end.x - start.x > 5.0 and abs(end.y - start.y) < 1e-6
     fix = vehicle.pose.fix()
-    assert fix.heading_deg == pytest.approx(90.0) and fix.lon > FARM[1]
+    assert fix.heading_deg == pytest.approx(90.0, abs=1e-3) and fix.lon > FARM[1] + 1e-4
+    assert fix.lat == pytest.approx(FARM[0], abs=2e-8)  # within 2 mm north or south
+    # In the UTM grid the same drive points 1.41° north of grid east (the convergence).
+    assert math.degrees(vehicle.true_pose.theta) == pytest.approx(1.407, abs=0.001)
+
+
+def test_the_fix_reports_true_headings_where_the_grid_is_turned_most():
+    # Norway's zone 32 reaches 4° E: 5° west of its central meridian, γ = -4.33°.
+    vehicle = SimVehicle("Bergen", 60.0, 4.0, heading_deg=0.0, gnss_sigma_m=0.0)
+    assert vehicle.frame.epsg == 32632
+    assert vehicle.pose.fix().heading_deg == pytest.approx(0.0, abs=1e-6)
+    assert math.degrees(vehicle.true_pose.theta) == pytest.approx(90.0 - 4.333, abs=0.001)
 
 
 def test_gnss_noise_is_like_rtk_about_two_centimetres():
