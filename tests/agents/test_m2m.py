@@ -193,3 +193,112 @@ def test_an_answer_to_an_older_request_is_ignored(pair):
     station_sock.send(robot_sock.address, "plugged", request_id="not-this-one")
     assert [client.handle(m, 0.1) for m in receive(robot_sock)] == [None]
     assert client.pending is not None
+
+
+# --- time: the pose's own clock, the offset, stale and future poses ----------------------
+
+
+class SkewedClock:
+    """A wall clock `offset_s` off the real one (a vehicle whose clock is wrong)."""
+
+    def __init__(self, offset_s: float) -> None:
+        self.offset_s = offset_s
+
+    def __call__(self) -> float:
+        return time.time() + self.offset_s
+
+
+def subscribe_and_stream(leader_sock, follower_sock, link, now: float, poses: int = 1) -> None:
+    """One exchange: the follower subscribes, the leader answers with poses."""
+    streamer = PoseStreamer(leader_sock)
+    link.tick(now)
+    for message in receive(leader_sock, 1):
+        streamer.handle(message, now)
+    for k in range(poses):
+        streamer._last_sent = -1e9  # due now
+        streamer.tick(now + 0.1 * k, POSE)
+    for message in receive(follower_sock, poses):
+        link.handle(message, now)
+
+
+def test_each_pose_echoes_the_followers_subscribe(pair):
+    leader_sock, follower_sock = pair
+    link = LeaderLink(follower_sock, leader_sock.address)
+    subscribe_and_stream(leader_sock, follower_sock, link, 0.0)
+    assert link.latest is not None
+    sync = link.clock.offset_s
+    assert sync is not None and abs(sync) < 0.05  # both sockets read this machine's clock
+
+
+def test_a_leader_whose_clock_is_2_s_ahead_is_measured_and_its_pose_is_fresh():
+    leader_sock = M2MSocket("Arvaker", wall=SkewedClock(2.0))
+    follower_sock = M2MSocket("Alsvinn")
+    try:
+        link = LeaderLink(follower_sock, leader_sock.address)
+        subscribe_and_stream(leader_sock, follower_sock, link, 10.0)
+        assert link.clock.offset_s == pytest.approx(2.0, abs=0.05)
+        assert link.latest is not None and link.age_s(10.0) < 0.1
+        assert link.fresh(10.0) is not None and follower_sock.dropped_total == 0
+    finally:
+        leader_sock.close()
+        follower_sock.close()
+
+
+def test_a_pose_stamped_in_the_future_or_older_than_the_timeout_is_dropped_by_reason(pair):
+    leader_sock, follower_sock = pair
+    link = LeaderLink(follower_sock, leader_sock.address, timeout_s=1.0)
+    subscribe_and_stream(leader_sock, follower_sock, link, 0.0)  # the offset: about 0
+    first = link.latest
+    for seq, (t, reason) in enumerate(
+        ((time.time() + 5.0, "future"), (time.time() - 3.0, "stale"))
+    ):
+        body = {"v": 1, "type": "pose", "from": "Arvaker", "seq": 900 + seq, "t": t, **POSE}
+        # Sent from the leader's own address, as a leader with a confused clock would.
+        leader_sock._sock.sendto(json.dumps(body).encode(), follower_sock.address)
+        for message in receive(follower_sock):
+            link.handle(message, 0.5)
+        assert follower_sock.dropped[reason] == 1
+        assert link.latest is first  # never used
+    assert link.fresh(0.5) is first
+
+
+def test_a_stream_without_any_echo_takes_the_clocks_to_agree(pair):
+    leader_sock, follower_sock = pair
+    link = LeaderLink(follower_sock, leader_sock.address)
+    leader_sock.send(follower_sock.address, "pose", **POSE)  # an older leader: no sync
+    for message in receive(follower_sock):
+        link.handle(message, 3.0)
+    assert link.clock.offset_s is None and link.age_s(3.0) < 0.1
+
+
+def test_after_the_leaders_clock_jumps_no_pose_is_used_until_the_offset_is_measured_again():
+    skew = SkewedClock(0.0)
+    leader_sock, follower_sock = M2MSocket("Arvaker", wall=skew), M2MSocket("Alsvinn")
+    try:
+        link = LeaderLink(follower_sock, leader_sock.address)
+        clock = ManualClock()
+        subscribe_and_stream(leader_sock, follower_sock, link, clock.now())
+        assert link.fresh(clock.now()) is not None
+        skew.offset_s = 30.0  # NTP stepped the leader's clock
+        used = []
+        for _ in range(3):  # three exchanges agree on the new offset
+            clock.advance(0.5)
+            before = link.latest
+            subscribe_and_stream(leader_sock, follower_sock, link, clock.now())
+            used.append(link.latest is not before)
+        # The third agreeing exchange settles it, and its own pose is used.
+        assert used == [False, False, True] and follower_sock.dropped["clock"] == 2
+        assert link.clock.jumps == 1
+        assert link.clock.offset_s == pytest.approx(30.0, abs=0.05)
+        clock.advance(0.5)
+        subscribe_and_stream(leader_sock, follower_sock, link, clock.now())
+        assert link.fresh(clock.now()) is not None and link.age_s(clock.now()) < 0.1
+    finally:
+        leader_sock.close()
+        follower_sock.close()
+
+
+def test_a_pose_with_a_broken_echo_is_malformed():
+    body = {"v": 1, "type": "pose", "from": "x", "seq": 1, "t": 1.0, **POSE, "sync": ["a", 1]}
+    message, why = decode(json.dumps(body).encode(), ("127.0.0.1", 1))
+    assert message is None and why == "malformed"

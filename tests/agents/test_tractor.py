@@ -61,7 +61,7 @@ def test_it_streams_its_pose_to_a_subscriber_and_says_when_it_is_in_the_field():
         run(vehicle, tractor, clock, 60.0)
         time.sleep(0.05)
         poses = [m for m in follower.poll() if m.type == "pose"]
-        assert 25 <= len(poses) <= 31  # 10 Hz for the 3 s a subscription lasts
+        assert 45 <= len(poses) <= 51  # 10 Hz for the 5 s a subscription lasts
         assert tractor.sample()["extras"]["followers"] == 0  # it went quiet: dropped
         follower.send(sock.address, "subscribe")
         time.sleep(0.02)
