@@ -30,10 +30,11 @@ from agents.behaviours.common import (
     route_xy,
 )
 from agents.clock import parse_iso_utc
-from agents.control.follower import LeaderState, field_mode, make_follower
+from agents.control.follow_leader import FollowLeader, LeaderFix
+from agents.control.follower import LeaderState, make_follower
 from agents.control.kinematics import Limits, Pose
 from agents.control.pure_pursuit import PurePursuit
-from agents.geo import UtmFrame, compass_to_theta
+from agents.geo import UtmFrame
 from agents.hardware.interface import NO_FIX, Fix, Hardware
 from agents.link import Directive, DirectiveGate
 from agents.m2m import ChargingClient, LeaderLink, M2MSocket, Message, endpoint_address
@@ -43,8 +44,6 @@ log = logging.getLogger("agents.behaviours.robot")
 IDLE = "idle"
 GOING_TO_FIELD = "going_to_field"
 FOLLOWING_LEADER = "following_leader"
-MIN_SEPARATION_M = 3.0  # closer than this to the tractor, the follower only backs off
-CLEAR_SEPARATION_M = 4.0
 FOLLOWING_WAYPOINTS = "following_waypoints"
 GOING_TO_CHARGING_STATION = "going_to_charging_station"
 CHARGING = "charging"
@@ -77,6 +76,7 @@ class RobotTask:
     pursuit: PurePursuit | None = None
     tracked_xy: list[XY] = field(default_factory=list)  # the path the pursuit tracks
     leader: LeaderLink | None = None
+    follow: FollowLeader | None = None  # the driving of a follow_leader task
     done_before: float = 0.0  # progress already made before a charging break
 
     @property
@@ -146,8 +146,6 @@ class RobotBehaviour(StateMachine):
         self.before_stop = IDLE
         self.held_state = IDLE
         self.stop_flag = False
-        self.waiting_for_leader = False
-        self.too_close = False
         self.u_cmd = 0.0
         self.r_cmd = 0.0
         self._last_status_at = -math.inf
@@ -225,8 +223,12 @@ class RobotBehaviour(StateMachine):
             address = endpoint_address(params.get("leader_m2m"))
             if address is None:
                 raise ValueError("the leader has no m2m endpoint yet")
-            task.leader = LeaderLink(self.m2m, address, self.config.leader_timeout_s)
-            self.follower = make_follower(params.get("controller") or "default", self.limits)
+            timeout_s = self.config.leader_timeout_s
+            task.leader = LeaderLink(self.m2m, address, timeout_s)
+            task.follow = FollowLeader(
+                params.get("controller") or "default", self.limits, timeout_s
+            )
+            self.follower = task.follow.follower
             return task
         if target == GOING_TO_CHARGING_STATION:
             station = StationInfo.from_params(params)
@@ -297,7 +299,8 @@ class RobotBehaviour(StateMachine):
             return None
         assert fix.lat is not None and fix.lon is not None and fix.heading_deg is not None
         x, y = self.frame.to_xy(fix.lat, fix.lon)
-        return Pose(x, y, compass_to_theta(fix.heading_deg))
+        # The receiver's heading is a true one; control works in the UTM grid.
+        return Pose(x, y, self.frame.theta_from_true(fix.heading_deg, fix.lat, fix.lon))
 
     def _check_lease_and_fix(self, link_age_s: float) -> None:
         lost = link_age_s > self.config.lease_s
@@ -344,7 +347,6 @@ class RobotBehaviour(StateMachine):
         return rest[1:] or rest
 
     def _step_state(self, dt_s: float) -> tuple[float, float]:
-        self.waiting_for_leader = False
         if self.state in (FOLLOWING_WAYPOINTS, GOING_TO_FIELD):
             return self._follow_route()
         if self.state == FOLLOWING_LEADER:
@@ -371,41 +373,44 @@ class RobotBehaviour(StateMachine):
         return min(u, self.max_speed_mps), r
 
     def _follow_leader(self, dt_s: float) -> tuple[float, float]:
+        """Prediction, gaps, halt, rejoin and the protective stop: agents.control.follow_leader,
+        the same code the realistic scenario drives."""
         task = self.task
-        if task is None or task.leader is None or self.pose is None:
+        if task is None or task.leader is None or task.follow is None or self.pose is None:
             return 0.0, 0.0
         now = self._now()
         task.leader.tick(now)
-        leader = task.leader.fresh(now)
         self._report(task, "running")
-        if leader is None:
-            # The paper's rule: no fresh leader pose, no motion; resume by itself.
-            self.waiting_for_leader = True
-            self.follower.reset()
-            return 0.0, 0.0
-        lx, ly = self.frame.to_xy(leader.lat, leader.lon)
-        state = LeaderState(
-            lx, ly, compass_to_theta(leader.heading_deg), leader.speed_mps, leader.yaw_rate_rps
-        )
-        mode = field_mode(str(task.directive.params.get("mode") or "back"), leader.in_field)
-        lambda_m = float(task.directive.params.get("lambda_m") or 5.0)
-        u, r = self.follower.command(self.pose, state, mode, lambda_m, dt_s)
-        u = self._keep_clear_of(lx, ly, u)
-        return min(u, self.max_speed_mps), r
+        params = task.directive.params
+        mode = str(params.get("mode") or "back")
+        lambda_m = float(params.get("lambda_m") or 5.0)
+        fix = self._leader_fix(task.leader, now)
+        return task.follow.command(now, self.pose, fix, mode, lambda_m, self.max_speed_mps)
 
-    def _keep_clear_of(self, leader_x: float, leader_y: float, u: float) -> float:
-        """Protective stop: inside MIN_SEPARATION_M of the tractor the robot may only
-        move away from it (a robot joining from far behind can cut across its path).
-        It clears again only past CLEAR_SEPARATION_M, so it does not chatter at the edge."""
-        assert self.pose is not None
-        dx, dy = self.pose.x - leader_x, self.pose.y - leader_y
-        distance = math.hypot(dx, dy)
-        limit = CLEAR_SEPARATION_M if self.too_close else MIN_SEPARATION_M
-        self.too_close = distance < limit
-        if not self.too_close:
-            return u
-        heading_away = dx * math.cos(self.pose.theta) + dy * math.sin(self.pose.theta)
-        return u if u * heading_away > 0 else 0.0
+    def _leader_fix(self, link: LeaderLink, now: float) -> LeaderFix | None:
+        """The leader's latest pose in the farm's grid, with its age."""
+        pose = link.latest
+        if pose is None:
+            return None
+        x, y = self.frame.to_xy(pose.lat, pose.lon)
+        theta = self.frame.theta_from_true(pose.heading_deg, pose.lat, pose.lon)
+        state = LeaderState(x, y, theta, pose.speed_mps, pose.yaw_rate_rps)
+        return LeaderFix(state, link.age_s(now), pose.in_field)
+
+    @property
+    def waiting_for_leader(self) -> bool:
+        follow = self._follow()
+        return follow is not None and follow.waiting_for_leader
+
+    @property
+    def too_close(self) -> bool:
+        follow = self._follow()
+        return follow is not None and follow.too_close
+
+    def _follow(self) -> FollowLeader | None:
+        if self.state != FOLLOWING_LEADER or self.task is None:
+            return None
+        return self.task.follow
 
     # --- charging ---------------------------------------------------------------------
 

@@ -143,6 +143,10 @@ class ScriptedDriver:
         self._index = 0
         self._start_of_segment_m = 0.0
         self._ideal = Pose(start.x, start.y, start.theta)  # where the script says we are
+        # A human driver's wander, set from outside each step (the realistic scenario):
+        # how far left of the script's line he aims, and his speed over the script's.
+        self.wander_left_m = 0.0
+        self.speed_scale = 1.0
 
     @property
     def done(self) -> bool:
@@ -171,7 +175,8 @@ class ScriptedDriver:
             self.pose = Pose(pose.x, pose.y, pose.theta)
         self._advance_segment()
         remaining_m = max(0.0, self._total_m - self.s_m)
-        target = min(self.segment.speed_mps, math.sqrt(2.0 * self.accel_mps2 * remaining_m))
+        wanted_mps = self.segment.speed_mps * self.speed_scale
+        target = min(wanted_mps, math.sqrt(2.0 * self.accel_mps2 * remaining_m))
         step = self.accel_mps2 * dt
         self.v = clamp(target, self.v - step, self.v + step) if remaining_m > 1e-6 else 0.0
         ds = self.v * dt
@@ -206,7 +211,7 @@ class ScriptedDriver:
         """
         ideal, pose = self._ideal, self.pose
         c, s = math.cos(pose.theta), math.sin(pose.theta)
-        left_m = -s * (ideal.x - pose.x) + c * (ideal.y - pose.y)
+        left_m = -s * (ideal.x - pose.x) + c * (ideal.y - pose.y) + self.wander_left_m
         heading_rad = wrap_angle(ideal.theta - pose.theta)
         return 0.08 * left_m + 0.6 * heading_rad
 

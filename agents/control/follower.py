@@ -34,7 +34,15 @@ class Follower(Protocol):
         self, robot: Pose, leader: LeaderState, mode: str, lambda_m: float, dt: float
     ) -> tuple[float, float]: ...
 
-    def reset(self) -> None: ...
+    def reset(self) -> None:
+        """A new task: forget everything."""
+        ...
+
+    def link_lost(self) -> None:
+        """The leader's stream stopped and the robot halts: forget the motion (the
+        leader will have moved on), keep what is known of the field (its side, the
+        row, the turn)."""
+        ...
 
     def slot_pose(self, leader: LeaderState) -> RefPose:
         """The slot this follower is tracking, applied to a given leader state."""
@@ -101,6 +109,13 @@ class PaperFollower:
         self._mode, self._lambda_m = "right", 0.0
         self._leader = LeaderState(0.0, 0.0, 0.0)
 
+    def link_lost(self) -> None:
+        # Equation (5) keeps no field knowledge: its slot is always on the same side.
+        self._integral = 0.0
+        self._alpha_prev = None
+        self._alpha_rate = 0.0
+        self.saturated = False
+
     def slot_pose(self, leader: LeaderState) -> RefPose:
         return reference_pose(leader, self._mode, self._lambda_m)
 
@@ -157,6 +172,7 @@ class SlotGains:
     damping: float = 0.85
     min_bandwidth_rps: float = 0.6  # keeps along-track correction when the leader stops
     max_bandwidth_rps: float = 1.6  # above this the 0.25 s actuator lag makes it ring
+    closing_brake_share: float = 0.6  # of the acceleration limit, for braking into the slot
 
 
 @dataclass
@@ -183,6 +199,13 @@ class SlotFollower:
         self.slot_error_m = 0.0
         self.reference: RefPose | None = None
 
+    def link_lost(self) -> None:
+        # The planner keeps the side, the row and the turn: a reset here once sent the
+        # robot across behind the tractor to the worked side for the rest of the field.
+        self._leader_filter.reset()
+        self._robot_filter.reset()
+        self.saturated = False
+
     def slot_pose(self, leader: LeaderState) -> RefPose:
         return self.planner.slot_pose(leader)
 
@@ -206,6 +229,8 @@ class SlotFollower:
         self.reference = ref
         self.slot_error_m = math.hypot(ref.x - robot.x, ref.y - robot.y)
         u_mps, r_rps = self._track(robot, ref)
+        if self.smooth:  # ask the wheels for what the ground will make of it
+            u_mps, r_rps = self._robot_filter.wheel_command(u_mps, r_rps)
         u_mps, r_rps, self.saturated = saturate(u_mps, r_rps, self.limits)
         if self.smooth:
             self._robot_filter.predict(u_mps, r_rps, dt)
@@ -220,9 +245,16 @@ class SlotFollower:
         bandwidth = clamp(bandwidth, g.min_bandwidth_rps, g.max_bandwidth_rps)
         k_x = k_theta = 2.0 * g.damping * bandwidth
         sinc = 1.0 if abs(e_theta) < 1e-6 else math.sin(e_theta) / e_theta
-        u_mps = v_ref * math.cos(e_theta) + k_x * e_x
+        u_mps = v_ref * math.cos(e_theta) + self._closing_mps(k_x, e_x)
         r_rps = ref.omega + g.k_y_per_m2 * v_ref * sinc * e_y + k_theta * e_theta
         return u_mps, r_rps
+
+    def _closing_mps(self, k_x: float, e_x: float) -> float:
+        """How much faster (or slower) than the slot: k_x·e_x near it, but never faster
+        than the robot can brake off again by the time it arrives. Far behind (after a
+        link loss) a proportional law arrives at full speed and overshoots."""
+        brake = self.gains.closing_brake_share * self.limits.max_accel_mps2
+        return math.copysign(min(k_x * abs(e_x), math.sqrt(2.0 * brake * abs(e_x))), e_x)
 
 
 def make_follower(name: str, limits: Limits) -> Follower:

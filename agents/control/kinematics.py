@@ -86,7 +86,13 @@ class DiffDrive:
         self.r = self._lagged(r_old, r_cmd, dt, math.inf)
         self.u, self.r = clamp_command(self.u, self.r, self.limits)
         # Midpoint speeds: second-order accurate while the actuators move.
-        self.pose = integrate_arc(self.pose, 0.5 * (u_old + self.u), 0.5 * (r_old + self.r), dt)
+        u_ground, r_ground = self.ground_motion(0.5 * (u_old + self.u), 0.5 * (r_old + self.r))
+        self.pose = integrate_arc(self.pose, u_ground, r_ground, dt)
+
+    def ground_motion(self, u_mps: float, r_rps: float) -> tuple[float, float]:
+        """How the wheels' (u, r) move the vehicle over the ground: exactly, here; a
+        scenario's slipping robot says otherwise."""
+        return u_mps, r_rps
 
     def _lagged(self, actual: float, command: float, dt: float, max_change: float) -> float:
         lag_s = self.limits.lag_s

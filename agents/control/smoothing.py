@@ -15,6 +15,9 @@ from agents.control.reference import LeaderState
 from agents.geo import wrap_angle
 
 RESET_JUMP_M = 1.0  # a fix this far from the prediction is a new start, not noise
+ROLLING_MPS = 0.5  # the yaw offset of a drive shows fully from this speed on
+MIN_SPEED_SCALE, MAX_SPEED_SCALE = 0.7, 1.1
+MAX_YAW_OFFSET_RPS = 0.05
 
 
 def _blend(predicted: Pose, measured: Pose, gain: float) -> Pose:
@@ -57,27 +60,90 @@ class LeaderSmoother:
         return self.state
 
 
-class RobotSmoother:
-    """The robot's own pose: a copy of its kinematics, driven by the commands it was sent."""
+class _GroundModel(DiffDrive):
+    """The robot's kinematics with what the ground does to them: a share of the wheel
+    speed lost to slip, and a yaw-rate offset (a drive that pulls to one side)."""
 
-    def __init__(self, limits: Limits, gain: float = 0.2) -> None:
+    speed_scale = 1.0
+    yaw_offset_rps = 0.0
+
+    def ground_motion(self, u_mps: float, r_rps: float) -> tuple[float, float]:
+        rolling = min(1.0, abs(u_mps) / ROLLING_MPS)
+        return self.speed_scale * u_mps, r_rps + self.yaw_offset_rps * rolling
+
+
+class RobotSmoother:
+    """The robot's own pose: a copy of its kinematics, driven by the commands it was sent.
+
+    The copy also learns the robot's slip: the share of its wheel speed that
+    becomes ground speed (`speed_scale`, from how far ahead of the fixes the
+    copy runs) and a yaw-rate offset (`yaw_offset_rps`, from how the fixed
+    heading turns away from the copy's). Without that, a robot that slips 5 %
+    is seen a steady 2 cm ahead of where it is, and the controller, which
+    feeds the same figures forward, lags its slot by 6 cm on the straights.
+    """
+
+    def __init__(
+        self,
+        limits: Limits,
+        gain: float = 0.2,
+        slip_gain: float = 0.01,
+        yaw_offset_gain: float = 0.002,
+    ) -> None:
         self.limits = limits
         self.gain = gain
-        self.model: DiffDrive | None = None
+        self.slip_gain = slip_gain
+        self.yaw_offset_gain = yaw_offset_gain
+        self.model: _GroundModel | None = None
+        self.speed_scale = 1.0
+        self.yaw_offset_rps = 0.0
+        self._wheel_m = 0.0  # driven since the last fix, by the wheels
+        self._since_s = 0.0
 
     def reset(self) -> None:
+        """Forget the pose; what was learnt of the ground stays."""
         self.model = None
 
     def update(self, measured: Pose) -> Pose:
         """Correct the model's prediction with a fix; call `predict` after commanding."""
         if self.model is None or _far(self.model.pose, measured):
             speeds = (self.model.u, self.model.r) if self.model else (0.0, 0.0)
-            self.model = DiffDrive(measured, self.limits)
+            self.model = _GroundModel(measured, self.limits)
             self.model.u, self.model.r = speeds
+            self._learn_nothing()
             return measured
+        self._learn(self.model.pose, measured)
         self.model.pose = _blend(self.model.pose, measured, self.gain)
         return self.model.pose
 
     def predict(self, u_cmd: float, r_cmd: float, dt: float) -> None:
-        if self.model is not None:
-            self.model.step(u_cmd, r_cmd, dt)
+        model = self.model
+        if model is None:
+            return
+        model.speed_scale, model.yaw_offset_rps = self.speed_scale, self.yaw_offset_rps
+        wheel_before = abs(model.u)
+        model.step(u_cmd, r_cmd, dt)
+        self._wheel_m += 0.5 * (wheel_before + abs(model.u)) * dt
+        self._since_s += dt
+
+    def wheel_command(self, u_mps: float, r_rps: float) -> tuple[float, float]:
+        """The wheels' (u, r) that give this motion over the ground, by what was learnt."""
+        rolling = min(1.0, abs(u_mps) / ROLLING_MPS)
+        return u_mps / self.speed_scale, r_rps - self.yaw_offset_rps * rolling
+
+    def _learn(self, predicted: Pose, measured: Pose) -> None:
+        """Innovations in the robot's frame: along it from slip, in heading from the offset."""
+        if self._wheel_m > 0.01:
+            c, s = math.cos(predicted.theta), math.sin(predicted.theta)
+            along_m = c * (measured.x - predicted.x) + s * (measured.y - predicted.y)
+            scale = self.speed_scale + self.slip_gain * along_m / self._wheel_m
+            self.speed_scale = min(max(scale, MIN_SPEED_SCALE), MAX_SPEED_SCALE)
+        if self._since_s > 0.0 and self._wheel_m / self._since_s > ROLLING_MPS:
+            turned = wrap_angle(measured.theta - predicted.theta) / self._since_s
+            offset = self.yaw_offset_rps + self.yaw_offset_gain * turned
+            self.yaw_offset_rps = min(max(offset, -MAX_YAW_OFFSET_RPS), MAX_YAW_OFFSET_RPS)
+        self._learn_nothing()
+
+    def _learn_nothing(self) -> None:
+        self._wheel_m = 0.0
+        self._since_s = 0.0
