@@ -1,4 +1,5 @@
-"""python -m agents.scenarios paper-field [--json] [--plots DIR] | reconfigure [--json]"""
+"""python -m agents.scenarios paper-field [--link ideal|realistic] [--seeds N] [--json]
+[--plots DIR] | reconfigure [--json]"""
 
 import argparse
 import json
@@ -6,7 +7,8 @@ import sys
 from pathlib import Path
 
 from agents.control.kinematics import Limits
-from agents.scenarios import paper_field, reconfigure
+from agents.demo_farm import ROBOT_MAX_SPEED_MPS
+from agents.scenarios import paper_field, realistic, reconfigure
 
 METRICS = (
     "rms_slot_error_straight_m",
@@ -28,8 +30,22 @@ def parse(argv: list[str]) -> argparse.Namespace:
     field = sub.add_parser("paper-field", help="the paper's field test, every controller")
     field.add_argument("--json", action="store_true", help="print the figures as JSON")
     field.add_argument("--plots", type=Path, metavar="DIR", help="write Figures 13 and 15 here")
-    field.add_argument("--robot-max-speed", type=float, default=2.0, metavar="MPS")
-    field.add_argument("--seed", type=int, default=7)
+    field.add_argument(
+        "--link",
+        choices=("ideal", "realistic"),
+        default="ideal",
+        help="ideal: a perfect link and world; realistic: latency, loss, outages, slip, "
+        "drift, a wandering driver (several seeds, the worst of each figure)",
+    )
+    field.add_argument(
+        "--robot-max-speed",
+        type=float,
+        default=None,
+        metavar="MPS",
+        help=f"default 2.0 (ideal) or {ROBOT_MAX_SPEED_MPS} (realistic: the demo robot's)",
+    )
+    field.add_argument("--seed", type=int, default=7, help="the noise seed (ideal)")
+    field.add_argument("--seeds", type=int, default=20, help="seeds 1..N (realistic)")
     field.add_argument(
         "--ablation",
         action="store_true",
@@ -55,8 +71,33 @@ def _cell(value: object) -> str:
     return "never" if value is None else str(value)
 
 
+def run_realistic(args: argparse.Namespace) -> None:
+    speed = args.robot_max_speed or ROBOT_MAX_SPEED_MPS
+    settings = realistic.RealisticSettings(robot_max_speed_mps=speed, seeds=args.seeds)
+    results = realistic.run(settings, progress=None if args.json else sys.stderr)
+    if args.json:
+        print(json.dumps(results, indent=2))
+        return
+    print(
+        f"paper-field, realistic link: {args.seeds} seeds; 0.1 s ± 0.03 s latency, 20 % loss, "
+        "a 3 s outage in a row and one in a turn, clocks off by up to 0.5 s; "
+        "5 % wheel slip, 10 % yaw slip, 0.01 rad/s yaw bias; RTK drift 2 cm (τ 30 s); "
+        f"the driver wanders ±0.15 m; robot limit {speed} m/s. The worst seed of each figure:"
+    )
+    worst = {name: results[name]["worst"] for name in results}
+    width = 12
+    print(f"{'metric':<34}" + "".join(f"{n:>{width}}" for n in worst))
+    for metric in realistic.METRICS:
+        cells = "".join(f"{_cell(worst[n].get(metric)):>{width}}" for n in worst)
+        print(f"{metric:<34}{cells}")
+
+
 def run_paper_field(args: argparse.Namespace) -> None:
-    settings = paper_field.Settings(robot_max_speed_mps=args.robot_max_speed, seed=args.seed)
+    if args.link == "realistic":
+        run_realistic(args)
+        return
+    speed = 2.0 if args.robot_max_speed is None else args.robot_max_speed
+    settings = paper_field.Settings(robot_max_speed_mps=speed, seed=args.seed)
     results = paper_field.run(settings, ablation=args.ablation)
     figures: dict[str, dict[str, object]] = {n: dict(m) for n, (_, m) in results.items()}
     if args.plots:
