@@ -1,8 +1,11 @@
-"""A follower agent process halts when its leader's stream stops and resumes by itself.
+"""A follower agent process halts when its leader's stream stops and resumes by itself;
+it uses the poses' own times: a leader whose clock is off is measured, a stale stream
+is not followed.
 
 The leader here is the test: a real UDP socket that answers subscriptions with
-10 Hz poses of a tractor driving east, exactly as a tractor agent does, so the
-test knows to the millisecond when the last pose left.
+10 Hz poses of a tractor driving east, exactly as a tractor agent does (echoing
+each subscribe for the clock offset), so the test knows to the millisecond when
+the last pose left.
 """
 
 import threading
@@ -23,8 +26,12 @@ LEADER_SPEED_MPS = 1.5
 
 
 class FakeLeader:
-    def __init__(self) -> None:
-        self.sock = M2MSocket("Arvaker")
+    def __init__(self, clock_offset_s: float = 0.0, echo: bool = True) -> None:
+        # A leader whose clock is `clock_offset_s` off; `echo` False: an older leader
+        # that sends no clock exchange.
+        self.sock = M2MSocket("Arvaker", wall=lambda: time.time() + clock_offset_s)
+        self.echo = echo
+        self.sync: dict = {}
         self.east_m = 30.0
         self.streaming = threading.Event()
         self.streaming.set()
@@ -38,10 +45,12 @@ class FakeLeader:
             for message in self.sock.poll():
                 if message.type == "subscribe":
                     self.subscribers.add(message.addr)
+                    self.sync[message.addr] = [message.t, round(message.received_at, 3)]
             if self.streaming.is_set():
                 self.east_m += LEADER_SPEED_MPS * 0.1
                 lat, lon = demo_farm.latlon(self.east_m, 15.0)
                 for addr in self.subscribers:
+                    echo = {"sync": self.sync[addr]} if self.echo else {}
                     self.sock.send(
                         addr,
                         "pose",
@@ -51,6 +60,7 @@ class FakeLeader:
                         speed=LEADER_SPEED_MPS,
                         yaw_rate=0.0,
                         in_field=False,
+                        **echo,
                     )
                 self.last_pose_at = time.time()
             time.sleep(0.1)
@@ -146,3 +156,63 @@ def test_a_follower_halts_within_1_2_s_of_a_silent_leader_and_resumes(
     assert back[0] - resumed_at < 0.6
     assert max(s[1] for s in samples if s[0] > resumed_at) > 0.5
     print(f"halt latency {halt_latency_s:.3f} s; resumed after {back[0] - resumed_at:.3f} s")
+
+
+def follow(fleet_server, agents, tmp_path, leader: FakeLeader):
+    announce(fleet_server, leader)
+    robot = start_robot(fleet_server, agents, tmp_path, speedup=1.0)
+    wait_until(lambda: robot.stats().get("posts_ok"), 15, "the robot's first report")
+    fleet_server.farmer().command(
+        fleet_server.vehicle_id("Alsvinn"),
+        "follow_leader",
+        leader_id=fleet_server.vehicle_id("Arvaker"),
+        mode="back",
+        lambda_m=5.0,
+    )
+    wait_until(lambda: leader.subscribers, 10, "the follower's subscription")
+    return robot
+
+
+def robot_speeds(fleet_server) -> list[float]:
+    rows = fleet_server.query(
+        "SELECT speed FROM vehicles_telemetrysample WHERE vehicle_id = ? ORDER BY seq",
+        fleet_server.vehicle_id("Alsvinn"),
+    )
+    return [float(speed or 0.0) for (speed,) in rows]
+
+
+def test_a_leader_whose_clock_runs_2_s_ahead_is_measured_and_followed(
+    fleet_server, agents, tmp_path
+):
+    leader = FakeLeader(clock_offset_s=2.0)
+    leader.thread.start()
+    try:
+        robot = follow(fleet_server, agents, tmp_path, leader)
+        wait_until(lambda: max(robot_speeds(fleet_server), default=0) > 1.0, 30, "the robot moving")
+        dropped = robot.stats().get("m2m_dropped", {})
+        assert dropped.get("future", 0) <= 2, dropped  # at most the first, before any echo
+    finally:
+        leader.close()
+
+
+def test_a_stream_stamped_3_s_in_the_past_is_not_followed_and_is_counted_as_stale(
+    fleet_server, agents, tmp_path
+):
+    leader = FakeLeader(clock_offset_s=-3.0, echo=False)  # no exchange to measure it by
+    leader.thread.start()
+    try:
+        robot = follow(fleet_server, agents, tmp_path, leader)
+        wait_until(
+            lambda: robot.stats().get("m2m_dropped", {}).get("stale", 0) >= 50,
+            30,
+            "fifty stale poses dropped",
+        )
+        waiting = fleet_server.query(
+            "SELECT json_extract(extras, '$.waiting_for_leader') FROM vehicles_telemetrysample "
+            "WHERE vehicle_id = ? AND state = 'following_leader' ORDER BY seq",
+            fleet_server.vehicle_id("Alsvinn"),
+        )
+        assert waiting and all(flag for (flag,) in waiting)
+        assert max(robot_speeds(fleet_server)) < 0.05
+    finally:
+        leader.close()

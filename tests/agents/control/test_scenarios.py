@@ -66,3 +66,56 @@ def paper_field_keys() -> list[str]:
         "sim_s",
         "wall_s",
     ]
+
+
+REALISTIC_FIGURES = {
+    "rms_cross_track_straight_m",
+    "rms_along_track_straight_m",
+    "mean_along_track_straight_m",
+    "max_slot_error_turn_m",
+    "reconverge_s",
+    "min_separation_m",
+    "side_switches_after_outage",
+    "closest_approach_during_rejoin_m",
+}
+
+
+@pytest.fixture(scope="module")
+def realistic_json() -> dict:
+    """Two seeds of the realistic link, through the command line, as JSON."""
+    import contextlib
+    import io
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        main(["paper-field", "--link", "realistic", "--seeds", "2", "--json"])
+    return json.loads(out.getvalue())
+
+
+def test_the_realistic_run_gives_the_worst_seed_and_every_seed_per_controller(realistic_json):
+    assert set(realistic_json) == {"default", "paper"}
+    for controller in realistic_json.values():
+        assert set(controller) == {"worst", "seeds"}
+        assert set(controller["worst"]) == REALISTIC_FIGURES
+        assert [s["seed"] for s in controller["seeds"]] == [1, 2]
+        for seed in controller["seeds"]:
+            assert REALISTIC_FIGURES <= set(seed)
+        seeds = controller["seeds"]
+        assert controller["worst"]["min_separation_m"] == min(s["min_separation_m"] for s in seeds)
+        assert controller["worst"]["rms_along_track_straight_m"] == max(
+            s["rms_along_track_straight_m"] for s in seeds
+        )
+
+
+def test_on_the_realistic_link_the_default_keeps_its_side_and_its_distance(realistic_json):
+    worst = realistic_json["default"]["worst"]
+    assert worst["side_switches_after_outage"] == 0
+    assert worst["min_separation_m"] >= 3.0
+    assert worst["rms_cross_track_straight_m"] <= 0.05
+
+
+def test_on_the_realistic_link_the_papers_law_still_lags_about_v_over_k_pu(realistic_json):
+    # 5.6 m at 6 km/h, a little more with the robot's 5 % slip and the driver's wander.
+    assert realistic_json["paper"]["worst"]["mean_along_track_straight_m"] == pytest.approx(
+        -(6 / 3.6) / 0.3, rel=0.15
+    )

@@ -36,16 +36,24 @@ CHARGE_PCT_PER_S = 2.0
 class RosRig:
     """A robot body behind ROS topics, the adapter's hardware, and the robot behaviour."""
 
-    def __init__(self, battery_pct: float = 100.0, station: bool = False) -> None:
+    def __init__(
+        self,
+        battery_pct: float = 100.0,
+        station: bool = False,
+        noise_m: float = 0.02,
+        m2m_on_test_clock: bool = False,
+    ) -> None:
         self.clock = ManualClock(wall_start=WALL)
         self.config = RosConfig()
         self.body = SimRobotModel(
-            *START, heading_deg=90.0, battery_pct=battery_pct, noise_m=0.02, seed=5
+            *START, heading_deg=90.0, battery_pct=battery_pct, noise_m=noise_m, seed=5
         )
         self.hw = RosHardware(self.config, now=self.clock.now, ros_now=self.clock.wall)
         self.frame = self.body.frame
         self.x0, self.y0 = self.body.origin_xy
-        self.sock = M2MSocket("Alsvinn")
+        # Poses' times on the test's clock, when the leader's are too (the test runs
+        # faster than real time, so the real clock would say every pose is brand new).
+        self.sock = M2MSocket("Alsvinn", wall=self.clock.wall if m2m_on_test_clock else None)
         self.status = StatusRecorder()
         self.publishing = True
         self.link_age_s = 0.0
@@ -85,7 +93,7 @@ class RosRig:
         stamp = self.clock.wall()
         sensors = self.hw.sensors
         sensors.on_fix(m.navsatfix(*self.body.latlon(), stamp_s=stamp))
-        sensors.on_imu(m.imu(self.body.pose.theta, stamp_s=stamp))
+        sensors.on_imu(m.imu(self.body.yaw_rad, stamp_s=stamp))  # REP 103: from true east
         sensors.on_odometry(m.odometry(self.body.speed_mps, self.body.yaw_rate_rps, stamp_s=stamp))
         status = 1 if self.hw.battery.plugged else 2
         sensors.on_battery(m.battery(self.body.battery_pct / 100.0, status=status))
