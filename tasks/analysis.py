@@ -11,6 +11,14 @@ the headlands, exactly what the robot tracked.
 
 Samples arrive at 5 Hz, not at the simulation's fixed 10 Hz step, so the
 settle window and the reconvergence hold are measured in seconds of sample time.
+Headings on record are true ones (compass degrees from true north); they go
+into the farm's UTM grid with the meridian convergence, as the vehicles do.
+
+Besides the slot error, the robot's offset from equation (3) on the side the
+controller keeps (the default: the unworked side, right going up and left
+coming back; the paper's law: the commanded side) is split into along-track
+and cross-track, over the straights after the robot has joined (first held
+its slot within 0.2 m for 2 s), as the realistic scenario reports them.
 """
 
 import io
@@ -22,11 +30,11 @@ import numpy as np
 import shapely
 from django.core.cache import cache
 
-from agents.control.follower import field_mode, make_follower
+from agents.control.follower import SlotFollower, field_mode, make_follower
 from agents.control.kinematics import Limits, Pose
-from agents.control.reference import LeaderState
+from agents.control.reference import LeaderState, reference_point, to_body
 from agents.control.slot import TurnDetector
-from agents.geo import compass_to_theta, wrap_angle
+from agents.geo import wrap_angle
 from agents.scenarios.paper_field import RECONVERGED_HOLD_S, RECONVERGED_M, SETTLE_WINDOW_S
 from agents.scenarios.sim import rms, rounded
 from fleet.shapes import polygon_from_geojson
@@ -57,6 +65,7 @@ class Session:
     tractor: np.ndarray  # (n, 3): x, y, theta
     robot: np.ndarray  # (n, 3)
     slot: np.ndarray  # (n, 2): the point the controller tracks (T_ref)
+    kept: np.ndarray  # (n, 2): equation (3) on the side the controller keeps
     tractor_speed_mps: np.ndarray
     robot_speed_mps: np.ndarray
     in_turn: np.ndarray  # bool: the tractor is in a headland turn
@@ -66,6 +75,19 @@ class Session:
     @property
     def slot_error_m(self) -> np.ndarray:
         return np.hypot(*(self.slot - self.robot[:, :2]).T)
+
+    @property
+    def along_cross_m(self) -> tuple[np.ndarray, np.ndarray]:
+        """The robot's offset from equation (3) on the kept side: along the tractor's
+        heading (minus: behind) and across it (plus: to the left)."""
+        along, cross = [], []
+        for (px, py), (_, _, theta), (rx, ry, _) in zip(
+            self.kept, self.tractor, self.robot, strict=True
+        ):
+            a, c = to_body(px, py, theta, rx, ry)
+            along.append(a)
+            cross.append(c)
+        return np.array(along), np.array(cross)
 
     @property
     def distance_m(self) -> np.ndarray:
@@ -129,7 +151,8 @@ def _track(rows: list[tuple], origin, frame) -> dict[str, np.ndarray]:
     lats = np.array([r[1] for r in rows])
     lons = np.array([r[2] for r in rows])
     x, y = frame.many_to_xy(lats, lons)
-    theta = np.unwrap([compass_to_theta(r[3]) for r in rows])
+    # True headings on record; the grid's, for the replay (agents.geo).
+    theta = np.unwrap([frame.theta_from_true(r[3], r[1], r[2]) for r in rows])
     return {
         "t": np.array([(r[0] - origin).total_seconds() for r in rows]),
         "x": np.asarray(x),
@@ -195,13 +218,17 @@ def _replay(task: Task, robot, tractor, in_field, saturated, reported) -> Sessio
     turns = TurnDetector()
     t = robot["t"]
     dts = np.diff(t, prepend=t[0] - (np.median(np.diff(t)) if len(t) > 1 else 0.2))
-    slot, in_turn = np.zeros((len(t), 2)), np.zeros(len(t), dtype=bool)
+    slot, kept = np.zeros((len(t), 2)), np.zeros((len(t), 2))
+    in_turn = np.zeros(len(t), dtype=bool)
     for i, dt in enumerate(dts):
         leader = LeaderState(*(float(tractor[k][i]) for k in ("x", "y", "theta", "v", "omega")))
         pose = Pose(float(robot["x"][i]), float(robot["y"][i]), float(robot["theta"][i]))
-        follower.command(pose, leader, field_mode(mode, bool(in_field[i])), lambda_m, float(dt))
+        now_mode = field_mode(mode, bool(in_field[i]))
+        follower.command(pose, leader, now_mode, lambda_m, float(dt))
         ref = follower.slot_pose(leader)
         slot[i] = ref.x, ref.y
+        side = follower.effective_mode if isinstance(follower, SlotFollower) else now_mode
+        kept[i] = reference_point(leader, side, lambda_m)
         turns.update(leader, float(dt))
         in_turn[i] = turns.in_turn
     return Session(
@@ -210,6 +237,7 @@ def _replay(task: Task, robot, tractor, in_field, saturated, reported) -> Sessio
         tractor=np.column_stack([tractor["x"], tractor["y"], tractor["theta"]]),
         robot=np.column_stack([robot["x"], robot["y"], robot["theta"]]),
         slot=slot,
+        kept=kept,
         tractor_speed_mps=tractor["v"],
         robot_speed_mps=robot["v"],
         in_turn=in_turn,
@@ -267,6 +295,36 @@ def reconvergence_per_turn(session: Session, error_m: np.ndarray) -> list[float 
     return judged
 
 
+def joined_index(session: Session, error_m: np.ndarray) -> int | None:
+    """The first sample from which the robot held its slot within 0.2 m for 2 s."""
+    t_s = session.t_s
+    for i in range(len(t_s)):
+        if t_s[-1] < t_s[i] + RECONVERGED_HOLD_S:
+            return None
+        stop = int(np.searchsorted(t_s, t_s[i] + RECONVERGED_HOLD_S, side="right"))
+        if np.all(error_m[i:stop] < RECONVERGED_M):
+            return i
+    return None
+
+
+def _after_join(session: Session, error_m: np.ndarray, straight: np.ndarray) -> dict:
+    """Along- and cross-track on the straights after the join (None: it never joined)."""
+    joined = joined_index(session, error_m)
+    if joined is None:
+        return {"joined_after_s": None}
+    along, cross = session.along_cross_m
+    after = straight.copy()
+    after[:joined] = False
+    return {
+        "joined_after_s": rounded(float(session.t_s[joined]), 1),
+        "rms_cross_track_straight_m": _rms(cross[after]),
+        "rms_along_track_straight_m": _rms(along[after]),
+        "mean_along_track_straight_m": rounded(float(along[after].mean()), 3)
+        if after.any()
+        else None,
+    }
+
+
 def figures_of_merit(session: Session) -> dict:
     """The scenario's metrics (agents.scenarios.paper_field.metrics) from recorded samples."""
     error = session.slot_error_m
@@ -289,6 +347,7 @@ def figures_of_merit(session: Session) -> dict:
         "min_separation_m": rounded(float(distance.min()), 2),
         # A check on the replay: what the robot itself measured against the slot it tracked.
         "rms_reported_slot_error_straight_m": _rms(reported[~np.isnan(reported)]),
+        **_after_join(session, error, straight),
         "turns": len(per_turn),
         "samples": len(session.t_s),
         "duration_s": rounded(float(session.t_s[-1]), 1),

@@ -10,7 +10,6 @@ from django.core.cache import cache
 from django.core.files.storage import default_storage
 from django.test import Client
 
-from agents.geo import theta_to_compass
 from tasks import analysis, jobs
 from tasks.models import State, Task
 from tests.conftest import FARM_A_LAT, FARM_A_LON
@@ -62,7 +61,7 @@ def record(vehicle, frame, poses, boot="b1", offset_s=0.0):
                 t=START + timedelta(seconds=t_s + offset_s),
                 lat=lat,
                 lon=lon,
-                heading=theta_to_compass(theta),
+                heading=frame.true_from_theta(theta, lat, lon),  # true, as on the wire
                 speed=speed,
                 battery=80.0,
                 state="x",
@@ -72,7 +71,7 @@ def record(vehicle, frame, poses, boot="b1", offset_s=0.0):
     TelemetrySample.objects.bulk_create(rows)
 
 
-def straight_north(world, robot_right_m: float, robot_offset_s: float = 0.1):
+def straight_north(world, robot_right_m: float, robot_offset_s: float = 0.1, behind_m: float = 0.0):
     """The tractor drives north through the field; the robot robot_right_m to its right.
 
     The robot samples fall between the tractor's (offset by 0.1 s), so the leader
@@ -89,7 +88,7 @@ def straight_north(world, robot_right_m: float, robot_offset_s: float = 0.1):
         (
             t + robot_offset_s,
             x0 + robot_right_m,
-            y0 + SPEED_MPS * (t + robot_offset_s),
+            y0 + SPEED_MPS * (t + robot_offset_s) - behind_m,
             north,
             SPEED_MPS,
         )
@@ -121,6 +120,32 @@ def test_a_robot_one_metre_off_its_slot_shows_one_metre(world):
     assert merit["rms_slot_error_straight_m"] == pytest.approx(1.0, abs=0.01)
     assert merit["max_slot_error_straight_m"] == pytest.approx(1.0, abs=0.01)
     assert merit["mean_leader_distance_m"] == pytest.approx(8.0, abs=0.02)
+
+
+def test_the_offset_from_the_kept_slot_splits_into_along_and_cross_track(world):
+    straight_north(world, robot_right_m=7.1, behind_m=0.15)  # 0.1 m out, 0.15 m behind
+    merit = analysis.figures_of_merit(analysis.load_session(follow_task(world)))
+    assert merit["rms_cross_track_straight_m"] == pytest.approx(0.1, abs=0.005)
+    assert merit["rms_along_track_straight_m"] == pytest.approx(0.15, abs=0.01)
+    assert merit["mean_along_track_straight_m"] == pytest.approx(-0.15, abs=0.01)
+
+
+def test_the_along_and_cross_track_figures_count_from_the_join(world):
+    frame = world.farm_a.frame()
+    x0, y0 = frame.to_xy(FARM_A_LAT + 0.0022, FARM_A_LON)
+    north = math.pi / 2
+    tractor, robot = [], []
+    for i in range(int(DRIVE_S * RATE_HZ)):
+        t = i / RATE_HZ
+        tractor.append((t, x0, y0 + SPEED_MPS * t, north, SPEED_MPS))
+        behind_m = max(0.0, 10.0 - 0.5 * t)  # catching up from 10 m behind, joined at 20 s
+        robot.append((t + 0.1, x0 + 7.0, y0 + SPEED_MPS * (t + 0.1) - behind_m, north, 2.0))
+    record(world.tractor, frame, tractor, "lead")
+    record(world.robot, frame, robot[:-1], "robot")
+    merit = analysis.figures_of_merit(analysis.load_session(follow_task(world)))
+    assert merit["joined_after_s"] == pytest.approx(19.6, abs=0.5)
+    assert merit["rms_along_track_straight_m"] < 0.01  # the approach is not counted
+    assert merit["rms_slot_error_straight_m"] > 0.5  # but the whole session's figure does
 
 
 def test_the_left_mode_puts_t_ref_on_the_other_side(world):
