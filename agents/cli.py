@@ -66,7 +66,9 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--name", help="the vehicle's name (m2m 'from'); default: the kind")
     parser.add_argument("--lat", type=float, default=demo_farm.YARD_LAT)
     parser.add_argument("--lon", type=float, default=demo_farm.YARD_LON)
-    parser.add_argument("--heading", type=float, default=90.0, help="compass degrees")
+    parser.add_argument(
+        "--heading", type=float, default=90.0, help="true compass degrees (from true north)"
+    )
     parser.add_argument("--speedup", type=float, default=1.0, help="virtual time factor")
     parser.add_argument(
         "--buffer", default=":memory:", help="SQLite file for samples waiting for the server"
@@ -122,7 +124,7 @@ def control_step_s(speedup: float) -> float:
 def build_agent(args: argparse.Namespace) -> Agent:
     name = args.name or args.kind
     clock = VirtualClock(args.speedup)
-    m2m = M2MSocket(name, args.m2m_host, args.m2m_port)
+    m2m = M2MSocket(name, args.m2m_host, args.m2m_port, speedup=args.speedup)
     buffer = SampleBuffer(args.buffer, capacity=args.buffer_capacity)
     link = Link(
         args.server, args.key, clock, buffer=buffer, m2m_endpoint=m2m.endpoint, idle_interval_s=1.0

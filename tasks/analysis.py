@@ -18,7 +18,7 @@ Besides the slot error, the robot's offset from equation (3) on the side the
 controller keeps (the default: the unworked side, right going up and left
 coming back; the paper's law: the commanded side) is split into along-track
 and cross-track, over the straights after the robot has joined (first held
-its slot within 0.2 m for 2 s), as the realistic scenario reports them.
+that point within 0.2 m for 2 s), as the realistic scenario reports them.
 """
 
 import io
@@ -296,7 +296,7 @@ def reconvergence_per_turn(session: Session, error_m: np.ndarray) -> list[float 
 
 
 def joined_index(session: Session, error_m: np.ndarray) -> int | None:
-    """The first sample from which the robot held its slot within 0.2 m for 2 s."""
+    """The first sample from which the robot held within 0.2 m for 2 s (of `error_m`)."""
     t_s = session.t_s
     for i in range(len(t_s)):
         if t_s[-1] < t_s[i] + RECONVERGED_HOLD_S:
@@ -307,16 +307,18 @@ def joined_index(session: Session, error_m: np.ndarray) -> int | None:
     return None
 
 
-def _after_join(session: Session, error_m: np.ndarray, straight: np.ndarray) -> dict:
-    """Along- and cross-track on the straights after the join (None: it never joined)."""
-    joined = joined_index(session, error_m)
-    if joined is None:
-        return {"joined_after_s": None}
+def _after_join(session: Session, straight: np.ndarray) -> dict:
+    """Along- and cross-track on the straights after the join: the robot first held
+    equation (3) on its kept side within 0.2 m for 2 s (a slot half-way through a blend
+    from follow-me to the field's side is not joined yet). A robot that never joined
+    (the paper's law lags v/k_pu) is judged on all the straights."""
     along, cross = session.along_cross_m
+    joined = joined_index(session, np.hypot(along, cross))
     after = straight.copy()
-    after[:joined] = False
+    if joined is not None:
+        after[:joined] = False
     return {
-        "joined_after_s": rounded(float(session.t_s[joined]), 1),
+        "joined_after_s": None if joined is None else rounded(float(session.t_s[joined]), 1),
         "rms_cross_track_straight_m": _rms(cross[after]),
         "rms_along_track_straight_m": _rms(along[after]),
         "mean_along_track_straight_m": rounded(float(along[after].mean()), 3)
@@ -347,7 +349,7 @@ def figures_of_merit(session: Session) -> dict:
         "min_separation_m": rounded(float(distance.min()), 2),
         # A check on the replay: what the robot itself measured against the slot it tracked.
         "rms_reported_slot_error_straight_m": _rms(reported[~np.isnan(reported)]),
-        **_after_join(session, error, straight),
+        **_after_join(session, straight),
         "turns": len(per_turn),
         "samples": len(session.t_s),
         "duration_s": rounded(float(session.t_s[-1]), 1),

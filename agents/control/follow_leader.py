@@ -13,11 +13,16 @@ pose, the farmer's mode and λ in; (u, r) out. In this order:
 - **Halt.** An older pose, or none: the robot halts and waits (the paper,
   section 4). The controller keeps what it knows of the field (which side of
   the tractor is unworked, the row, the turn it is in); only its view of the
-  motion is forgotten.
+  motion is forgotten. One exception, for safety: if the tractor, carried on
+  blind, would drive into the halted robot (mid-turn, where the follower's
+  copy of the turn crosses the tractor's path a few seconds ahead of it), the
+  robot first drives on along the prediction until halting is safe
+  (`clearing_way`, at most CLEAR_WAY_MAX_S).
 - **Rejoin.** When poses return, the robot drives back to its slot, which is
-  on the side it kept. Until it is there, `RejoinGuard` lets it move only
-  where it stays clear of the tractor: never ahead of it within its working
-  strip, never within the protective distance of where the tractor is going.
+  on the side it kept. Until it is there, `ClearanceGuard` lets it move only
+  where it stays clear of the tractor: never into its strip ahead of it,
+  never within the protective distance and a margin of where the tractor is
+  going (agents/control/clearance.py).
 - **Protective stop.** Within 3 m of the tractor the robot may only move away
   from it, whatever the controller says.
 """

@@ -440,3 +440,39 @@ def test_a_station_that_never_answers_puts_the_robot_in_error_with_the_reason():
         assert requests.count("plug_request") >= 15 and requests[-1] == "unplug_request"
     finally:
         rig.close()
+
+
+def test_a_follower_uses_the_poses_time_it_predicts_the_tractor_to_its_own_now(rig):
+    """The pose stream says where the tractor was half a second ago: the robot aims
+    where it is now (its speed times the pose's age further on)."""
+    leader = M2MSocket("Arvaker", wall=lambda: time.time() - 0.5)  # stamps 0.5 s old
+    try:
+        params = {
+            "leader_id": 1,
+            "leader_name": "Arvaker",
+            "leader_m2m": leader.endpoint,
+            "mode": "back",
+            "lambda_m": 5.0,
+            "controller": "default",
+        }
+        rig.robot.on_answer(answer(directive(9, "follow_leader", params)))
+        lat, lon = rig.latlon(8.0, 0.0)
+        true_east = rig.frame.true_from_theta(0.0, lat, lon)
+        leader.send(
+            rig.sock.address,
+            "pose",
+            lat=lat,
+            lon=lon,
+            heading=true_east,  # grid east, as a receiver there reports it
+            speed=2.0,
+            yaw_rate=0.0,
+            in_field=False,
+        )
+        time.sleep(0.01)
+        rig.run(0.05)
+        ahead = rig.robot.task.follow.leader_now
+        assert ahead is not None
+        assert ahead.x - (rig.x0 + 8.0) == pytest.approx(2.0 * 0.5, abs=0.06)
+        assert ahead.y - rig.y0 == pytest.approx(0.0, abs=0.01)  # due grid east: converted
+    finally:
+        leader.close()
