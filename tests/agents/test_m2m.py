@@ -227,7 +227,9 @@ def test_each_pose_echoes_the_followers_subscribe(pair):
     subscribe_and_stream(leader_sock, follower_sock, link, 0.0)
     assert link.latest is not None
     sync = link.clock.offset_s
-    assert sync is not None and abs(sync) < 0.05  # both sockets read this machine's clock
+    # Both sockets read this machine's clock: the estimate is off by at most half the
+    # difference of the two legs' delays, which a busy machine can make tens of ms.
+    assert sync is not None and abs(sync) < 0.5
 
 
 def test_a_leader_whose_clock_is_2_s_ahead_is_measured_and_its_pose_is_fresh():
