@@ -16,7 +16,9 @@ distance and a margin (`Clearance`):
   clear: the controller's command, the same more slowly, halting, backing
   away; if none does, the one that stays farthest from the tractor
   (`choose`). A command is judged turning for 2.5 s and then going straight
-  on (the controller changes it every tick); a halt for as long as it lasts.
+  on at the tractor's pace, and at that pace too once it has made up the
+  slot error (the controller changes its command every tick, and drives to
+  its slot, not past it); a halt for as long as it lasts.
   In a row, a command into the tractor's strip ahead of it counts as not
   clear.
 """
@@ -49,7 +51,9 @@ class Clearance:
     strip_ahead_m: float = 30.0
 
 
-def tractor_path(leader: LeaderState, turn_left_rad: float | None, settings: Clearance) -> list[XY]:
+def tractor_path(
+    leader: LeaderState, turn_left_rad: float | None, settings: Clearance
+) -> list[Pose]:
     """The tractor over the horizon, at its speed and yaw rate.
 
     `turn_left_rad`: how much more it turns in the headland turn it is in (it
@@ -57,15 +61,15 @@ def tractor_path(leader: LeaderState, turn_left_rad: float | None, settings: Cle
     a U-turn's worth, so a circle never wraps back over the robot's row).
     """
     budget = math.pi if turn_left_rad is None else max(0.0, turn_left_rad)
-    pose, turned, points = Pose(leader.x, leader.y, leader.theta), 0.0, []
+    pose, turned, poses = Pose(leader.x, leader.y, leader.theta), 0.0, []
     for _ in range(round(settings.horizon_s / settings.step_s)):
         step_turn = leader.omega * settings.step_s
         if turned + abs(step_turn) > budget:
             step_turn = math.copysign(max(0.0, budget - turned), step_turn)
         turned += abs(step_turn)
         pose = integrate_arc(pose, leader.v, step_turn / settings.step_s, settings.step_s)
-        points.append((pose.x, pose.y))
-    return points
+        poses.append(pose)
+    return poses
 
 
 def robot_path(
@@ -76,35 +80,48 @@ def robot_path(
     limits: Limits,
     settings: Clearance,
     turning_s: float | None = None,
+    pace: tuple[float, float] | None = None,
 ) -> list[XY]:
     """The robot over the horizon from `speed_mps`, heading for (u, r) at its
-    acceleration; after `turning_s` (if given) it drives straight on at u, as a robot
-    does once it has turned onto its slot's heading."""
+    acceleration; after `turning_s` (if given) it drives straight on at u. With `pace`
+    (the tractor's speed, the slot error), it is a follower driving to its slot: once it
+    has gained the slot error on the tractor, or turned, it keeps the tractor's pace."""
     pose, v, points = Pose(robot.x, robot.y, robot.theta), speed_mps, []
     dt = settings.step_s
     curvature = r_rps / u_mps if abs(u_mps) > 1e-6 else 0.0
+    gained_m = 0.0
     for k in range(round(settings.horizon_s / dt)):
-        bend = curvature if turning_s is None or k * dt < turning_s else 0.0
-        change = max(-limits.max_accel_mps2 * dt, min(limits.max_accel_mps2 * dt, u_mps - v))
+        turned = turning_s is not None and k * dt >= turning_s
+        bend = 0.0 if turned else curvature
+        target = u_mps
+        if pace is not None and u_mps > 0.0 and (turned or gained_m >= pace[1]):
+            target = pace[0]
+        change = max(-limits.max_accel_mps2 * dt, min(limits.max_accel_mps2 * dt, target - v))
         v_next = v + change
         mean_v = 0.5 * (v + v_next)
         pose = integrate_arc(pose, mean_v, mean_v * bend, dt)
         v = v_next
+        if pace is not None:
+            gained_m += (mean_v - pace[0]) * dt
         points.append((pose.x, pose.y))
     return points
 
 
-def closest_m(robot: list[XY], tractor: list[XY]) -> float:
+def closest_m(robot: list[XY], tractor: list[Pose]) -> float:
     """The least distance between the two at the same instants."""
-    return min(math.hypot(a[0] - b[0], a[1] - b[1]) for a, b in zip(robot, tractor, strict=True))
+    return min(math.hypot(a[0] - b.x, a[1] - b.y) for a, b in zip(robot, tractor, strict=True))
 
 
-def enters_strip_ahead(robot: list[XY], leader: LeaderState, settings: Clearance) -> bool:
-    """A point of the robot's path in the tractor's strip ahead of it (in a row)."""
+def enters_strip_ahead(
+    robot: list[XY], leader: LeaderState, tractor: list[Pose], settings: Clearance
+) -> bool:
+    """A point of the robot's path in the tractor's strip ahead of where the tractor is
+    at that instant (in a row). Judged at the same instants, so a robot that follows in
+    the tractor's tracks behind it (follow-me) is not "ahead"."""
     start_f, start_l = to_body(leader.x, leader.y, leader.theta, *robot[0])
     already_inside = 0.0 < start_f and abs(start_l) < settings.strip_half_width_m
-    for x, y in robot:
-        forward, left = to_body(leader.x, leader.y, leader.theta, x, y)
+    for (x, y), there in zip(robot, tractor, strict=True):
+        forward, left = to_body(there.x, there.y, there.theta, x, y)
         inside = 0.0 < forward < settings.strip_ahead_m and abs(left) < settings.strip_half_width_m
         if inside and not already_inside:
             return True
@@ -140,6 +157,7 @@ class ClearanceGuard:
         command: tuple[float, float],
         leader: LeaderState,
         turn_left_rad: float | None,
+        slot_error_m: float,
     ) -> tuple[float, float]:
         """The controller's command if it keeps clear, else the safest alternative."""
         s = self.settings
@@ -149,8 +167,9 @@ class ClearanceGuard:
         options = [(u, r), (0.5 * u, 0.5 * r), (0.0, 0.0), (self.limits.min_speed_mps, 0.0)]
         candidates = []
         for cu, cr in options:
-            path = robot_path(robot, speed_mps, cu, cr, self.limits, s, s.command_horizon_s)
-            ahead = in_row and enters_strip_ahead(path, leader, s)
+            pace = (max(0.0, leader.v), slot_error_m)
+            path = robot_path(robot, speed_mps, cu, cr, self.limits, s, s.command_horizon_s, pace)
+            ahead = in_row and enters_strip_ahead(path, leader, tractor, s)
             candidates.append(Candidate(cu, cr, closest_m(path, tractor), ahead))
         for candidate in candidates:  # in order of preference: the first that keeps clear
             if candidate.closest_m >= s.clear_m and not candidate.ahead:

@@ -155,7 +155,9 @@ class FollowLeader:
             if self.follower.slot_error_m < REJOINED_M:
                 self.rejoining = False
             else:
-                u, r = self.guard.choose(robot, self.speed_mps, (u, r), leader, self._turn_left())
+                turn = self._turn_left()
+                error_m = self.follower.slot_error_m
+                u, r = self.guard.choose(robot, self.speed_mps, (u, r), leader, turn, error_m)
         return self._sent(self.protective.limit(robot, leader.x, leader.y, u), r)
 
     def _without_leader(

@@ -158,10 +158,10 @@ def test_while_rejoining_a_command_into_the_tractor_gives_way_to_a_safe_one():
     guard = ClearanceGuard(LIMITS)
     tractor = LeaderState(0.0, 0.0, 0.0, 2.0, 0.0)  # heading east at 2 m/s
     robot = Pose(12.0, 0.0, math.pi)  # ahead of it, facing it
-    chosen = guard.choose(robot, 0.0, (2.0, 0.0), tractor, None)
+    chosen = guard.choose(robot, 0.0, (2.0, 0.0), tractor, None, 20.0)
     assert chosen[0] < 0.0  # it backs away; it neither drives at it nor waits for it
     beside = Pose(0.0, -7.0, 0.0)
-    assert guard.choose(beside, 1.5, (2.0, 0.05), tractor, None) == (2.0, 0.05)
+    assert guard.choose(beside, 1.5, (2.0, 0.05), tractor, None, 3.0) == (2.0, 0.05)
 
 
 def test_rejoining_never_cuts_into_the_tractors_strip_ahead_of_it():
@@ -169,10 +169,23 @@ def test_rejoining_never_cuts_into_the_tractors_strip_ahead_of_it():
     crawling = LeaderState(0.0, 0.0, 0.0, 0.3, 0.0)  # far from reaching the robot
     right_of_its_path = Pose(15.0, -6.0, math.pi / 2)
     across = (2.0, 0.0)  # north, across the strip the tractor is about to drive
-    assert guard.choose(right_of_its_path, 2.0, across, crawling, None) != across
+    assert guard.choose(right_of_its_path, 2.0, across, crawling, None, 10.0) != across
     along = (2.0, 0.0)
     beside = Pose(15.0, -6.0, 0.0)
-    assert guard.choose(beside, 2.0, along, crawling, None) == along
+    assert guard.choose(beside, 2.0, along, crawling, None, 10.0) == along
+
+
+def test_rejoining_behind_the_tractor_in_its_tracks_closes_up_to_the_slot():
+    """Follow-me (back, 5 m): the slot is in the tractor's tracks. Judged at the same
+    instants, driving there is not "in its strip ahead", and a robot that makes up its
+    slot error and then keeps the tractor's pace stays clear of it."""
+    guard = ClearanceGuard(LIMITS)
+    tractor = LeaderState(0.0, 0.0, 0.0, 1.0, 0.0)  # heading east at 1 m/s
+    behind = Pose(-6.0, 0.0, 0.0)  # 1 m short of its slot 5 m behind
+    catching_up = (1.8, 0.0)
+    assert guard.choose(behind, 1.0, catching_up, tractor, None, 1.0) == catching_up
+    closing_fast = Pose(-4.5, 0.0, 0.0)  # already at 1.8 m/s, 4.5 m behind it
+    assert guard.choose(closing_fast, 1.8, catching_up, tractor, None, 9.0) != catching_up
 
 
 def test_within_3_m_of_the_tractor_the_robot_may_only_move_away():
