@@ -17,6 +17,7 @@ from django.core.management import call_command
 from django.core.wsgi import get_wsgi_application
 from django.db import close_old_connections
 from django.test import Client
+from django.utils import timezone
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 from schemathesis import GenerationMode
@@ -53,6 +54,8 @@ def demo_api(db, tmp_path, settings) -> Iterator[Caller]:
     settings.MEDIA_ROOT = tmp_path
     call_command("seed_demo")
     owner = get_user_model().objects.get(username="farmer")
+    # The fleet has just reported, so commands are carried out, not refused as offline.
+    Vehicle.objects.filter(farm__slug="apelsvoll").update(online=True, last_seen=timezone.now())
     robot = Vehicle.objects.get(name="Alsvinn")
     route = Route.objects.create(
         farm=robot.farm, name="Probe", points=[[60.87, 10.61], [60.871, 10.611]], length_m=120

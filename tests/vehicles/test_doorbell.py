@@ -133,7 +133,10 @@ async def test_an_agent_that_hangs_up_ends_its_wait_at_once(world):
         "method": "POST",
         "path": WAIT_URL,
         "query_string": b"",
-        "headers": [(b"authorization", f"Bearer {world.robot_key}".encode())],
+        "headers": [
+            (b"authorization", f"Bearer {world.robot_key}".encode()),
+            (b"content-type", b"application/json"),
+        ],
     }
     call = ApplicationCommunicator(application, request)
     await call.send_input({"type": "http.request", "body": b'{"revision": null}'})
