@@ -47,6 +47,7 @@ class Clearance:
     command_horizon_s: float = 2.5
     step_s: float = 0.25
     tie_m: float = 0.5  # none keeping clear, an alternative must beat the command by this
+    nearing_m: float = 0.2  # a halted robot the tractor comes this much nearer is in its way
     strip_half_width_m: float = 3.0  # the tractor's strip, either side of its path
     strip_ahead_m: float = 30.0
 
@@ -146,9 +147,13 @@ class ClearanceGuard:
     def halt_is_safe(
         self, robot: Pose, speed_mps: float, leader: LeaderState, turn_left_rad: float | None
     ) -> bool:
+        """Halting here keeps clear of the tractor: it stays the halt distance away, or it
+        does not come nearer than it is now (a tractor standing, or driving away)."""
         tractor = tractor_path(leader, turn_left_rad, self.settings)
         stop = robot_path(robot, speed_mps, 0.0, 0.0, self.limits, self.settings)
-        return closest_m(stop, tractor) >= self.settings.halt_clear_m
+        closest = closest_m(stop, tractor)
+        now_m = math.hypot(robot.x - leader.x, robot.y - leader.y)
+        return closest >= min(self.settings.halt_clear_m, now_m - self.settings.nearing_m)
 
     def choose(
         self,

@@ -134,6 +134,16 @@ def test_halting_in_the_tractors_path_is_not_safe_and_beside_it_is():
     assert guard.halt_is_safe(beside_it, 1.5, tractor, None)
 
 
+def test_halting_behind_a_tractor_that_stands_or_drives_away_is_safe_however_near():
+    guard = ClearanceGuard(LIMITS)
+    behind_it = Pose(-4.8, 0.0, 0.0)  # in its tracks, nearer than the 5 m halt clearance
+    standing = LeaderState(0.0, 0.0, 0.0, 0.0, 0.0)
+    driving_away = LeaderState(0.0, 0.0, 0.0, 1.0, 0.0)
+    assert guard.halt_is_safe(behind_it, 0.0, standing, None)
+    assert guard.halt_is_safe(behind_it, 0.0, driving_away, None)
+    assert not guard.halt_is_safe(Pose(4.8, 0.0, 0.0), 0.0, driving_away, None)  # ahead
+
+
 def test_a_follower_that_would_halt_in_the_tractors_way_drives_on_out_of_it_first():
     follow = FollowLeader("default", LIMITS)
     robot = DiffDrive(Pose(-5.0, 0.0, 0.0), LIMITS)  # follow-me, 5 m behind a tractor
