@@ -31,8 +31,12 @@ class MemberFarm(serializers.SlugRelatedField):
 
 def storable_json(value):
     """A JSON value as the database can keep it: no NUL in any text (PostgreSQL's jsonb
-    refuses one); DRF's parser has already refused NaN and Infinity."""
-    if b"\\u0000" in orjson.dumps(value):
+    refuses one), numbers within 64 bits; DRF's parser has already refused NaN and Infinity."""
+    try:
+        text = orjson.dumps(value)
+    except orjson.JSONEncodeError as problem:  # an integer past 64 bits, a key not text
+        raise serializers.ValidationError(f"cannot be stored: {problem}") from problem
+    if b"\\u0000" in text:
         raise serializers.ValidationError("must not contain a NUL character")
     return value
 

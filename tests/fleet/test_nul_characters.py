@@ -36,6 +36,17 @@ def test_command_params_with_a_nul_are_refused_naming_them(world):
     assert answer.status_code == 400 and answer.json()["field"] == "params"
 
 
+def test_command_params_with_a_number_past_64_bits_are_refused_naming_them(world):
+    """Found by the schemathesis run: the NUL check's encoder raised on 2**64 (a 500)."""
+    body = {
+        "vehicle": world.robot.id,
+        "kind": "follow_waypoints",
+        "params": {"route_id": world.route.id, "note": 2**64},
+    }
+    answer = world.client(world.operator).post("/api/v1/tasks/", body, format="json")
+    assert answer.status_code == 400 and answer.json()["field"] == "params"
+
+
 def test_a_name_with_a_nul_is_refused_naming_it(world):
     body = {"farm": "farm-a", "name": "Pro\x00be", "kind": "robot_tractor"}
     answer = world.client(world.owner).post("/api/v1/vehicles/", body, format="json")
