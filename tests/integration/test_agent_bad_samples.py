@@ -108,7 +108,11 @@ def test_bad_samples_left_in_the_buffer_are_set_aside_and_the_rest_are_stored(
         )
         told = " ".join(message for (message,) in events)
         assert all(f"seq {seq}" in told for seq in (2, 3, 5)), told
-        assert tractor.stats()["set_aside"] == 3 and tractor.alive()
+        # The agent writes its stats file on its own beat, after the events are sent.
+        wait_until(
+            lambda: tractor.stats().get("set_aside") == 3, 20, "the agent counts three set aside"
+        )
+        assert tractor.alive()
     finally:
         assert tractor.stop() == 0
     kept = SampleBuffer(str(buffer)).set_aside_samples()
