@@ -56,6 +56,9 @@ KINDS = ("robot", "tractor", "charger")
 REAL_TIME_STEP_S = 0.05
 CAMERA_EVERY_S = 5.0
 # A tractor is not a robot: faster on the road, steered by a person.
+# A Stop or a cancelled task brakes the simulated robot as a real one's brakes would
+# (2 m/s²: 1.6 m from 2.5 m/s), not at the 0.8 m/s² it drives with.
+ROBOT_HALT_DECEL_MPS2 = 2.0
 TRACTOR_LIMITS = Limits(max_speed_mps=4.0, max_accel_mps2=0.8, max_yaw_rate_rps=0.8, lag_s=0.3)
 
 
@@ -165,6 +168,10 @@ class GnssOnly:
         self.camera = SimCamera(name)
 
 
+def robot_limits(max_speed_mps: float) -> Limits:
+    return Limits(max_speed_mps=max_speed_mps, halt_decel_mps2=ROBOT_HALT_DECEL_MPS2)
+
+
 def _hardware(args: argparse.Namespace, name: str) -> tuple[Any, NmeaGnss | None]:
     if args.gnss:
         from agents.hardware.nmea import NmeaGnss
@@ -173,7 +180,7 @@ def _hardware(args: argparse.Namespace, name: str) -> tuple[Any, NmeaGnss | None
         return GnssOnly(gnss, name), gnss
     # The simulated robot's drive must allow what the server's speed limit allows,
     # or the follower saturates where its controller expects headroom.
-    limits = TRACTOR_LIMITS if args.kind == "tractor" else Limits(max_speed_mps=args.max_speed)
+    limits = TRACTOR_LIMITS if args.kind == "tractor" else robot_limits(args.max_speed)
     battery = BatteryModel(level=args.battery, charge_pct_per_s=args.charge_rate)
     return SimVehicle(name, args.lat, args.lon, args.heading, limits=limits, battery=battery), None
 

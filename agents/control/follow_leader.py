@@ -55,12 +55,19 @@ class LeaderFix:
     in_field: bool = True
 
 
-def predict(leader: LeaderState, age_s: float) -> LeaderState:
-    """The leader `age_s` later, at its own speed and yaw rate."""
+def predict(leader: LeaderState, age_s: float, turn_left: float | None = None) -> LeaderState:
+    """The leader `age_s` later, at its own speed and yaw rate; in a headland turn
+    (`turn_left`: how much more it turns) straight on once it has turned round."""
     if age_s <= 0.0:
         return leader
-    pose = integrate_arc(Pose(leader.x, leader.y, leader.theta), leader.v, leader.omega, age_s)
-    return LeaderState(pose.x, pose.y, pose.theta, leader.v, leader.omega)
+    start = Pose(leader.x, leader.y, leader.theta)
+    turning_s = age_s
+    if turn_left is not None and abs(leader.omega) > 1e-6:
+        turning_s = min(age_s, turn_left / abs(leader.omega))
+    pose = integrate_arc(start, leader.v, leader.omega, turning_s)
+    pose = integrate_arc(pose, leader.v, 0.0, age_s - turning_s)
+    omega = leader.omega if turning_s == age_s else 0.0
+    return LeaderState(pose.x, pose.y, pose.theta, leader.v, omega)
 
 
 def careful_speed_mps(age_s: float, limit_mps: float, timeout_s: float) -> float:
@@ -115,6 +122,7 @@ class FollowLeader:
         self.follower: Follower = make_follower(self.controller, self.limits)
         self.guard = ClearanceGuard(self.limits)
         self.turns = TurnDetector()  # the tractor's turns, for the look-ahead
+        self._turn_omega = 0.0  # the largest yaw rate of fresh poses in this turn
         self.waiting_for_leader = False  # no fresh pose: driving on the prediction, or halted
         self.halted = False
         self.clearing_way = False  # no fresh pose, but halting here would be in the tractor's way
@@ -183,7 +191,10 @@ class FollowLeader:
         return 0.0, 0.0
 
     def _leader_now(self, now: float, fix: LeaderFix) -> LeaderState:
-        leader = predict(fix.state, fix.age_s)
+        state, turn_left = self._turning_on(fix), None
+        if self.turns.in_turn:
+            turn_left = turn_left_rad(True, self.turns.deviation_rad, state.omega)
+        leader = predict(state, fix.age_s, turn_left)
         dt = 0.0 if self._follower_at is None else now - self._follower_at
         self.turns.update(leader, dt)
         self.leader_now = leader
@@ -201,6 +212,21 @@ class FollowLeader:
         dt = 0.0 if self._follower_at is None else now - self._follower_at
         self._follower_at = now
         return self.follower.command(robot, leader, field_mode(mode, fix.in_field), lambda_m, dt)
+
+    def _turning_on(self, fix: LeaderFix) -> LeaderState:
+        """The state to carry forward. A U-turn is two quarter-turns with a short straight
+        between them: a pose from that straight, carried on blind through an outage, drove
+        the robot straight on while the tractor turned on (45 degrees off its heading when
+        the link came back). So an old pose in a turn keeps the turn's yaw rate."""
+        state = fix.state
+        if not self.turns.in_turn:
+            self._turn_omega = 0.0
+        elif fix.age_s <= GAP_GRACE_S:
+            if abs(state.omega) > abs(self._turn_omega):
+                self._turn_omega = state.omega
+        elif abs(state.omega) < 0.5 * abs(self._turn_omega):
+            return LeaderState(state.x, state.y, state.theta, state.v, self._turn_omega)
+        return state
 
     def _turn_left(self) -> float | None:
         leader = self.leader_now

@@ -29,6 +29,10 @@ class Limits:
     max_accel_mps2: float = 0.8
     max_yaw_rate_rps: float = 0.6
     lag_s: float = 0.25  # time constant of the first-order actuator lag
+    # A halt (u = 0) brakes at this, harder than the acceleration a drive uses; None: the
+    # same. The controllers still plan with max_accel_mps2, so a halt stops short of
+    # where they expect it to.
+    halt_decel_mps2: float | None = None
 
     @property
     def min_speed_mps(self) -> float:
@@ -82,12 +86,16 @@ class DiffDrive:
 
     def _step_slice(self, u_cmd: float, r_cmd: float, dt: float) -> None:
         u_old, r_old = self.u, self.r
-        self.u = self._lagged(u_old, u_cmd, dt, self.limits.max_accel_mps2 * dt)
+        self.u = self._lagged(u_old, u_cmd, dt, self._accel_mps2(u_cmd) * dt)
         self.r = self._lagged(r_old, r_cmd, dt, math.inf)
         self.u, self.r = clamp_command(self.u, self.r, self.limits)
         # Midpoint speeds: second-order accurate while the actuators move.
         u_ground, r_ground = self.ground_motion(0.5 * (u_old + self.u), 0.5 * (r_old + self.r))
         self.pose = integrate_arc(self.pose, u_ground, r_ground, dt)
+
+    def _accel_mps2(self, u_cmd: float) -> float:
+        halt = self.limits.halt_decel_mps2
+        return halt if u_cmd == 0.0 and halt is not None else self.limits.max_accel_mps2
 
     def ground_motion(self, u_mps: float, r_rps: float) -> tuple[float, float]:
         """How the wheels' (u, r) move the vehicle over the ground: exactly, here; a

@@ -90,3 +90,19 @@ def test_the_camera_renders_a_jpeg_frame():
     jpeg = vehicle.camera.frame_jpeg("2026-12-13 11:30:00Z")
     image = Image.open(io.BytesIO(jpeg))
     assert image.format == "JPEG" and image.size == (320, 240)
+
+
+def test_a_halt_brakes_the_robot_harder_than_it_slows_down_while_driving():
+    """A cancelled task or a Stop: from 2.5 m/s to standing in under 1.6 s (2 m/s²);
+    slowing to a lower speed keeps the drive's gentle 0.8 m/s²."""
+    from agents.cli import robot_limits
+
+    robot = SimVehicle("Alsvinn", *FARM, heading_deg=90.0, limits=robot_limits(2.5))
+    drive(robot, 2.5, 0.0, 6.0)
+    assert robot.speed_mps == pytest.approx(2.5, abs=1e-3)
+    start = robot.odometer_m
+    drive(robot, 0.0, 0.0, 1.6)
+    assert robot.speed_mps < 0.05 and robot.odometer_m - start < 2.0
+    drive(robot, 2.5, 0.0, 6.0)
+    drive(robot, 1.0, 0.0, 1.6)
+    assert robot.speed_mps > 1.1  # 0.8 m/s² for 1.6 s: not yet down to 1.0

@@ -33,6 +33,36 @@ def test_a_pose_is_carried_forward_along_the_leaders_own_arc():
     )
 
 
+def test_a_pose_in_a_headland_turn_is_carried_on_only_until_the_tractor_has_turned_round():
+    ahead = predict(LeaderState(0.0, 0.0, 0.0, 2.0, 0.5), 4.0, turn_left=math.pi / 2)
+    assert ahead.theta == pytest.approx(math.pi / 2) and ahead.omega == 0.0
+    straight_on = 2.0 * (4.0 - math.pi)  # metres driven north after the quarter-turn
+    assert ahead.y == pytest.approx(4.0 + straight_on, abs=1e-9)
+
+
+def test_a_pose_from_the_straight_between_a_u_turns_halves_keeps_the_turns_yaw_rate():
+    """Carried on straight through an outage there, the robot once drove on 45 degrees
+    off the tractor's heading while the tractor turned on (the worst realistic seeds)."""
+    follow, robot = FollowLeader("default", LIMITS), Pose(7.0, 0.0, math.pi / 2)
+    tractor, t = LeaderState(0.0, 0.0, math.pi / 2, 2.0, 0.0), 0.0
+
+    def drive(seconds: float, omega: float) -> None:
+        nonlocal tractor, t
+        for _ in range(round(seconds / DT)):
+            turning = LeaderState(tractor.x, tractor.y, tractor.theta, 2.0, omega)
+            tractor = predict(turning, DT)
+            follow.command(t, robot, LeaderFix(tractor, 0.0), "right", 7.0)
+            t += DT
+
+    drive(5.0, 0.0)  # up the row
+    drive(3.0, -0.4)  # the first quarter of the turn, and more
+    drive(0.5, 0.0)  # the short straight in the middle
+    follow.command(t + 2.0, robot, LeaderFix(tractor, 2.0), "right", 7.0)
+    assert follow.leader_now is not None
+    turned_on = tractor.theta - follow.leader_now.theta
+    assert turned_on == pytest.approx(0.4 * 2.0, abs=0.05)
+
+
 def test_a_gap_is_bridged_more_carefully_as_it_grows():
     speeds = [careful_speed_mps(age, 2.5, 1.0) for age in (0.0, 0.3, 0.5, 0.8, 1.0)]
     assert speeds[:2] == [2.5, 2.5]
