@@ -199,13 +199,15 @@ def test_an_answer_to_an_older_request_is_ignored(pair):
 
 
 class SkewedClock:
-    """A wall clock `offset_s` off the real one (a vehicle whose clock is wrong)."""
+    """A wall clock `offset_s` off the real one (a vehicle whose clock is wrong), or off
+    a still one (`base`), so an exchange takes no time however busy the machine is."""
 
-    def __init__(self, offset_s: float) -> None:
+    def __init__(self, offset_s: float, base: float | None = None) -> None:
         self.offset_s = offset_s
+        self.base = base
 
     def __call__(self) -> float:
-        return time.time() + self.offset_s
+        return (time.time() if self.base is None else self.base) + self.offset_s
 
 
 def subscribe_and_stream(leader_sock, follower_sock, link, now: float, poses: int = 1) -> None:
@@ -233,12 +235,15 @@ def test_each_pose_echoes_the_followers_subscribe(pair):
 
 
 def test_a_leader_whose_clock_is_2_s_ahead_is_measured_and_its_pose_is_fresh():
-    leader_sock = M2MSocket("Arvaker", wall=SkewedClock(2.0))
-    follower_sock = M2MSocket("Alsvinn")
+    # Both clocks stand still: on a busy machine one leg of a real exchange can take a
+    # few hundred ms longer than the other, and the estimate is off by half of that.
+    still = time.time()
+    leader_sock = M2MSocket("Arvaker", wall=SkewedClock(2.0, base=still))
+    follower_sock = M2MSocket("Alsvinn", wall=SkewedClock(0.0, base=still))
     try:
         link = LeaderLink(follower_sock, leader_sock.address)
         subscribe_and_stream(leader_sock, follower_sock, link, 10.0)
-        assert link.clock.offset_s == pytest.approx(2.0, abs=0.05)
+        assert link.clock.offset_s == pytest.approx(2.0, abs=2e-3)  # the wire carries ms
         assert link.latest is not None and link.age_s(10.0) < 0.1
         assert link.fresh(10.0) is not None and follower_sock.dropped_total == 0
     finally:

@@ -296,7 +296,9 @@ def open_page(request, browser, sessions, live):
         )
         contexts.append(context)
         page = context.new_page()
-        page.set_default_timeout(5000)
+        # Waits end when the page is ready; the bound only says when to give up, and a
+        # busy CI machine needed more than 5 s for a sheet's button to show.
+        page.set_default_timeout(15000)
         page.goto(live.url + (path or "/farms/apelsvoll/"))
         return page
 
