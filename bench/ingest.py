@@ -189,8 +189,8 @@ def _cpu_per_report(agent, reports: int = 300) -> dict:
     from django.utils import timezone
 
     from bench.load import report_body
-    from vehicles.ingest import ingest_for_key
-    from vehicles.report import Limits, read_report
+    from vehicles.agent.store import ingest_for_key
+    from vehicles.agent.validate import Limits, read_report
 
     limits = Limits(
         settings.MAX_SAMPLES_PER_REPORT, settings.MAX_SAMPLE_AGE_DAYS, settings.MAX_SAMPLE_FUTURE_S

@@ -17,12 +17,12 @@ from channels.security.websocket import AllowedHostsOriginValidator  # noqa: E40
 
 from fleet.body_limit import BodyLimit  # noqa: E402
 from fleet.routing import websocket_urlpatterns  # noqa: E402
-from vehicles.agent_asgi import with_fast_reports  # noqa: E402
+from vehicles.agent.route import with_fast_reports  # noqa: E402
 
 application = BodyLimit(
     ProtocolTypeRouter(
         {
-            # Agents' reports take a lean route in front of Django (vehicles/agent_asgi.py).
+            # Agents' reports take a lean route in front of Django (vehicles/agent/route.py).
             "http": with_fast_reports(django_asgi_app),
             "websocket": AllowedHostsOriginValidator(
                 AuthMiddlewareStack(URLRouter(websocket_urlpatterns))

@@ -96,7 +96,7 @@ class GroupReader:
     wanted. A lost Redis is waited out, and the group is joined again before the
     channel layer forgets its members (a day, in both layers), so a display left
     on stays live. For the farm feeds (fleet/live_feed.py) and the doorbell
-    (vehicles/doorbell.py)."""
+    (vehicles/agent/doorbell.py)."""
 
     def __init__(self, group: str, on_message, what: str) -> None:
         self.group, self.on_message, self.what = group, on_message, what

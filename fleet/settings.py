@@ -254,7 +254,7 @@ SPECTACULAR_SETTINGS = {
     # The agent protocol is not REST framework views: written in by hand.
     "POSTPROCESSING_HOOKS": [
         "drf_spectacular.hooks.postprocess_schema_enums",
-        "vehicles.agent_schema.add_agent_api",
+        "vehicles.agent.schema.add_agent_api",
     ],
     "ENUM_NAME_OVERRIDES": {
         "VehicleKindEnum": "vehicles.commands.Kind",
@@ -300,7 +300,7 @@ MAX_SAMPLES_PER_REPORT = env_int("MAX_SAMPLES_PER_REPORT", 500, 1)
 MAX_SAMPLE_AGE_DAYS = env_float("MAX_SAMPLE_AGE_DAYS", 30.0, 0.0)
 MAX_SAMPLE_FUTURE_S = env_float("MAX_SAMPLE_FUTURE_S", 300.0, 0.0)
 # With SQLite, agent reports use one database thread per process that keeps its
-# connection (vehicles/agent_api.py). The test client needs them on its own
+# connection (vehicles/agent/views.py). The test client needs them on its own
 # thread, inside the test's transaction.
 AGENT_DB_THREAD = env_bool("AGENT_DB_THREAD", PROFILE != "test")
 # The live map (fleet/live_feed.py): a vehicle's or task's state goes out at most

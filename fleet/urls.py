@@ -10,8 +10,8 @@ from fleet import api as fleet_api
 from fleet import cab, notification_api, pages
 from tasks import api as tasks_api
 from tasks import coverage_jobs_api
-from vehicles import agent_api
 from vehicles import api as vehicles_api
+from vehicles.agent import views as agent_api
 
 router = DefaultRouter()
 router.register("farms", fleet_api.FarmViewSet, basename="farm")

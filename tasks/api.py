@@ -21,9 +21,9 @@ from tasks.serializers import (
     StopAllSerializer,
     TaskSerializer,
 )
+from vehicles.agent.writer import farmers_turn
 from vehicles.commands import Command
 from vehicles.models import Vehicle
-from vehicles.report_writer import farmers_turn
 
 
 @extend_schema_view(

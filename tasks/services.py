@@ -15,7 +15,8 @@ from fleet.models import Field
 from fleet.rows import Rows
 from tasks import jobs, plans
 from tasks.models import OPEN_STATES, Route, State, Task
-from vehicles import doorbell, rules
+from vehicles import rules
+from vehicles.agent import doorbell
 from vehicles.commands import Command, Kind, accepts
 from vehicles.models import EventKind, Vehicle
 

@@ -45,7 +45,7 @@ def test_the_limits_are_small_for_pages_and_fit_what_each_route_takes():
 
 def test_the_largest_valid_report_fits_under_the_agent_limit():
     """A full report, each sample with the most extras the server takes, is never a 413."""
-    from vehicles.report import EXTRAS_MAX_BYTES
+    from vehicles.agent.validate import EXTRAS_MAX_BYTES
 
     sample = {
         "seq": 2**63 - 1,

@@ -12,7 +12,7 @@ from channels.testing import HttpCommunicator
 from fleet import live
 from fleet.asgi import application
 from tests.conftest import now_iso
-from vehicles import doorbell
+from vehicles.agent import doorbell
 from vehicles.models import Vehicle
 
 pytestmark = pytest.mark.django_db(transaction=True)

@@ -276,7 +276,7 @@ def test_an_older_backlog_does_not_move_the_vehicle_back(world):
 
 
 def test_a_robot_is_told_where_its_charging_station_is(world):
-    from vehicles import ingest
+    from vehicles.agent import store as ingest
 
     ingest.forget_charging_stations()  # kept a few seconds per process, by farm id
     world.charger.m2m_host, world.charger.m2m_port = "127.0.0.1", 47010
@@ -293,7 +293,7 @@ def test_a_robot_is_told_where_its_charging_station_is(world):
 
 
 def test_a_robot_hears_the_station_endpoint_as_soon_as_the_station_reports_it(world):
-    from vehicles import ingest
+    from vehicles.agent import store as ingest
 
     ingest.forget_charging_stations()
     before = post(world, world.robot_key, {"boot_id": "boot-0001"}).json()["config"]

@@ -8,8 +8,8 @@ import orjson
 import pytest
 
 from tests.conftest import now_iso
+from vehicles.agent.validate import EXTRAS_MAX_BYTES, EXTRAS_MAX_DEPTH
 from vehicles.models import TelemetrySample
-from vehicles.report import EXTRAS_MAX_BYTES, EXTRAS_MAX_DEPTH
 
 URL = "/api/agent/v1/report"
 

@@ -1,4 +1,4 @@
-"""Reports written in groups by the server's writer thread (vehicles/report_writer.py).
+"""Reports written in groups by the server's writer thread (vehicles/agent/writer.py).
 
 These run the real writer thread with its own database connection, as the
 server does, so they need committed data (transaction=True).
@@ -15,8 +15,8 @@ from django.db import OperationalError, connection
 
 from fleet.asgi import application
 from tests.conftest import now_iso
+from vehicles.agent.writer import ReportWriter
 from vehicles.models import Event, EventKind, TelemetrySample
-from vehicles.report_writer import ReportWriter
 
 pytestmark = pytest.mark.django_db(transaction=True)
 URL = "/api/agent/v1/report"
@@ -111,7 +111,7 @@ async def test_a_database_failure_is_a_503_that_asks_to_send_again(
     def locked(*args, **kwargs):
         raise OperationalError("database is locked")
 
-    monkeypatch.setattr("vehicles.agent_api.ingest_for_key", locked)
+    monkeypatch.setattr("vehicles.agent.views.ingest_for_key", locked)
     status, answer = await post(world.robot_key, report("boot-0001", 1))
     assert status == 503 and "send it again" in answer["error"]
 

@@ -15,12 +15,12 @@ from django.views.decorators.csrf import csrf_exempt
 from django.views.decorators.http import require_POST
 
 from fleet.live import held_messages, send_held, send_to_farm
-from vehicles.doorbell import wait_for_command
-from vehicles.ingest import ingest_for_key, sample_rows, vehicle_for_key
+from vehicles.agent.doorbell import wait_for_command
+from vehicles.agent.store import ingest_for_key, sample_rows, vehicle_for_key
+from vehicles.agent.validate import Limits, Problem, Report, read_report
+from vehicles.agent.writer import ReportWriter
 from vehicles.jpeg import jpeg_problem
 from vehicles.models import CameraFrame, Vehicle, iso_ms
-from vehicles.report import Limits, Problem, Report, read_report
-from vehicles.report_writer import ReportWriter
 
 logger = logging.getLogger(__name__)
 
@@ -97,7 +97,7 @@ async def answer_report(
     secret: str | None, raw: bytes, content_type: str | None = "application/json"
 ) -> tuple[int, dict]:
     """(status, JSON body) for a report: shared by the Django view and the lean
-    ASGI route (vehicles/agent_asgi.py) so both check and answer alike.
+    ASGI route (vehicles/agent/route.py) so both check and answer alike.
 
     The body is read before the key is checked so that both the key lookup and
     the ingest take one trip to the database thread, not two (a trip costs
@@ -128,7 +128,7 @@ async def answer_wait(
     gone: asyncio.Future | None = None,
     content_type: str | None = "application/json",
 ) -> tuple[int, dict]:
-    """(status, JSON body) for the doorbell (vehicles/doorbell.py): the vehicle's
+    """(status, JSON body) for the doorbell (vehicles/agent/doorbell.py): the vehicle's
     command revision, as soon as it differs from the one the agent sent."""
     try:
         vehicle = (

@@ -1,11 +1,11 @@
 """The agent protocol (docs/protocol.md) in the OpenAPI schema at /api/schema/.
 
 The agents' routes are not REST framework views (the report and the doorbell take a
-lean ASGI route, vehicles/agent_asgi.py), so drf-spectacular cannot see them; this
+lean ASGI route, vehicles/agent/route.py), so drf-spectacular cannot see them; this
 post-processing hook writes them in by hand, from the same limits the server checks.
 """
 
-from vehicles.report import (
+from vehicles.agent.validate import (
     EXTRAS_MAX_BYTES,
     EXTRAS_MAX_DEPTH,
     MAX_SET_ASIDE,

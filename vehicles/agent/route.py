@@ -1,6 +1,6 @@
 """Lean ASGI routes for the agents' reports and doorbell, in front of Django.
 
-The same checks and answers as the Django view (vehicles.agent_api.answer_report),
+The same checks and answers as the Django view (vehicles.agent.views.answer_report),
 without Django's request machinery: under ASGI each of the project's middleware
 hops to a thread and back for every request, which cost more than the report
 itself (BENCHMARKS.md). A vehicle's report needs none of it: no session, no
@@ -12,7 +12,7 @@ import asyncio
 import orjson
 from django.conf import settings
 
-from vehicles.agent_api import answer_report, answer_wait, bearer_secret
+from vehicles.agent.views import answer_report, answer_wait, bearer_secret
 
 REPORT_PATH, WAIT_PATH = "/api/agent/v1/report", "/api/agent/v1/wait"
 JSON_HEADERS = [(b"content-type", b"application/json")]

@@ -17,9 +17,9 @@ from fleet.rows import Rows
 from tasks.plans import station_position
 from tasks.services import apply_task_status, current_directive
 from vehicles import rules, track_hours
+from vehicles.agent.validate import Report
 from vehicles.commands import Kind
 from vehicles.models import TelemetrySample, Vehicle, VehicleKey, hash_key, iso_ms
-from vehicles.report import Report
 
 KEY_TOUCH_INTERVAL_S = 60.0
 STATION_CACHE_S, STATION_UNKNOWN_S = 5.0, 1.0
@@ -179,7 +179,7 @@ def _save_reported(vehicle: Vehicle) -> None:
 
 def sample_rows(report: Report) -> list[list]:
     """The samples' columns after vehicle_id, adapted as the ORM would (times); the
-    extras go as the JSON text vehicles.report measured (both databases cast text
+    extras go as the JSON text vehicles.agent.validate measured (both databases cast text
     to their JSON column, and orjson wrote it faster than the ORM would)."""
     adapt_time = connection.ops.adapt_datetimefield_value
     return [

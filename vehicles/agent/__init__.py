@@ -1,0 +1,1 @@
+"""The server side of the agent protocol (docs/report_path.md)."""
