@@ -29,6 +29,16 @@ def send_to_farm(farm_id: int, kind: str, payload: dict) -> None:
     send_on_commit(farm_group(farm_id), {"type": "farm.message", "kind": kind, "payload": payload})
 
 
+DOORBELL_GROUP = "doorbell"
+
+
+def ring_doorbell(vehicle_id: int) -> None:
+    """For every command given to a vehicle: ring its doorbell (vehicles/agent/doorbell.py)
+    when the command is committed (a ring before the commit would send the vehicle to
+    read old news)."""
+    send_on_commit(DOORBELL_GROUP, {"type": "vehicle.ring", "vehicle": vehicle_id})
+
+
 def send_on_commit(group: str, message: dict) -> None:
     """Queue a message for a channel-layer group, sent when the transaction commits."""
     transaction.on_commit(lambda: _send(group, message))

@@ -21,7 +21,6 @@ from tasks.serializers import (
     StopAllSerializer,
     TaskSerializer,
 )
-from vehicles.agent.writer import farmers_turn
 from vehicles.commands import Command
 from vehicles.models import Vehicle
 
@@ -93,15 +92,14 @@ class TaskViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.Gen
         if vehicle is None:
             raise NotFound("no such vehicle")
         require_command(request.user, vehicle.farm_id)
-        with farmers_turn():
-            task = services.dispatch(
-                vehicle=vehicle,
-                kind=data["kind"],
-                params=data["params"],
-                by=request.user,
-                queue=data["queue"],
-                when_offline=data["when_offline"],
-            )
+        task = services.dispatch(
+            vehicle=vehicle,
+            kind=data["kind"],
+            params=data["params"],
+            by=request.user,
+            queue=data["queue"],
+            when_offline=data["when_offline"],
+        )
         if task is None:
             flag = "released" if data["kind"] == Command.RELEASE else "stopped"
             return Response({flag: 1}, status=status.HTTP_200_OK)
@@ -112,8 +110,7 @@ class TaskViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.Gen
     def cancel(self, request, pk=None):
         task = self.get_object()
         require_command(request.user, task.vehicle.farm_id)
-        with farmers_turn():
-            services.cancel(task=task, by=request.user)
+        services.cancel(task=task, by=request.user)
         return Response(TaskSerializer(task).data)
 
 
@@ -123,8 +120,7 @@ def stop_all(request, slug: str):
     """Stop every vehicle of the farm at once."""
     farm = get_object_or_404(farms_of(request.user), slug=slug)
     require_command(request.user, farm.pk)
-    with farmers_turn():
-        stopped = services.stop_all(farm=farm, by=request.user)
+    stopped = services.stop_all(farm=farm, by=request.user)
     return Response({"stopped": stopped})
 
 
@@ -135,6 +131,5 @@ def release_all(request, slug: str):
     they are given a task. A 400 when no vehicle is stopped."""
     farm = get_object_or_404(farms_of(request.user), slug=slug)
     require_command(request.user, farm.pk)
-    with farmers_turn():
-        released = services.release_all(farm=farm, by=request.user)
+    released = services.release_all(farm=farm, by=request.user)
     return Response({"released": released})

@@ -1,7 +1,8 @@
 """Task dispatch: the only way tasks are created or change state.
 
 Every workflow here runs in one transaction with the vehicle row locked, so
-two farmers clicking at once cannot leave a vehicle with two running tasks.
+two farmers clicking at once cannot leave a vehicle with two running tasks. The
+farmer's commands take the report writers' turn first (fleet/write_turn.py).
 """
 
 from datetime import timedelta
@@ -10,13 +11,13 @@ from django.conf import settings
 from django.db import transaction
 from django.utils import timezone
 
-from fleet.live import send_to_farm
+from fleet.live import ring_doorbell, send_to_farm
 from fleet.models import Field
 from fleet.rows import Rows
+from fleet.write_turn import in_farmers_turn
 from tasks import jobs, plans
 from tasks.models import OPEN_STATES, Route, State, Task
 from vehicles import rules
-from vehicles.agent import doorbell
 from vehicles.commands import Command, Kind, accepts
 from vehicles.models import EventKind, Vehicle
 
@@ -37,6 +38,7 @@ class Refused(Exception):
         self.field = field
 
 
+@in_farmers_turn
 def dispatch(
     *,
     vehicle: Vehicle,
@@ -73,7 +75,7 @@ def dispatch(
         task.history.create(from_state="", to_state=State.QUEUED, by=by, reason="dispatched")
         send_to_farm(vehicle.farm_id, "task", task.as_message())
         send_to_farm(vehicle.farm_id, "vehicle", vehicle.live_state())
-        doorbell.ring(vehicle.id)
+        ring_doorbell(vehicle.id)
     return task
 
 
@@ -127,7 +129,7 @@ def stop(*, vehicle: Vehicle, by=None, reason: str = "Stop") -> None:
         who = f" by {by}" if by else ""
         rules.record(EventKind.STOP, f"{reason}{who}", farm_id=vehicle.farm_id, vehicle=vehicle)
         send_to_farm(vehicle.farm_id, "vehicle", vehicle.live_state())
-        doorbell.ring(vehicle.id)
+        ring_doorbell(vehicle.id)
 
 
 def release(*, vehicle: Vehicle, by=None) -> None:
@@ -144,9 +146,10 @@ def release(*, vehicle: Vehicle, by=None) -> None:
             EventKind.RELEASE, f"Stop lifted{who}", farm_id=vehicle.farm_id, vehicle=vehicle
         )
         send_to_farm(vehicle.farm_id, "vehicle", vehicle.live_state())
-        doorbell.ring(vehicle.id)
+        ring_doorbell(vehicle.id)
 
 
+@in_farmers_turn
 def release_all(*, farm, by=None) -> int:
     """Release every stopped vehicle of the farm, each in its own transaction (as Stop all)."""
     stopped = list(Vehicle.objects.filter(farm=farm, stop_requested=True).order_by("id"))
@@ -162,6 +165,7 @@ def release_all(*, farm, by=None) -> int:
     return released
 
 
+@in_farmers_turn
 def stop_all(*, farm, by=None) -> int:
     """Stop every vehicle of the farm (manned tractors too: their agents stop streaming work).
 
@@ -174,6 +178,7 @@ def stop_all(*, farm, by=None) -> int:
     return len(vehicles)
 
 
+@in_farmers_turn
 def cancel(*, task: Task, by=None) -> Task:
     if not task.is_open():
         raise Refused(f"the task is already {task.state}", field="state")
@@ -184,7 +189,7 @@ def cancel(*, task: Task, by=None) -> Task:
         # A new command revision, so the vehicle's doorbell tells it to report now.
         vehicle.revision += 1
         vehicle.save(update_fields=["revision"])
-        doorbell.ring(vehicle.id)
+        ring_doorbell(vehicle.id)
     return task
 
 

@@ -24,17 +24,11 @@ import weakref
 from channels.db import database_sync_to_async
 from channels.layers import get_channel_layer
 
-from fleet.live import GroupReader, send_on_commit
+from fleet.live import DOORBELL_GROUP, GroupReader
 from vehicles.models import Vehicle
 
 WAIT_S = 20.0  # well under the idle time-outs of proxies and mobile networks
-GROUP = "doorbell"
-
-
-def ring(vehicle_id: int) -> None:
-    """For every command given to a vehicle: ring its doorbell when the command is
-    committed (a ring before the commit would send the vehicle to read old news)."""
-    send_on_commit(GROUP, {"type": "vehicle.ring", "vehicle": vehicle_id})
+GROUP = DOORBELL_GROUP  # rung by the task services (fleet.live.ring_doorbell)
 
 
 async def wait_for_command(

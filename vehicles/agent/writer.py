@@ -13,18 +13,13 @@ one bad report never costs the others (savepoints would do the same at two more
 round trips per report, on the path where nothing fails).
 
 Why a turn: with SQLite the writers of all server processes take turns through a
-lock file, queued by the kernel. SQLite's busy handler polls with sleeps of 1, 2,
-5 ... 100 ms, so with two processes the waiting one slept while the lock was
-free and the other went again (bench/: one core of two busy, p99 0.9 s).
+lock file (fleet/write_turn.py).
 """
 
 from __future__ import annotations
 
 import asyncio
-import contextlib
-import fcntl
 import logging
-import os
 import queue
 import threading
 from dataclasses import dataclass
@@ -32,6 +27,7 @@ from dataclasses import dataclass
 from django.db import DatabaseError, connection, transaction
 
 from fleet.live import held_messages, send_soon
+from fleet.write_turn import NoTurn, SqliteTurn
 
 # A group is at most this many reports or samples, so one process's group never
 # keeps the other process from writing for long (a batch of 50 takes ~1 ms).
@@ -52,7 +48,7 @@ class ReportWriter:
     def __init__(self, threads: int, sqlite: bool) -> None:
         self.jobs: queue.SimpleQueue[_Job] = queue.SimpleQueue()
         self.threads, self.sqlite = threads, sqlite
-        self.turn = _SqliteTurn() if sqlite else _NoTurn()
+        self.turn: SqliteTurn | NoTurn = SqliteTurn() if sqlite else NoTurn()
         self.started = False
         self.lock = threading.Lock()
 
@@ -146,60 +142,3 @@ def _deliver(settled: list[tuple[asyncio.Future, object]], messages: list) -> No
             future.set_result(outcome)
     if messages:
         send_soon(messages)
-
-
-@contextlib.contextmanager
-def farmers_turn():
-    """For a farmer's command: the report writers' turn (see above), so that a Stop
-    queues behind at most one group of reports, instead of polling SQLite's busy
-    handler while the writers take the lock again and again (bench/stop.py: the Stop
-    request's p99 was 137 ms with reports at full rate). A new lock file description
-    each time: flock excludes descriptions, not threads."""
-    turn = _SqliteTurn() if connection.vendor == "sqlite" else None
-    if turn is None:
-        yield
-        return
-    try:
-        with turn:
-            yield
-    finally:
-        turn.close()
-
-
-class _SqliteTurn:
-    def __init__(self) -> None:
-        self.fd: int | None = None
-        self.held = False
-
-    def close(self) -> None:
-        if self.fd is not None and self.fd >= 0:
-            os.close(self.fd)
-        self.fd = None
-
-    def __enter__(self) -> None:
-        if self.fd is None:
-            self.fd = _turn_file(str(connection.settings_dict["NAME"]))
-        if self.fd >= 0:
-            fcntl.flock(self.fd, fcntl.LOCK_EX)
-            self.held = True
-
-    def __exit__(self, *exc) -> None:
-        self.release()
-
-    def release(self) -> None:
-        if self.held and self.fd is not None and self.fd >= 0:
-            fcntl.flock(self.fd, fcntl.LOCK_UN)
-        self.held = False
-
-
-class _NoTurn(contextlib.nullcontext):
-    def release(self) -> None:
-        pass
-
-
-def _turn_file(database: str) -> int:
-    """The lock file beside the database file; -1 for an in-memory database (tests),
-    which no other process can open anyway."""
-    if database.startswith("file:") or database == ":memory:":
-        return -1
-    return os.open(f"{database}.report-turn", os.O_RDWR | os.O_CREAT, 0o600)
