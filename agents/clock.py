@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import threading
 import time
-from datetime import UTC, datetime
 from typing import Protocol
 
 
@@ -89,17 +88,3 @@ class ManualClock:
     def sleep(self, virtual_s: float) -> None:
         if virtual_s > 0:
             self.advance(virtual_s)
-
-
-def iso_utc(unix_s: float) -> str:
-    """Unix seconds -> ISO 8601 UTC with milliseconds and a Z, as on the wire."""
-    stamp = datetime.fromtimestamp(unix_s, tz=UTC)
-    return stamp.strftime("%Y-%m-%dT%H:%M:%S.") + f"{stamp.microsecond // 1000:03d}Z"
-
-
-def parse_iso_utc(text: str) -> float:
-    """ISO 8601 (with Z or an offset) -> unix seconds."""
-    stamp = datetime.fromisoformat(text.replace("Z", "+00:00"))
-    if stamp.tzinfo is None:
-        stamp = stamp.replace(tzinfo=UTC)
-    return stamp.timestamp()

@@ -24,7 +24,7 @@ import logging
 from dataclasses import dataclass
 from typing import Any
 
-from agents.clock import parse_iso_utc
+from agents.protocol import parse_iso_utc
 
 log = logging.getLogger(__name__)
 

@@ -18,10 +18,10 @@ import time
 from collections.abc import Callable
 
 from agents.http_session import Backoff, HttpSession, json_body
+from agents.protocol import WAIT_PATH
 
 log = logging.getLogger(__name__)
 
-WAIT_PATH = "/api/agent/v1/wait"
 SERVER_WAIT_S = 20.0  # the server answers within this; the request may take longer
 MIN_WAIT_S = 1.0  # an unchanged answer sooner than this is never asked again at once
 NO_DOORBELL_S = 600.0  # after a 404 (an older server, or a proxy mid-deploy): ask again

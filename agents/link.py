@@ -25,16 +25,14 @@ from typing import Any
 from agents.clock import Clock
 from agents.doorbell import Doorbell
 from agents.http_session import Backoff, HttpAnswer, HttpSession, json_body
+from agents.protocol import CAMERA_PATH, REPORT_PATH, TERMINAL_STATUSES
 
 log = logging.getLogger(__name__)
 
-REPORT_PATH = "/api/agent/v1/report"
-CAMERA_PATH = "/api/agent/v1/camera"
 MIN_GAP_S = 0.03
 MAX_BATCH = 50  # far below the server's 500, and what the design asks vehicles to send
 MAX_NOTICES = 50  # set-aside samples told to the server in one report (docs/protocol.md)
 REFUSED = (400, 413, 422)  # the server will never take this report as it is
-TERMINAL_STATUSES = ("succeeded", "failed")
 
 
 def new_boot_id() -> str:

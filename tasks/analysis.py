@@ -32,11 +32,16 @@ from django.core.cache import cache
 
 from agents.control.follower import SlotFollower, field_mode, make_follower
 from agents.control.kinematics import Limits, Pose
+from agents.control.metrics import (
+    RECONVERGED_HOLD_S,
+    RECONVERGED_M,
+    SETTLE_WINDOW_S,
+    rms,
+    rounded,
+)
 from agents.control.reference import LeaderState, reference_point, to_body
 from agents.control.slot import TurnDetector
 from agents.geo import wrap_angle
-from agents.scenarios.paper_field import RECONVERGED_HOLD_S, RECONVERGED_M, SETTLE_WINDOW_S
-from agents.scenarios.sim import rms, rounded
 from fleet.shapes import polygon_from_geojson
 from tasks.models import FINISHED_STATES, Task
 from vehicles.commands import Command

@@ -11,6 +11,7 @@ from django.conf import settings
 from django.db import transaction
 from django.utils import timezone
 
+from agents import protocol
 from fleet.live import ring_doorbell, send_to_farm
 from fleet.models import Field
 from fleet.rows import Rows
@@ -406,7 +407,7 @@ def apply_task_status(vehicle: Vehicle, statuses: list[dict]) -> None:
         if not task.is_open():
             _keep_last_status(vehicle, task, status)
             continue
-        new_state = State.RUNNING if status["status"] == "running" else status["status"]
+        new_state = State.RUNNING if status["status"] == protocol.RUNNING else status["status"]
         task.progress = status["progress"]
         task.message = status["message"] or task.message
         if new_state != task.state:

@@ -2,13 +2,14 @@
 
 import hashlib
 import secrets
-from datetime import UTC, timedelta
+from datetime import timedelta
 
 from django.conf import settings
 from django.db import models
 from django.db.models import Max, Q
 from django.utils import timezone
 
+from agents.protocol import wire_time
 from fleet.models import Farm
 from vehicles.commands import COMMANDS_BY_KIND, Kind
 
@@ -98,9 +99,7 @@ class Vehicle(models.Model):
 
 def iso_ms(moment) -> str | None:
     """ISO 8601 UTC with milliseconds, as the wire wants it."""
-    if moment is None:
-        return None
-    return moment.astimezone(UTC).strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z"
+    return None if moment is None else wire_time(moment)
 
 
 KEY_PREFIX = "fk"

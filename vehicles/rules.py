@@ -21,6 +21,7 @@ from django.conf import settings
 from django.db import transaction
 from django.utils import timezone
 
+from agents import protocol
 from fleet import jobs
 from fleet.live import send_to_farm
 from fleet.shapes import polygon_from_geojson
@@ -29,13 +30,9 @@ from vehicles.commands import Kind
 from vehicles.conditions import Condition
 from vehicles.models import Event, EventKind, Vehicle
 
-HOLDING_STATE = "holding"
-FOLLOWING_STATE = "following_leader"
 # A follower waits for its leader's first pose when it starts; only a wait this long
 # is a lost link (the follower itself halts after 1 s without a fresh pose).
 LEADER_LOST_AFTER_S = 3.0
-CHARGING_STATE = "charging"
-WORKING_STATE = "following_waypoints"
 
 
 def record(
@@ -100,7 +97,11 @@ def _outside_farm(vehicle: Vehicle, seen: Snapshot) -> Observation:
 
 
 def _outside_field(vehicle: Vehicle, seen: Snapshot) -> Observation:
-    if vehicle.kind != Kind.ROBOT_TRACTOR or seen.lat is None or seen.state != WORKING_STATE:
+    if (
+        vehicle.kind != Kind.ROBOT_TRACTOR
+        or seen.lat is None
+        or seen.state != protocol.FOLLOWING_WAYPOINTS
+    ):
         return None
     work = _task_field(vehicle)
     if work is None:
@@ -113,12 +114,12 @@ def _outside_field(vehicle: Vehicle, seen: Snapshot) -> Observation:
 def _leader_lost(vehicle: Vehicle, seen: Snapshot) -> Observation:
     # A follower with no fresh leader pose halts: it says so by holding for a reason that
     # names the leader, or by waiting for its leader while following.
-    holding = seen.state == HOLDING_STATE and "leader" in seen.reason
-    return holding or (seen.state == FOLLOWING_STATE and seen.waiting_for_leader), ""
+    holding = seen.state == protocol.HOLDING and "leader" in seen.reason
+    return holding or (seen.state == protocol.FOLLOWING_LEADER and seen.waiting_for_leader), ""
 
 
 def _charging(vehicle: Vehicle, seen: Snapshot) -> Observation:
-    return seen.state == CHARGING_STATE, ""
+    return seen.state == protocol.CHARGING, ""
 
 
 @dataclass(frozen=True)

@@ -18,20 +18,25 @@ from dataclasses import dataclass
 from typing import Any
 
 from agents.behaviours.base import StateMachine, StatusSink, TransitionRefused
-from agents.clock import parse_iso_utc
 from agents.directives import HALT, START, Directive, DirectiveGate, Key
 from agents.geo import distance_m
 from agents.m2m import Address, M2MSocket, Message, endpoint_address
+from agents.protocol import (
+    AT_WALL,
+    ERROR,
+    FAILED,
+    MOVING_TO_ROBOT,
+    PLUGGED,
+    PLUGGING,
+    RETURNING_CABLE,
+    RUNNING,
+    SUCCEEDED,
+    UNPLUGGING,
+    parse_iso_utc,
+)
 
 log = logging.getLogger("agents.behaviours.charger")
 
-AT_WALL = "at_wall"
-MOVING_TO_ROBOT = "moving_to_robot"
-PLUGGING = "plugging"
-PLUGGED = "plugged"
-UNPLUGGING = "unplugging"
-RETURNING_CABLE = "returning_cable"
-ERROR = "error"
 
 # How long each mechanical step takes, in virtual seconds.
 STEP_DURATION_S = {MOVING_TO_ROBOT: 4.0, PLUGGING: 2.0, UNPLUGGING: 2.0, RETURNING_CABLE: 4.0}
@@ -131,9 +136,7 @@ class ChargerBehaviour(StateMachine):
 
     def _halted(self, directive: Directive, why: str, done: str) -> None:
         message = f"halted ({why})" + (f": {done}" if done else "")
-        self.status.report_task_status(
-            directive.task_id, directive.revision, "failed", 0.0, message
-        )
+        self.status.report_task_status(directive.task_id, directive.revision, FAILED, 0.0, message)
 
     def command(self, directive: Directive) -> None:
         try:
@@ -146,7 +149,7 @@ class ChargerBehaviour(StateMachine):
         except TransitionRefused as exc:
             log.warning("%s: refused %s: %s", self.name, directive.kind, exc)
             self.status.report_task_status(
-                directive.task_id, directive.revision, "failed", 0.0, str(exc)
+                directive.task_id, directive.revision, FAILED, 0.0, str(exc)
             )
 
     def _farmer_plug(self, directive: Directive) -> None:
@@ -177,7 +180,7 @@ class ChargerBehaviour(StateMachine):
         self._running(directive)
 
     def _running(self, directive: Directive) -> None:
-        self.status.report_task_status(directive.task_id, directive.revision, "running", 0.0)
+        self.status.report_task_status(directive.task_id, directive.revision, RUNNING, 0.0)
 
     # --- robots over m2m ------------------------------------------------------------------
 
@@ -295,7 +298,7 @@ class ChargerBehaviour(StateMachine):
             self.m2m.send(client.address, kind, request_id=client.request_id)
 
     def _succeed(self, directive: Directive) -> None:
-        self.status.report_task_status(directive.task_id, directive.revision, "succeeded", 1.0)
+        self.status.report_task_status(directive.task_id, directive.revision, SUCCEEDED, 1.0)
 
     def _serve_next(self) -> None:
         if not self.queue:

@@ -30,7 +30,6 @@ from agents.behaviours.common import (
     remaining_path,
     route_xy,
 )
-from agents.clock import parse_iso_utc
 from agents.control.advice import TROUBLE_SLOT_ERROR_M
 from agents.control.follow_leader import FollowLeader, LeaderFix
 from agents.control.follower import LeaderState, make_follower
@@ -40,18 +39,24 @@ from agents.directives import CARRY_ON, HALT, START, Directive, DirectiveGate, K
 from agents.geo import UtmFrame
 from agents.hardware.interface import NO_FIX, Fix, Hardware
 from agents.m2m import ChargingClient, LeaderLink, M2MSocket, Message, endpoint_address
+from agents.protocol import (
+    CHARGING,
+    ERROR,
+    FAILED,
+    FOLLOWING_LEADER,
+    FOLLOWING_WAYPOINTS,
+    GOING_TO_CHARGING_STATION,
+    GOING_TO_FIELD,
+    HOLDING,
+    IDLE,
+    RUNNING,
+    STOPPED,
+    SUCCEEDED,
+    parse_iso_utc,
+)
 
 log = logging.getLogger("agents.behaviours.robot")
 
-IDLE = "idle"
-GOING_TO_FIELD = "going_to_field"
-FOLLOWING_LEADER = "following_leader"
-FOLLOWING_WAYPOINTS = "following_waypoints"
-GOING_TO_CHARGING_STATION = "going_to_charging_station"
-CHARGING = "charging"
-STOPPED = "stopped"
-HOLDING = "holding"
-ERROR = "error"
 
 MOTION = frozenset(
     {GOING_TO_FIELD, FOLLOWING_LEADER, FOLLOWING_WAYPOINTS, GOING_TO_CHARGING_STATION}
@@ -238,7 +243,7 @@ class RobotBehaviour(StateMachine):
     def _report_halted(self, task: RobotTask, why: str) -> None:
         """The last status of a task the robot stops carrying out before it is done."""
         done = round(task.progress() * 100)
-        self._report(task, "failed", f"halted at {done} % ({why})", force=True)
+        self._report(task, FAILED, f"halted at {done} % ({why})", force=True)
 
     # --- tasks ------------------------------------------------------------------------
 
@@ -264,7 +269,7 @@ class RobotBehaviour(StateMachine):
             if target == GOING_TO_CHARGING_STATION:
                 # Already at the station: this charge is now the one the farmer asked for.
                 visit.task, visit.parked = task, None
-                self._report(task, "running", force=True)
+                self._report(task, RUNNING, force=True)
                 return
             # At the station: the cable comes off first, then the new task.
             visit.parked, visit.task = task, None
@@ -277,7 +282,7 @@ class RobotBehaviour(StateMachine):
             return
         self.task = task
         self.go(target, f"task {directive.task_id} rev {directive.revision}")
-        self._report(task, "running", force=True)
+        self._report(task, RUNNING, force=True)
 
     def _build_task(self, directive: Directive, target: str) -> RobotTask:
         params = directive.params
@@ -327,19 +332,17 @@ class RobotBehaviour(StateMachine):
         # New words are news at once; a new figure in the same words ("joining (24 m to
         # go)") waits its turn, or a joining follower would report at every tick.
         force = force or _gist(message) != _gist(task.said)
-        if not force and status == "running" and now - self._last_status_at < STATUS_EVERY_S:
+        if not force and status == RUNNING and now - self._last_status_at < STATUS_EVERY_S:
             return
         self._last_status_at = now
         task.said = message
-        progress = 1.0 if status == "succeeded" else task.progress()
+        progress = 1.0 if status == SUCCEEDED else task.progress()
         d = task.directive
         self.status.report_task_status(d.task_id, d.revision, status, progress, message)
 
     def _fail(self, directive: Directive, message: str) -> None:
         log.warning("%s: task %s failed: %s", self.name, directive.task_id, message)
-        self.status.report_task_status(
-            directive.task_id, directive.revision, "failed", 0.0, message
-        )
+        self.status.report_task_status(directive.task_id, directive.revision, FAILED, 0.0, message)
 
     @property
     def max_speed_mps(self) -> float:
@@ -434,11 +437,11 @@ class RobotBehaviour(StateMachine):
             task.pursuit, task.tracked_xy = self._pursuit(task.path_xy, task.speeds)
         u, r = task.pursuit.command(self.pose)
         if task.pursuit.done:
-            self._report(task, "succeeded", force=True)
+            self._report(task, SUCCEEDED, force=True)
             self.task = None
             self.go(IDLE, f"task {task.directive.task_id} done")
             return 0.0, 0.0
-        self._report(task, "running")
+        self._report(task, RUNNING)
         return min(u, self.max_speed_mps), r
 
     def _follow_leader(self, dt_s: float) -> tuple[float, float]:
@@ -457,7 +460,7 @@ class RobotBehaviour(StateMachine):
         # The farmer's words need the leader's speed only while its pose is fresh.
         fresh = fix is not None and not task.follow.waiting_for_leader
         self.leader_speed_mps = fix.state.v if fresh and fix is not None else None
-        self._report(task, "running", self._follow_words(task))
+        self._report(task, RUNNING, self._follow_words(task))
         return u, r
 
     def _leader_fix(self, link: LeaderLink, now: float) -> LeaderFix | None:
@@ -508,7 +511,7 @@ class RobotBehaviour(StateMachine):
         self.visit = visit
         self.go(GOING_TO_CHARGING_STATION, "charging needed")
         if task is not None:
-            self._report(task, "running", force=True)
+            self._report(task, RUNNING, force=True)
 
     def _drive_to_station(self) -> tuple[float, float]:
         visit = self.visit
@@ -518,7 +521,7 @@ class RobotBehaviour(StateMachine):
         u, r = visit.pursuit.command(self.pose)
         if visit.task is not None:
             visit.task.pursuit = visit.pursuit
-            self._report(visit.task, "running")
+            self._report(visit.task, RUNNING)
         if not visit.pursuit.done:
             return min(u, self.max_speed_mps), r
         self.go(CHARGING, f"arrived at {visit.station.name}")
@@ -602,7 +605,7 @@ class RobotBehaviour(StateMachine):
         assert visit is not None
         self.visit = None
         if visit.task is not None:
-            self._report(visit.task, "succeeded", force=True)
+            self._report(visit.task, SUCCEEDED, force=True)
         parked = visit.parked
         if parked is None:
             self.go(IDLE, "charged")
@@ -618,7 +621,7 @@ class RobotBehaviour(StateMachine):
         self.reason = "charging_failed"
         for task in (visit.task, visit.parked) if visit is not None else ():
             if task is not None:
-                self._report(task, "failed", message, force=True)
+                self._report(task, FAILED, message, force=True)
         if visit is not None and visit.client is not None:
             # Best effort, not retried: a station that hears it puts the cable back
             # instead of serving a robot that has given up.
@@ -648,7 +651,7 @@ class RobotBehaviour(StateMachine):
         message = "halted at the farm boundary: the robot would have left the farm"
         task = self.task or (self.visit.task if self.visit else None)
         if task is not None:
-            self._report(task, "failed", message, force=True)
+            self._report(task, FAILED, message, force=True)
         self.task = None
         self.visit = None
         self.reason = "farm_boundary"

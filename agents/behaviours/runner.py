@@ -16,9 +16,10 @@ from pathlib import Path
 from typing import Any
 
 from agents.behaviours.base import Behaviour
-from agents.clock import Clock, iso_utc
+from agents.clock import Clock
 from agents.link import Link
 from agents.m2m import M2MSocket
+from agents.protocol import iso_utc
 
 log = logging.getLogger("agents.runner")
 

@@ -25,9 +25,8 @@ from agents.control.pure_pursuit import PurePursuit
 from agents.geo import UtmFrame
 from agents.hardware.interface import NO_FIX, Fix
 from agents.m2m import M2MSocket, Message, PoseStreamer
+from agents.protocol import DRIVING, IDLE
 
-IDLE = "idle"
-DRIVING = "driving"
 ROAD_SPEED_MPS = 2.5
 # Two 7 m strips a pass: the tractor's and that of a follower at the paper's λ = 7 m.
 ROW_SPACING_M = 14.0

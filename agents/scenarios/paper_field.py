@@ -15,9 +15,16 @@ from agents.control.advice import FollowerReport, driver_advice
 from agents.control.drive_script import FieldLayout, ScriptedDriver, field_drive
 from agents.control.follower import Follower, SlotFollower, make_follower
 from agents.control.kinematics import DiffDrive, Limits, Pose
+from agents.control.metrics import (
+    RECONVERGED_HOLD_S,
+    RECONVERGED_M,
+    SETTLE_WINDOW_S,
+    rms,
+    rounded,
+)
 from agents.control.reference import LeaderState, reference_pose
 from agents.geo import wrap_angle
-from agents.scenarios.sim import CONTROL_DT_S, Noise, farm_origin, rms, rounded
+from agents.scenarios.sim import CONTROL_DT_S, Noise, farm_origin
 
 CONTROLLERS = ("paper", "default")
 # Not a controller the runtime offers: the default law with equation (3)'s slot
@@ -25,9 +32,6 @@ CONTROLLERS = ("paper", "default")
 ABLATION = "default-eq3-turns"
 MODE = "right"
 LAMBDA_M = 7.0
-RECONVERGED_M = 0.2
-RECONVERGED_HOLD_S = 2.0
-SETTLE_WINDOW_S = 10.0  # after a turn (and at the start) rows count as straight only after this
 
 
 @dataclass

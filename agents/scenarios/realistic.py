@@ -30,12 +30,19 @@ import numpy as np
 from agents.control.drive_script import ScriptedDriver, field_drive
 from agents.control.follow_leader import FollowLeader, LeaderFix
 from agents.control.kinematics import DiffDrive, Limits, Pose
+from agents.control.metrics import (
+    RECONVERGED_HOLD_S,
+    RECONVERGED_M,
+    SETTLE_WINDOW_S,
+    rms,
+    rounded,
+)
 from agents.control.reference import LeaderState, reference_point, to_body
 from agents.geo import UtmFrame
 from agents.m2m import LeaderLink, PoseStreamer
 from agents.scenarios import paper_field
 from agents.scenarios.network import LinkModel, SimNetwork, SimSocket, gauss_markov_step
-from agents.scenarios.sim import APELSVOLL_LAT, APELSVOLL_LON, rms, rounded
+from agents.scenarios.sim import APELSVOLL_LAT, APELSVOLL_LON
 
 STEP_S = 0.05  # the runtime's control tick
 OUTAGE_S = 3.0
@@ -347,16 +354,16 @@ def _settled_rows(trace: RealisticTrace) -> np.ndarray:
     for i, phase in enumerate(trace.phase):
         disturbed = phase == "turn" or trace.outage[i] or round(t[i] / STEP_S) in ends
         since = 0.0 if disturbed else since + (STEP_S if i else 0.0)
-        mask[i] = phase == "row" and not trace.outage[i] and since >= paper_field.SETTLE_WINDOW_S
+        mask[i] = phase == "row" and not trace.outage[i] and since >= SETTLE_WINDOW_S
     return mask
 
 
 def _reconverged_after(trace: RealisticTrace, i0: int) -> float | None:
     """Seconds from index i0 until the slot error stays under 0.2 m for 2 s (None: never)."""
-    hold = round(paper_field.RECONVERGED_HOLD_S / STEP_S)
+    hold = round(RECONVERGED_HOLD_S / STEP_S)
     errors = trace.slot_error_m
     for i in range(i0, len(errors) - hold):
-        if all(e < paper_field.RECONVERGED_M for e in errors[i : i + hold]):
+        if all(e < RECONVERGED_M for e in errors[i : i + hold]):
             return trace.t[i] - trace.t[i0]
     return None
 

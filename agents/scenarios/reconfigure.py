@@ -17,6 +17,7 @@ from agents.control.drive_script import FieldLayout, ScriptedDriver, field_drive
 from agents.control.follower import SlotFollower
 from agents.control.formation import Formation, FormationChange, Slot, UncoveredStrip
 from agents.control.kinematics import DiffDrive, Limits, Pose
+from agents.control.metrics import rounded
 from agents.control.pure_pursuit import PurePursuit
 from agents.control.reference import LeaderState, reference_pose
 from agents.geo import UtmFrame
@@ -26,7 +27,6 @@ from agents.scenarios.sim import (
     CONTROL_DT_S,
     Noise,
     farm_origin,
-    rounded,
 )
 
 WIDTH_M = 7.0

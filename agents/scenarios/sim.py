@@ -49,11 +49,3 @@ class Noise:
             float(truth.y + self.position_m * e[1]),
             wrap_angle(float(truth.theta + self.heading_rad * e[2])),
         )
-
-
-def rms(values: list[float]) -> float:
-    return math.sqrt(sum(v * v for v in values) / len(values)) if values else 0.0
-
-
-def rounded(value: float | None, digits: int = 3) -> float | None:
-    return None if value is None else round(value, digits)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from agents.clock import iso_utc
+from agents.protocol import iso_utc
 
 
 class StatusRecorder:

@@ -2,7 +2,8 @@ import time
 
 import pytest
 
-from agents.clock import ManualClock, VirtualClock, iso_utc, parse_iso_utc
+from agents.clock import ManualClock, VirtualClock
+from agents.protocol import iso_utc, parse_iso_utc
 
 
 def test_virtual_time_runs_speedup_times_faster_than_real_time():

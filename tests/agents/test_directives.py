@@ -2,8 +2,8 @@
 
 import time
 
-from agents.clock import iso_utc
 from agents.directives import CARRY_ON, HALT, NONE, START, DirectiveGate
+from agents.protocol import iso_utc
 
 
 def directive(task_id: int, revision: int, expires_at: float | None = None) -> dict:

@@ -5,8 +5,9 @@ from collections.abc import Callable
 
 import pytest
 
-from agents.clock import VirtualClock, iso_utc
+from agents.clock import VirtualClock
 from agents.link import Backoff, Link, SampleBuffer
+from agents.protocol import iso_utc
 from tests.agents.fake_server import FakeFleetServer
 from tests.agents.test_directives import directive
 

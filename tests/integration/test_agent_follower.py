@@ -15,8 +15,8 @@ import httpx
 import pytest
 
 from agents import demo_farm
-from agents.clock import iso_utc
 from agents.m2m import M2MSocket
+from agents.protocol import iso_utc
 from tests.integration.conftest import start_robot, wait_until
 from tests.integration.test_agent_waypoints import unix
 

@@ -12,9 +12,9 @@ import asyncio
 import orjson
 from django.conf import settings
 
+from agents.protocol import REPORT_PATH, WAIT_PATH
 from vehicles.agent.views import answer_report, answer_wait, bearer_secret
 
-REPORT_PATH, WAIT_PATH = "/api/agent/v1/report", "/api/agent/v1/wait"
 JSON_HEADERS = [(b"content-type", b"application/json")]
 TOO_LARGE = b'{"error": "the request is too large"}'
 WAIT_BODY_LIMIT = 1024  # {"revision": N}

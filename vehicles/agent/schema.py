@@ -5,6 +5,7 @@ lean ASGI route, vehicles/agent/route.py), so drf-spectacular cannot see them; t
 post-processing hook writes them in by hand, from the same limits the server checks.
 """
 
+from agents.protocol import TASK_STATUSES
 from vehicles.agent.validate import (
     EXTRAS_MAX_BYTES,
     EXTRAS_MAX_DEPTH,
@@ -80,7 +81,7 @@ COMPONENTS = {
         "properties": {
             "task_id": {"type": "integer", "minimum": 0, "maximum": BIGINT_MAX},
             "revision": {"type": "integer", "minimum": 0, "maximum": BIGINT_MAX},
-            "status": {"type": "string", "enum": ["running", "succeeded", "failed"]},
+            "status": {"type": "string", "enum": list(TASK_STATUSES)},
             "progress": {"type": "number", "minimum": 0, "maximum": 1},
             "message": {"type": "string", "description": f"kept to {MESSAGE_MAX_CHARS} chars"},
         },

@@ -19,9 +19,10 @@ from datetime import UTC, datetime, timedelta
 
 import orjson
 
+from agents.protocol import TASK_STATUSES
+
 BOOT_ID = re.compile(r"^[A-Za-z0-9_-]{8,64}$")
 HOST = re.compile(r"^[A-Za-z0-9._:%-]{1,100}$")  # a name or an IPv4/IPv6 address
-TASK_STATUSES = {"running", "succeeded", "failed"}
 BIGINT = 2**63  # seq, task ids and revisions are 64-bit columns
 TIME_MAX_CHARS = 40  # "2026-12-13T11:30:00.123456+01:00" is 32
 EXTRAS_MAX_BYTES = 4096  # a sample's extras as compact JSON; the agents send ~300
