@@ -2,7 +2,7 @@
 
 from rest_framework.views import exception_handler as drf_handler
 
-from tasks.services import Refused
+from fleet.refused import Refused
 
 
 def exception_handler(exc, context):

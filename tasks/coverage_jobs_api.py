@@ -17,7 +17,7 @@ from fleet.permissions import farms_of, require_role, role_in
 from tasks import coverage_bounds, jobs
 from tasks.coverage import PlanRefused
 from tasks.imports import CoverageRequest
-from tasks.uploads import CoverageSerializer
+from tasks.serializers import CoverageSerializer
 
 
 class CoverageJobRequestSerializer(CoverageSerializer):

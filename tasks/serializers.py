@@ -107,3 +107,23 @@ class StopAllSerializer(serializers.Serializer):
 
 class ReleaseAllSerializer(serializers.Serializer):
     released = serializers.IntegerField()
+
+
+class CoverageSerializer(serializers.Serializer):
+    """A coverage plan's options: in a preview (tasks/uploads.py) and as a job."""
+
+    working_width_m = serializers.FloatField(min_value=0.5, max_value=100)
+    min_turn_radius_m = serializers.FloatField(default=0.0, min_value=0, max_value=100)
+    headland_m = serializers.FloatField(
+        required=False, min_value=0, max_value=200, help_text="default: the field's own"
+    )
+    angle_deg = serializers.FloatField(
+        required=False,
+        allow_null=True,
+        min_value=0,
+        max_value=180,
+        help_text="swath bearing; default: the angle with the fewest turns",
+    )
+    followers = serializers.IntegerField(default=0, min_value=0, max_value=10)
+    name = serializers.CharField(required=False, max_length=100)
+    preview = serializers.BooleanField(default=False)

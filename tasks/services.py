@@ -14,6 +14,7 @@ from django.utils import timezone
 from agents import protocol
 from fleet.live import ring_doorbell, send_to_farm
 from fleet.models import Field
+from fleet.refused import Refused
 from fleet.rows import Rows
 from fleet.write_turn import in_farmers_turn
 from tasks import jobs, plans
@@ -28,15 +29,6 @@ WAIT = "wait"  # when_offline: let the command wait a while for the vehicle to c
 # The states in which the farmer or the server ended a task: the vehicle may still send
 # its last status (where it halted), which is kept without changing the state.
 ENDED_BY_US = {State.CANCELLED, State.SUPERSEDED, State.EXPIRED}
-
-
-class Refused(Exception):
-    """The command cannot be given: `field` names the parameter, `message` says why."""
-
-    def __init__(self, message: str, field: str = "kind") -> None:
-        super().__init__(message)
-        self.message = message
-        self.field = field
 
 
 @in_farmers_turn

@@ -24,9 +24,9 @@ from tasks import coverage_bounds, imports
 from tasks.formats import EXPORT_FORMATS, FileProblem, write_route
 from tasks.formats.validate import route_length_m
 from tasks.models import Purpose, Route
-from tasks.serializers import RouteSerializer
-from vehicles.api import gpx_download
+from tasks.serializers import CoverageSerializer, RouteSerializer
 from vehicles.models import TelemetrySample, Vehicle
+from vehicles.track_download import gpx_download
 
 
 class ProblemSerializer(serializers.Serializer):
@@ -99,24 +99,6 @@ class FieldParsedSerializer(serializers.Serializer):
     area_ha = serializers.FloatField(help_text="the first field's area")
     format = serializers.CharField()
     warnings = serializers.ListField(child=serializers.CharField())
-
-
-class CoverageSerializer(serializers.Serializer):
-    working_width_m = serializers.FloatField(min_value=0.5, max_value=100)
-    min_turn_radius_m = serializers.FloatField(default=0.0, min_value=0, max_value=100)
-    headland_m = serializers.FloatField(
-        required=False, min_value=0, max_value=200, help_text="default: the field's own"
-    )
-    angle_deg = serializers.FloatField(
-        required=False,
-        allow_null=True,
-        min_value=0,
-        max_value=180,
-        help_text="swath bearing; default: the angle with the fewest turns",
-    )
-    followers = serializers.IntegerField(default=0, min_value=0, max_value=10)
-    name = serializers.CharField(required=False, max_length=100)
-    preview = serializers.BooleanField(default=False)
 
 
 class CoveragePlanSerializer(serializers.Serializer):

@@ -1,8 +1,6 @@
 """Farmer API: vehicles (live state, keys, track, camera) and events."""
 
-from asgiref.sync import sync_to_async
-from django.core.handlers.asgi import ASGIRequest
-from django.http import Http404, HttpResponse, StreamingHttpResponse
+from django.http import Http404, HttpResponse
 from drf_spectacular.types import OpenApiTypes
 from drf_spectacular.utils import OpenApiParameter, extend_schema, extend_schema_view
 from rest_framework import mixins, status, viewsets
@@ -27,13 +25,14 @@ from vehicles.serializers import (
     VehicleKeySerializer,
     VehicleSerializer,
 )
+from vehicles.track_download import GPX_MEDIA_TYPE, gpx_download
 
 
 class GPXRenderer(BaseRenderer):
     """The track as GPX (`track.gpx`, `track/?format=gpx`): the view streams the file
     itself, and its errors are answered in JSON like the rest of the API."""
 
-    media_type = "application/gpx+xml"
+    media_type = GPX_MEDIA_TYPE
     format = "gpx"
 
     def render(self, data, accepted_media_type=None, renderer_context=None):
@@ -49,32 +48,6 @@ class FormatNamed(DefaultContentNegotiation):
         except Http404:
             known = ", ".join(r.format for r in renderers if r.format != "api")
             raise ValidationError({"format": f"must be one of {known}"}) from None
-
-
-def _streamed(request, chunks):
-    """Under ASGI a plain iterator would be read to the end before the first byte goes
-    out (Django consumes it into a list), so there each chunk is fetched on the
-    request's own thread, where its database connection is."""
-    if not isinstance(request._request, ASGIRequest):
-        return chunks
-
-    async def chunked():
-        step = sync_to_async(next, thread_sensitive=True)
-        while (chunk := await step(chunks, None)) is not None:
-            yield chunk
-
-    return chunked()
-
-
-def gpx_download(request, vehicle: Vehicle, start, end) -> StreamingHttpResponse:
-    """The recorded track as a streamed GPX file (also tasks/uploads.py's GPX export)."""
-    response = StreamingHttpResponse(
-        _streamed(request, tracks.gpx(vehicle, start, end)), content_type=GPXRenderer.media_type
-    )
-    response["Content-Disposition"] = (
-        f'attachment; filename="{tracks.gpx_filename(vehicle, start)}"'
-    )
-    return response
 
 
 class VehicleViewSet(FarmScopedViewSet):

@@ -9,7 +9,7 @@ from django.db.models import CharField, Func
 from django.utils import timezone
 from django.utils.text import slugify
 
-from tasks.formats.xml import xml_text
+from fleet.xml_text import xml_text
 from vehicles import track_hours
 from vehicles.models import TelemetrySample, Vehicle, iso_ms
 from vehicles.track_hours import SIMPLIFY_START_DEG, Points

@@ -21,6 +21,8 @@ from typing import TypeVar
 
 from shapely.geometry import MultiPolygon, Polygon
 
+from fleet.xml_text import xml_text
+
 from . import (
     csv_format,
     geojson_format,
@@ -45,7 +47,6 @@ from .validate import (
     check_size,
     route_length_m,
 )
-from .xml import xml_text
 
 __all__ = [
     "EXPORT_FORMATS",
