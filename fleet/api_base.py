@@ -1,7 +1,7 @@
 """The farmer API's base for records that belong to one farm."""
 
 from django.db import IntegrityError, transaction
-from django.db.models import CheckConstraint
+from django.db.models import CheckConstraint, Model
 from rest_framework import serializers, viewsets
 from rest_framework.permissions import IsAuthenticated
 
@@ -16,11 +16,11 @@ class FarmScopedViewSet(viewsets.ModelViewSet):
     permission_classes = [IsAuthenticated, FarmRole]
     create_roles = CAN_COMMAND
     write_roles = CAN_COMMAND
-    model = None
+    model: type[Model]  # the records' model, set by each viewset
     duplicate_message = "this farm already has one with that name"
 
     def get_queryset(self):
-        objects = self.model.objects.filter(farm__in=farms_of(self.request.user))
+        objects = self.model._default_manager.filter(farm__in=farms_of(self.request.user))
         farm = farm_param(self.request)
         return objects.filter(farm__slug=farm) if farm else objects
 

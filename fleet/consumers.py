@@ -57,7 +57,7 @@ class LiveConsumer(AsyncJsonWebsocketConsumer):
         await feeds().join(farm_id, self)
         try:
             await self.accept()
-            await self.send_json(await self._snapshot())
+            await self.send_json(await self._snapshot(farm_id))
         except BaseException:
             await feeds().leave(farm_id, self)  # no disconnect follows a failed connect
             self.farm_id = None
@@ -85,11 +85,14 @@ class LiveConsumer(AsyncJsonWebsocketConsumer):
 
     async def _send_waiting(self) -> None:
         # One sender per browser: a slow socket waits here, never in the feed.
+        farm_id = self.farm_id
+        if farm_id is None:  # the connection was refused: nothing is sent
+            return
         while self.outbox or self.resync:
             if self.resync:
                 self.resync = False
                 self.outbox.clear()
-                await self.send_json(await self._snapshot())
+                await self.send_json(await self._snapshot(farm_id))
             else:
                 await self.send(text_data=self.outbox.pop(0))
 
@@ -131,15 +134,15 @@ class LiveConsumer(AsyncJsonWebsocketConsumer):
         )
 
     @database_sync_to_async
-    def _snapshot(self) -> dict:
+    def _snapshot(self, farm_id: int) -> dict:
         return {
             "type": "snapshot",
             "server_time": iso_ms(timezone.now()),
             "offline_after": settings.OFFLINE_AFTER,
-            "vehicles": [v.live_state() for v in Vehicle.objects.filter(farm_id=self.farm_id)],
-            "tasks": _recent_tasks(self.farm_id),
+            "vehicles": [v.live_state() for v in Vehicle.objects.filter(farm_id=farm_id)],
+            "tasks": _recent_tasks(farm_id),
             "events": [
-                e.as_message() for e in Event.objects.filter(farm_id=self.farm_id)[:RECENT_EVENTS]
+                e.as_message() for e in Event.objects.filter(farm_id=farm_id)[:RECENT_EVENTS]
             ],
         }
 

@@ -118,10 +118,14 @@ class Field(models.Model):
         self.area_ha = area_ha(shape)
 
     def entry(self) -> tuple[float, float] | None:
-        return None if self.entry_lat is None else (self.entry_lat, self.entry_lon)
+        if self.entry_lat is None or self.entry_lon is None:
+            return None
+        return self.entry_lat, self.entry_lon
 
     def exit(self) -> tuple[float, float] | None:
-        return None if self.exit_lat is None else (self.exit_lat, self.exit_lon)
+        if self.exit_lat is None or self.exit_lon is None:
+            return None
+        return self.exit_lat, self.exit_lon
 
     def centre(self) -> tuple[float, float]:
         point = polygon_from_geojson(self.boundary).representative_point()

@@ -4,6 +4,8 @@ Querysets are scoped to the caller's farms (so another farm's objects are a
 404, not a 403 that would tell they exist); roles decide what a member may do.
 """
 
+from collections.abc import Collection
+
 from rest_framework.exceptions import PermissionDenied
 from rest_framework.permissions import SAFE_METHODS, BasePermission
 
@@ -24,9 +26,9 @@ def role_in(user, farm_id: int) -> str | None:
     )
 
 
-def require_role(user, farm_id: int, allowed: set[str], doing: str) -> str:
+def require_role(user, farm_id: int, allowed: Collection[str], doing: str) -> str:
     role = role_in(user, farm_id)
-    if role not in allowed:
+    if role is None or role not in allowed:
         who = f"a {role}" if role else "not a member"
         raise PermissionDenied(f"you are {who} of this farm and cannot {doing}")
     return role

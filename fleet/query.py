@@ -109,11 +109,11 @@ class BoundedPagination(LimitOffsetPagination):
 
     max_limit = MAX_LIMIT
 
-    def get_limit(self, request) -> int:
+    def get_limit(self, request) -> int | None:
         text = request.query_params.get(self.limit_query_param)
         if text is None:
             return self.default_limit
-        limit = whole_number(self.limit_query_param, text, below=self.max_limit)
+        limit = whole_number(self.limit_query_param, text, below=self.max_limit or MAX_LIMIT)
         if limit < 1:
             raise _refuse(self.limit_query_param, f"must be from 1 to {self.max_limit}")
         return limit
@@ -123,7 +123,7 @@ class BoundedPagination(LimitOffsetPagination):
         if text is None:
             return 0
         # Counted before the offset is read: past the end is the end.
-        return whole_number(self.offset_query_param, text, below=self.count)
+        return whole_number(self.offset_query_param, text, below=self.count or 0)
 
     def get_schema_operation_parameters(self, view) -> list[dict]:
         limit, offset = super().get_schema_operation_parameters(view)

@@ -7,36 +7,44 @@ ordinary instances with the ORM's own converters, so the code that follows
 (rules, directives, live state) sees the same objects as everywhere else.
 """
 
+from collections.abc import Callable, Sequence
+from typing import Any, Generic, TypeVar
+
 from django.db import connection
 from django.db.models import Model
 from django.db.models.expressions import Col
 
+M = TypeVar("M", bound=Model)
+Converters = list[tuple[Col, list[Callable[..., Any]]]]
 
-class Rows:
+
+class Rows(Generic[M]):
     """Every concrete column of a model: to select them, and to build instances from them."""
 
-    def __init__(self, model: type[Model]) -> None:
+    def __init__(self, model: type[M]) -> None:
         self.model = model
         self.table = model._meta.db_table
         self.fields = list(model._meta.concrete_fields)
         self.attnames = [f.attname for f in self.fields]
-        self._converters: list | None = None
+        # A concrete field always has a column (only a relation's reverse side has none).
+        self.columns_ = [str(f.column) for f in self.fields]
+        self._converters: Converters | None = None
 
     def columns(self, alias: str) -> str:
-        return ", ".join(f"{alias}.{connection.ops.quote_name(f.column)}" for f in self.fields)
+        return ", ".join(f"{alias}.{connection.ops.quote_name(column)}" for column in self.columns_)
 
-    def instance(self, values) -> Model:
+    def instance(self, values: Sequence[object]) -> M:
         """An instance as the ORM would have loaded it (JSON parsed, times aware, booleans)."""
-        converted = []
+        converted: list[object] = []
         for (expression, converters), value in zip(self._converters_now(), values, strict=True):
             for convert in converters:
                 value = convert(value, expression, connection)
             converted.append(value)
         return self.model.from_db(connection.alias, self.attnames, converted)
 
-    def _converters_now(self) -> list:
+    def _converters_now(self) -> Converters:
         if self._converters is None:
-            pairs = []
+            pairs: Converters = []
             for field in self.fields:
                 expression = Col(self.table, field)
                 pairs.append(
@@ -49,7 +57,7 @@ class Rows:
             self._converters = pairs
         return self._converters
 
-    def first(self, sql: str, params) -> Model | None:
+    def first(self, sql: str, params: Sequence[Any]) -> M | None:
         with connection.cursor() as cursor:
             cursor.execute(sql, params)
             row = cursor.fetchone()

@@ -57,7 +57,7 @@ def _check_point(attrs: dict, prefix: str) -> None:
     lat, lon = attrs.get(f"{prefix}_lat"), attrs.get(f"{prefix}_lon")
     if (lat is None) != (lon is None):
         raise serializers.ValidationError({f"{prefix}_lat": "give both latitude and longitude"})
-    if lat is not None and not (-90 <= lat <= 90 and -180 <= lon <= 180):
+    if lat is not None and lon is not None and not (-90 <= lat <= 90 and -180 <= lon <= 180):
         raise serializers.ValidationError({f"{prefix}_lat": "outside -90..90 / -180..180"})
 
 
@@ -97,11 +97,12 @@ class FieldSerializer(serializers.ModelSerializer):
         return attrs
 
     def save(self, **kwargs):
-        field = Field(**{**self.validated_data, **kwargs}) if self.instance is None else None
-        if field is None:
-            for name, value in self.validated_data.items():
-                setattr(self.instance, name, value)
+        if self.instance is None:
+            field = Field(**{**self.validated_data, **kwargs})
+        else:
             field = self.instance
+            for name, value in self.validated_data.items():
+                setattr(field, name, value)
         field.clean()
         field.save()
         self.instance = field

@@ -53,7 +53,7 @@ def check_settings(workers: int) -> str | None:
     from fleet.env import BadSetting
 
     try:
-        layer = settings.CHANNEL_LAYERS["default"]["BACKEND"]
+        layer = str(settings.CHANNEL_LAYERS["default"]["BACKEND"])
     except BadSetting as problem:
         return str(problem)
     if workers > 1 and layer.endswith("InMemoryChannelLayer"):

@@ -26,8 +26,10 @@ from fleet.env import (
 BASE_DIR = Path(__file__).resolve().parent.parent
 VAR_DIR = Path(env_str("FLEET_VAR_DIR", str(BASE_DIR / "var")) or "")
 
-# demo and dev run without a secret; anything else must be given one.
-PROFILE = env_str("FLEET_PROFILE", "test" if "pytest" in sys.modules else "production")
+# demo and dev run without a secret; anything else must be given one. The tests, and
+# mypy's Django plugin reading these settings, are the test profile unless told.
+_CHECKING = "pytest" in sys.modules or "mypy" in sys.modules
+PROFILE = env_str("FLEET_PROFILE", "test" if _CHECKING else "production")
 if PROFILE not in {"production", "demo", "dev", "test"}:
     raise BadSetting(f"FLEET_PROFILE={PROFILE!r}: expected production, demo, dev or test")
 _relaxed = PROFILE != "production"
@@ -110,7 +112,7 @@ TEMPLATES = [
 ]
 
 
-def _database() -> dict:
+def _database() -> dj_database_url.DBConfig:
     url = env_url("DATABASE_URL", ("sqlite", "postgres", "postgresql"))
     if url is None:
         VAR_DIR.mkdir(parents=True, exist_ok=True)

@@ -22,8 +22,7 @@ class RouteAdmin(admin.ModelAdmin):
 class TaskEventInline(admin.TabularInline):
     model = TaskEvent
     extra = 0
-    fields = ["at", "from_state", "to_state", "by", "reason"]
-    readonly_fields = fields
+    fields = readonly_fields = ("at", "from_state", "to_state", "by", "reason")
     can_delete = False
 
     def has_add_permission(self, request, obj=None) -> bool:

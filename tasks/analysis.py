@@ -485,6 +485,8 @@ def _cache_key(task: Task, what: str) -> str:
     start, end = task.started_at or task.created_at, task.finished_at
     counts = [
         TelemetrySample.objects.filter(vehicle_id=v, t__gte=start, t__lte=end).count()
+        if v is not None
+        else 0
         for v in (task.vehicle_id, task.leader_id)
     ]
     return f"follow-analysis:{task.id}:{counts[0]}:{counts[1]}:{what}"

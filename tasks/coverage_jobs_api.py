@@ -21,7 +21,7 @@ from tasks.serializers import CoverageSerializer
 
 
 class CoverageJobRequestSerializer(CoverageSerializer):
-    preview = None  # a job always makes a Route
+    preview = None  # type: ignore[assignment]  # DRF: None takes the field out; a job always makes a Route
 
 
 class CoverageJobSerializer(serializers.Serializer):
@@ -62,12 +62,14 @@ def coverage_job(request, job_id: str):
 
 def _answer(job_id: str, user=None) -> dict:
     progress = jobs.coverage_progress(job_id)
+    if progress is None:
+        raise NotFound("no such coverage job")
     farm_id = (
-        Field.objects.filter(pk=(progress or {}).get("field_id"))
+        Field.objects.filter(pk=progress.get("field_id", 0))
         .values_list("farm_id", flat=True)
         .first()
     )
     # Another farm's job is as unknown as a made-up one.
-    if progress is None or (user is not None and role_in(user, farm_id) is None):
+    if user is not None and (farm_id is None or role_in(user, farm_id) is None):
         raise NotFound("no such coverage job")
     return {"job": job_id, **progress}

@@ -180,7 +180,7 @@ def import_fields(
 
 
 def _field(farm: Farm, parsed: ParsedField, headland_m: float | None) -> Field:
-    field = Field(farm=farm, name=parsed.name, boundary=boundary_geojson(parsed))
+    field = Field(farm=farm, name=parsed.name or "", boundary=boundary_geojson(parsed))
     if headland_m is not None:
         field.headland_m = headland_m
     try:

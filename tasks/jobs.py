@@ -79,7 +79,7 @@ def plan_coverage_job(job_id: str, field_id: int, request: dict, user_id: int | 
         state="done",
         progress=1.0,
         field_id=field_id,
-        route_id=route.id,
+        route_id=route.id if route else None,
         coverage_pct=plan.coverage_pct,
         warnings=plan.warnings,
     )

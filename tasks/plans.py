@@ -27,8 +27,9 @@ def route_to_station(vehicle: Vehicle, station_at: tuple[float, float]) -> list[
     """The field's exit first (as in the paper), then the station."""
     points = _from_vehicle(vehicle)
     field = field_under(vehicle)
-    if field is not None and field.exit() is not None:
-        points.append(list(field.exit()))
+    field_exit = field.exit() if field is not None else None
+    if field_exit is not None:
+        points.append(list(field_exit))
     route = Route.objects.filter(
         farm_id=vehicle.farm_id, purpose=Purpose.TO_CHARGING_STATION
     ).first()
@@ -40,7 +41,7 @@ def route_to_station(vehicle: Vehicle, station_at: tuple[float, float]) -> list[
 
 
 def station_position(station: Vehicle) -> tuple[float, float] | None:
-    if station.lat is not None:
+    if station.lat is not None and station.lon is not None:
         return station.lat, station.lon
     place = Place.objects.filter(farm_id=station.farm_id, kind=PlaceKind.CHARGING_STATION).first()
     return (place.lat, place.lon) if place else None
@@ -57,4 +58,6 @@ def field_under(vehicle: Vehicle) -> Field | None:
 
 
 def _from_vehicle(vehicle: Vehicle) -> list[list[float]]:
-    return [[vehicle.lat, vehicle.lon]] if vehicle.lat is not None else []
+    if vehicle.lat is None or vehicle.lon is None:
+        return []
+    return [[vehicle.lat, vehicle.lon]]

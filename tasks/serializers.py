@@ -8,7 +8,9 @@ from vehicles.commands import Command
 
 
 class RouteSerializer(serializers.ModelSerializer):
-    farm = serializers.SlugRelatedField(slug_field="slug", read_only=True)
+    farm: serializers.SlugRelatedField = serializers.SlugRelatedField(
+        slug_field="slug", read_only=True
+    )
     waypoint_count = serializers.IntegerField(read_only=True)
 
     class Meta:
@@ -31,7 +33,8 @@ class RouteSerializer(serializers.ModelSerializer):
 
 
 class TaskEventSerializer(serializers.ModelSerializer):
-    by = serializers.StringRelatedField(allow_null=True)  # null: the vehicle or the server
+    # null: the vehicle or the server
+    by: serializers.StringRelatedField = serializers.StringRelatedField(allow_null=True)
 
     class Meta:
         model = TaskEvent
@@ -40,7 +43,7 @@ class TaskEventSerializer(serializers.ModelSerializer):
 
 class TaskSerializer(serializers.ModelSerializer):
     vehicle_name = serializers.CharField(source="vehicle.name", read_only=True)
-    created_by = serializers.StringRelatedField(allow_null=True)
+    created_by: serializers.StringRelatedField = serializers.StringRelatedField(allow_null=True)
     history = TaskEventSerializer(many=True, read_only=True)
 
     class Meta:

@@ -199,7 +199,7 @@ def _end(task: Task, state: str, *, by, reason: str) -> None:
 
 
 def _build(vehicle: Vehicle, kind: str, params: dict) -> Task:
-    builder = BUILDERS[kind]
+    builder = BUILDERS[Command(kind)]
     return builder(vehicle, params)
 
 
@@ -425,8 +425,12 @@ def _keep_last_status(vehicle: Vehicle, task: Task, status: dict) -> None:
 
 
 def _record_outcome(vehicle: Vehicle, task: Task) -> None:
-    kinds = {State.SUCCEEDED: EventKind.TASK_SUCCEEDED, State.FAILED: EventKind.TASK_FAILED}
-    if task.state in kinds:
+    kinds: dict[str, str] = {
+        State.SUCCEEDED: EventKind.TASK_SUCCEEDED,
+        State.FAILED: EventKind.TASK_FAILED,
+    }
+    kind = kinds.get(task.state)
+    if kind is not None:
         text = f"{task.get_kind_display()}: {task.message or task.state}"
-        rules.record(kinds[task.state], text, farm_id=vehicle.farm_id, vehicle=vehicle)
+        rules.record(kind, text, farm_id=vehicle.farm_id, vehicle=vehicle)
         jobs.after_task_finished(task)

@@ -90,7 +90,10 @@ class ParsedFieldSerializer(serializers.Serializer):
 
 
 class FieldParsedSerializer(serializers.Serializer):
-    fields = ParsedFieldSerializer(many=True, help_text="one a field of the file (or picked)")
+    # DRF's metaclass takes declared fields out of the class: `fields` is a field here.
+    fields = ParsedFieldSerializer(  # type: ignore[assignment]
+        many=True, help_text="one a field of the file (or picked)"
+    )
     names = serializers.ListField(
         child=serializers.CharField(), help_text="every field the file holds, by name"
     )

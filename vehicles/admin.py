@@ -6,8 +6,7 @@ from vehicles.models import CameraFrame, Event, TelemetrySample, TrackHour, Vehi
 class KeyInline(admin.TabularInline):
     model = VehicleKey
     extra = 0
-    fields = ["prefix", "label", "created_at", "last_used_at", "revoked_at"]
-    readonly_fields = fields
+    fields = readonly_fields = ("prefix", "label", "created_at", "last_used_at", "revoked_at")
     can_delete = False
 
     def has_add_permission(self, request, obj=None) -> bool:

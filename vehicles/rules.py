@@ -296,5 +296,5 @@ def _task_field(vehicle: Vehicle) -> tuple[int, dict] | None:
         field = task and (task.field or (task.route and task.route.field))
         if len(_FIELDS) > 10_000:
             _FIELDS.clear()
-        _FIELDS[key] = (task.id, field.boundary) if field else None
+        _FIELDS[key] = (task.id, field.boundary) if task and field else None
     return _FIELDS[key]

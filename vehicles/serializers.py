@@ -89,7 +89,9 @@ class TrackPointSerializer(serializers.ModelSerializer):
 
 
 class EventSerializer(serializers.ModelSerializer):
-    farm = serializers.SlugRelatedField(slug_field="slug", read_only=True)
+    farm: serializers.SlugRelatedField = serializers.SlugRelatedField(
+        slug_field="slug", read_only=True
+    )
     vehicle_name = serializers.CharField(
         source="vehicle.name", default=None, read_only=True, allow_null=True
     )

@@ -13,7 +13,7 @@ fields gives one field each, named from the file's own names.
 """
 
 import re
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import PurePath
@@ -261,7 +261,7 @@ def field_names(found: list[str | None], stem: str, warnings: list[str]) -> list
     return unique_names(wanted, stem, warnings)
 
 
-def unique_names(found: list[str | None], kind: str, warnings: list[str]) -> list[str]:
+def unique_names(found: Sequence[str | None], kind: str, warnings: list[str]) -> list[str]:
     names: list[str] = []
     seen: set[str] = set()
     for i, name in enumerate(found, start=1):

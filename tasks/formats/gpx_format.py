@@ -123,8 +123,8 @@ def write(
         gpx.tracks.append(track)
         # GPX 1.0 has <speed> on track points; 1.1 dropped it.
         gpx.version = "1.0"
-        for point, speed in zip(segment.points, speeds or [], strict=False):
-            point.speed = speed
+        for track_point, speed in zip(segment.points, speeds or [], strict=False):
+            track_point.speed = speed
     return gpx.to_xml(version=gpx.version or "1.1").encode("utf-8")
 
 

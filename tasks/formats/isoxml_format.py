@@ -58,10 +58,10 @@ def _files(upload: Upload) -> tuple[str, Mapping[str, bytes]]:
         return main, ChainMap({main: upload.data}, upload.companions)  # type: ignore[arg-type]
     archive = open_zip(upload.data, upload.limits)
     names = [n for n in archive.names() if n.lower().endswith(".xml")]
-    main = next((n for n in names if _base(n) == "taskdata.xml"), None)
-    if main is None:
+    found = next((n for n in names if _base(n) == "taskdata.xml"), None)
+    if found is None:
         raise FileProblem("the zip file holds no TASKDATA.XML")
-    return main, _Lazy(archive, names)
+    return found, _Lazy(archive, names)
 
 
 class _Lazy(Mapping):

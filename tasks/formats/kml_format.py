@@ -180,11 +180,11 @@ def read_field(upload: Upload) -> FieldFile:
     empty: list[str] = []
     for placemark, polygons in found:
         many = len(polygons) > 1
-        parts = [
+        read = [
             _polygon(p, f"{placemark.where}, polygon {i}" if many else placemark.where)
             for i, p in enumerate(polygons, start=1)
         ]
-        parts = [p for p in parts if p is not None]
+        parts = [p for p in read if p is not None]
         if parts:
             fields.append(RawField(parts, placemark.where, placemark.name))
         else:

@@ -117,7 +117,7 @@ def _transformer(prj: bytes | None) -> Transformer | None:
             f"the .prj file is not a coordinate system pyproj knows ({problem})"
         ) from None
     # ESRI names WGS84 "GCS_WGS_1984", so compare the datum, not the name.
-    if crs.is_geographic and "84" in crs.datum.name:
+    if crs.is_geographic and crs.datum is not None and "84" in crs.datum.name:
         return None
     return Transformer.from_crs(crs, 4326, always_xy=True)
 

@@ -88,7 +88,7 @@ class Bells:
                 await self.reader.stop()
 
     def _ring(self, message: dict) -> None:
-        rung = self.waiting.get(message.get("vehicle"))
+        rung = self.waiting.get(message.get("vehicle", -1))
         if rung is not None and not rung.done():
             rung.set_result(None)
 

@@ -15,7 +15,7 @@ from vehicles.agent.validate import (
 )
 
 BIGINT_MAX = 2**63 - 1
-SECURITY = [{"agentKey": []}]
+SECURITY: list[dict[str, list[str]]] = [{"agentKey": []}]
 TAGS = ["agent"]
 
 

@@ -73,7 +73,8 @@ INSERT_SAMPLE = (
     f"INSERT INTO {TelemetrySample._meta.db_table} ({', '.join(SAMPLE_COLUMNS)})"
     f" VALUES ({', '.join(['%s'] * len(SAMPLE_COLUMNS))}) ON CONFLICT DO NOTHING"
 )
-REPORTED_FIELDS = [Vehicle._meta.get_field(name) for name in REPORTED]
+_VEHICLE_FIELDS = {f.name: f for f in Vehicle._meta.concrete_fields}
+REPORTED_FIELDS = [_VEHICLE_FIELDS[name] for name in REPORTED]
 UPDATE_REPORTED = (
     f"UPDATE {VEHICLE_ROWS.table} SET "
     + ", ".join(f"{name} = %s" for name in REPORTED)

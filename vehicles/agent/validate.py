@@ -14,6 +14,7 @@ stored as (orjson, in C), and only nested extras are walked, within the size lim
 
 import math
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime, timedelta
 
@@ -220,6 +221,7 @@ def _not_finite(value, where: str) -> str | None:
     Python's json read, which orjson had refused (never on the hot path)."""
     if isinstance(value, float):
         return None if math.isfinite(value) else where
+    children: Iterable[tuple[str, object]]
     if isinstance(value, dict):
         children = value.items()
     elif isinstance(value, list):

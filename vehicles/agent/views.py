@@ -208,7 +208,7 @@ async def camera(request: HttpRequest) -> HttpResponse:
     vehicle = await _vehicle(request)
     if vehicle is None:
         return _unauthorised()
-    media_type = request.content_type.strip().lower()
+    media_type = (request.content_type or "").strip().lower()
     if media_type != "image/jpeg":
         return _json({"error": "the body must be a JPEG image (Content-Type: image/jpeg)"}, 415)
     body = request.body

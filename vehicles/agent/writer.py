@@ -22,7 +22,9 @@ import asyncio
 import logging
 import queue
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from django.db import DatabaseError, connection, transaction
 
@@ -37,7 +39,7 @@ log = logging.getLogger(__name__)
 
 @dataclass
 class _Job:
-    work: object
+    work: Callable[..., Any]
     args: tuple
     samples: int
     future: asyncio.Future

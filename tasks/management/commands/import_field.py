@@ -7,6 +7,7 @@ too) or a TASKDATA folder. A file of several fields makes one field each;
 
 import json
 from pathlib import Path
+from typing import Any
 
 from django.core.management.base import BaseCommand, CommandError, CommandParser
 
@@ -47,7 +48,7 @@ class Command(BaseCommand):
             )
         except FileProblem as problem:
             raise CommandError(f"{path.name}: {problem}") from None
-        results = [
+        results: list[dict[str, Any]] = [
             {
                 "name": field.name,
                 "area_ha": round(field.area_ha, 4),
