@@ -301,10 +301,10 @@ BATTERY_TARGET = env_float("BATTERY_TARGET", 90.0, 0.0)
 MAX_SAMPLES_PER_REPORT = env_int("MAX_SAMPLES_PER_REPORT", 500, 1)
 MAX_SAMPLE_AGE_DAYS = env_float("MAX_SAMPLE_AGE_DAYS", 30.0, 0.0)
 MAX_SAMPLE_FUTURE_S = env_float("MAX_SAMPLE_FUTURE_S", 300.0, 0.0)
-# With SQLite, agent reports use one database thread per process that keeps its
-# connection (vehicles/agent/views.py). The test client needs them on its own
-# thread, inside the test's transaction.
-AGENT_DB_THREAD = env_bool("AGENT_DB_THREAD", PROFILE != "test")
+# Agent reports are written by threads the process keeps, in groups
+# (vehicles/agent/writer.py), under every profile, the tests' too. Off only to
+# measure what the writer saves (bench/).
+AGENT_DB_THREAD = env_bool("AGENT_DB_THREAD", True)
 # The live map (fleet/live_feed.py): a vehicle's or task's state goes out at most
 # once per LIVE_MIN_INTERVAL (a vehicle at 5-10 Hz passes, a faster one is thinned),
 # and each browser gets one frame per LIVE_TICK with every change. A message waits

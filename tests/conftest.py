@@ -30,6 +30,40 @@ def now_iso() -> str:
     return datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z"
 
 
+def _in_a_test_transaction(request) -> bool:
+    """The test runs inside a transaction of its own (django_db, not transaction=True)."""
+    names = request.fixturenames
+    marker = request.node.get_closest_marker("django_db")
+    if "transactional_db" in names or "live_server" in names:
+        return False
+    if marker is not None and marker.kwargs.get("transaction"):
+        return False
+    return "db" in names or marker is not None
+
+
+@pytest.fixture(autouse=True)
+def writer_in_the_tests_transaction(request):
+    """Reports are written by the server's writer thread in every test, as in every
+    server. What a test inside its own transaction has written is seen only through
+    its connection, so for such a test the writer borrows it (as Django's live server
+    thread does); a test with transaction=True has the writer use its own."""
+    if not _in_a_test_transaction(request):
+        yield
+        return
+    from django.db import DEFAULT_DB_ALIAS, connections
+
+    from vehicles.agent.views import WRITER
+
+    tests_connection = connections[DEFAULT_DB_ALIAS]  # the object, not the thread's proxy
+    tests_connection.inc_thread_sharing()
+    WRITER.borrowed = tests_connection
+    try:
+        yield
+    finally:
+        WRITER.borrowed = None
+        tests_connection.dec_thread_sharing()
+
+
 @dataclass
 class World:
     farm_a: Farm

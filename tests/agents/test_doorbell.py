@@ -7,7 +7,8 @@ import pytest
 import agents.doorbell
 from agents.clock import VirtualClock
 from agents.link import Link, SampleBuffer
-from tests.agents.test_link import sample, wait_for
+from tests.agents.test_link import sample
+from tests.waiting import wait_until
 
 # Without a ring, a link with nothing new to send reports once per idle interval:
 # so long here that only the doorbell can bring a command within the test's wait.
@@ -43,8 +44,8 @@ def first_report(server, link: Link) -> None:
     """The first report answered, the doorbell waiting, and the link quiet again
     (the first answer rings once: a command may have come before it listened)."""
     link.submit(sample(0))
-    wait_for(lambda: link.latest_answer is not None)
-    wait_for(lambda: server.waits >= 2 and link.doorbell.rings == 1)
+    wait_until(lambda: link.latest_answer is not None)
+    wait_until(lambda: server.waits >= 2 and link.doorbell.rings == 1)
     quiet(server)
 
 
@@ -61,8 +62,8 @@ def test_a_stop_rings_the_doorbell_and_the_next_report_brings_it(fake_server, id
     first_report(fake_server, link)
     reports = len(fake_server.reports)
     fake_server.command(stop=True)
-    wait_for(lambda: link.latest_answer["stop"] is True, timeout_s=5.0)
-    wait_for(lambda: link.doorbell.rings == 2)
+    wait_until(lambda: link.latest_answer["stop"] is True, timeout_s=5.0)
+    wait_until(lambda: link.doorbell.rings == 2)
     quiet(fake_server)
     assert len(fake_server.reports) == reports + 1  # one report, sent for the ring
 
@@ -72,7 +73,7 @@ def test_without_the_doorbell_the_stop_waits_for_the_next_report(fake_server, id
     fake_server.doorbell, fake_server.wait_s = True, 30.0
     link = idle_link(doorbell=False)
     link.submit(sample(0))
-    wait_for(lambda: link.latest_answer is not None)
+    wait_until(lambda: link.latest_answer is not None)
     fake_server.command(stop=True)
     time.sleep(1.0)
     assert link.latest_answer["stop"] is False and fake_server.waits == 0
@@ -83,7 +84,7 @@ def test_a_wait_that_ends_with_nothing_new_does_not_ring(fake_server, idle_link)
     link = idle_link()
     first_report(fake_server, link)
     reports = len(fake_server.reports)
-    wait_for(lambda: fake_server.waits >= 4)
+    wait_until(lambda: fake_server.waits >= 4)
     assert link.doorbell.rings == 1 and len(fake_server.reports) == reports
 
 
@@ -92,20 +93,20 @@ def test_a_server_without_the_doorbell_leaves_the_reports_to_bring_commands(
 ):
     monkeypatch.setattr(agents.doorbell, "NO_DOORBELL_S", 0.5)
     link = idle_link()  # the fake answers the wait with 404
-    wait_for(lambda: link.doorbell is not None and not link.doorbell.serving)
+    wait_until(lambda: link.doorbell is not None and not link.doorbell.serving)
     link.submit(sample(0))
-    wait_for(lambda: link.latest_answer is not None)
+    wait_until(lambda: link.latest_answer is not None)
     fake_server.stop = True
     link.submit(sample(1))
-    wait_for(lambda: link.latest_answer["stop"] is True)
+    wait_until(lambda: link.latest_answer["stop"] is True)
     fake_server.doorbell = True  # the server gets one (a proxy mid-deploy said 404)
-    wait_for(lambda: link.doorbell.serving and link.doorbell.rings == 1)
+    wait_until(lambda: link.doorbell.serving and link.doorbell.rings == 1)
 
 
 def test_an_unchanged_answer_that_comes_at_once_is_not_asked_again_at_once(fake_server, idle_link):
     fake_server.doorbell, fake_server.wait_s = True, 0.0
     idle_link()
-    wait_for(lambda: fake_server.waits >= 2)
+    wait_until(lambda: fake_server.waits >= 2)
     time.sleep(2.0)
     assert fake_server.waits <= 5  # about one a second, not a tight loop
 
@@ -114,7 +115,7 @@ def test_a_doorbell_that_cannot_reach_the_server_backs_off(tmp_path):
     buffer = SampleBuffer(str(tmp_path / "buffer.sqlite3"))
     link = Link("http://127.0.0.1:9", "k", VirtualClock(), buffer=buffer).start()
     try:
-        wait_for(lambda: link.doorbell.backoff.current_s >= 2.0)
+        wait_until(lambda: link.doorbell.backoff.current_s >= 2.0)
         assert link.doorbell.serving and link.doorbell.rings == 0
     finally:
         link.close()

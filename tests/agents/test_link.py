@@ -1,7 +1,6 @@
 """The link against a tiny fake server that follows docs/protocol.md."""
 
 import time
-from collections.abc import Callable
 
 import pytest
 
@@ -10,14 +9,7 @@ from agents.link import Backoff, Link, SampleBuffer
 from agents.protocol import iso_utc
 from tests.agents.fake_server import FakeFleetServer
 from tests.agents.test_directives import directive
-
-
-def wait_for(predicate: Callable[[], bool], timeout_s: float = 10.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise AssertionError("condition not met in time")
-        time.sleep(0.02)
+from tests.waiting import wait_until
 
 
 def sample(i: int) -> dict:
@@ -44,11 +36,11 @@ def test_samples_reach_the_server_with_boot_id_and_increasing_seq(fake_server, t
     try:
         for i in range(20):
             link.submit(sample(i))
-        wait_for(lambda: len(fake_server.samples) == 20)
+        wait_until(lambda: len(fake_server.samples) == 20)
         stored = fake_server.samples_in_order()
         assert [s["seq"] for s in stored] == list(range(20))
         assert {s["_boot"] for s in stored} == {link.boot_id}
-        wait_for(lambda: link.buffer.count() == 0)  # removed once the answer is read
+        wait_until(lambda: link.buffer.count() == 0)  # removed once the answer is read
         assert fake_server.duplicates == 0
     finally:
         link.close()
@@ -59,16 +51,16 @@ def test_nothing_is_lost_while_the_server_is_away_and_the_oldest_go_first(fake_s
     try:
         for i in range(5):
             link.submit(sample(i))
-        wait_for(lambda: len(fake_server.samples) == 5 and link.buffer.count() == 0)
+        wait_until(lambda: len(fake_server.samples) == 5 and link.buffer.count() == 0)
         fake_server.go_away()
         for i in range(5, 205):
             link.submit(sample(i))
-        wait_for(lambda: link.stats.posts_failed >= 2)
+        wait_until(lambda: link.stats.posts_failed >= 2)
         assert link.buffer.count() == 200  # kept on disk meanwhile
         reports_before = len(fake_server.reports)
         fake_server.start()  # back on the same port
-        wait_for(lambda: len(fake_server.samples) == 205)
-        wait_for(lambda: link.buffer.count() == 0)
+        wait_until(lambda: len(fake_server.samples) == 205)
+        wait_until(lambda: link.buffer.count() == 0)
         assert link.stats.produced == 205 and fake_server.duplicates == 0
         arrival = [s["seq"] for r in fake_server.reports[reports_before:] for s in r["samples"]]
         assert arrival == sorted(arrival) and arrival[0] == 5  # oldest first
@@ -112,7 +104,7 @@ def test_task_status_travels_with_reports_and_a_terminal_one_is_delivered(fake_s
     try:
         link.report_task_status(12, 3, "running", 0.5)
         link.report_task_status(12, 3, "succeeded", 1.2)
-        wait_for(lambda: any(s["status"] == "succeeded" for s in fake_server.task_status))
+        wait_until(lambda: any(s["status"] == "succeeded" for s in fake_server.task_status))
         final = [s for s in fake_server.task_status if s["status"] == "succeeded"][0]
         assert final == {
             "task_id": 12,
@@ -132,7 +124,7 @@ def test_the_answer_carries_directive_and_stop_back(fake_server, tmp_path):
     try:
         assert link.seconds_since_answer() == float("inf")
         link.submit(sample(0))
-        wait_for(lambda: link.latest_answer is not None)
+        wait_until(lambda: link.latest_answer is not None)
         assert link.latest_answer["stop"] is True
         assert link.latest_answer["directive"]["task_id"] == 1
     finally:
@@ -144,7 +136,7 @@ def test_a_wrong_key_keeps_the_samples(fake_server, tmp_path):
     link = Link(fake_server.url, "not-the-key", VirtualClock(), buffer=buffer).start()
     try:
         link.submit(sample(0))
-        wait_for(lambda: link.stats.posts_failed >= 1)
+        wait_until(lambda: link.stats.posts_failed >= 1)
         assert buffer.count() == 1 and "401" in link.stats.last_error
     finally:
         link.close()
@@ -154,7 +146,7 @@ def test_camera_frames_are_posted_as_jpeg(fake_server, tmp_path):
     link = make_link(fake_server, tmp_path)
     try:
         link.send_camera_frame(b"\xff\xd8fake-jpeg\xff\xd9")
-        wait_for(lambda: len(fake_server.frames) == 1)
+        wait_until(lambda: len(fake_server.frames) == 1)
         assert fake_server.frames[0].startswith(b"\xff\xd8")
     finally:
         link.close()
@@ -176,7 +168,7 @@ def test_an_answer_that_is_not_json_keeps_the_samples_and_the_link_alive(fake_se
     link = make_link(fake_server, tmp_path)
     try:
         link.submit(sample(0))
-        wait_for(lambda: len(fake_server.samples) == 1 and link.buffer.count() == 0)
+        wait_until(lambda: len(fake_server.samples) == 1 and link.buffer.count() == 0)
         assert link.stats.posts_failed == 3 and link.latest_answer is not None
     finally:
         link.close()
@@ -188,9 +180,9 @@ def test_reports_share_one_kept_alive_connection(fake_server, tmp_path):
     try:
         for i in range(10):
             link.submit(sample(i))
-            wait_for(lambda i=i: len(fake_server.samples) == i + 1)
+            wait_until(lambda i=i: len(fake_server.samples) == i + 1)
         link.send_camera_frame(b"\xff\xd8fake-jpeg\xff\xd9")
-        wait_for(lambda: len(fake_server.frames) == 1)
+        wait_until(lambda: len(fake_server.frames) == 1)
         assert len(fake_server.reports) >= 10 and fake_server.connections == 1
         assert link.stats.posts_failed == 0
     finally:
@@ -204,10 +196,10 @@ def test_a_connection_the_server_dropped_while_idle_is_replaced_without_a_failur
     link = make_link(fake_server, tmp_path)
     try:
         link.submit(sample(0))
-        wait_for(lambda: len(fake_server.samples) == 1)
+        wait_until(lambda: len(fake_server.samples) == 1)
         fake_server.close_idle_connections()  # a keep-alive timeout on the server's side
         link.submit(sample(1))
-        wait_for(lambda: len(fake_server.samples) == 2)
+        wait_until(lambda: len(fake_server.samples) == 2)
         assert fake_server.connections == 2 and link.stats.posts_failed == 0
         assert fake_server.duplicates == 0
     finally:
@@ -219,7 +211,7 @@ def test_a_server_error_keeps_the_samples_and_the_link_retries(fake_server, tmp_
     link = make_link(fake_server, tmp_path)
     try:
         link.submit(sample(0))
-        wait_for(lambda: len(fake_server.samples) == 1 and link.buffer.count() == 0)
+        wait_until(lambda: len(fake_server.samples) == 1 and link.buffer.count() == 0)
         assert link.stats.posts_failed == 3 and "502" in link.stats.last_error
         assert link.backoff.current_s == 0.0  # reset by the answer that came through
     finally:
@@ -235,9 +227,9 @@ def test_a_server_that_does_not_answer_in_time_is_given_up_on_and_tried_again(
     link.start()
     try:
         link.submit(sample(0))
-        wait_for(lambda: link.stats.posts_failed == 1)
+        wait_until(lambda: link.stats.posts_failed == 1)
         assert buffer.count() == 1 and "timed out" in link.stats.last_error
-        wait_for(lambda: len(fake_server.samples) == 1 and buffer.count() == 0)
+        wait_until(lambda: len(fake_server.samples) == 1 and buffer.count() == 0)
     finally:
         link.close()
 
@@ -250,11 +242,11 @@ def test_a_refused_connection_backs_off_and_never_ends_the_sender(tmp_path):
     link.start()
     try:
         link.submit(sample(0))
-        wait_for(lambda: link.stats.posts_failed >= 3)
+        wait_until(lambda: link.stats.posts_failed >= 3)
         assert link.backoff.current_s >= 0.8 and link._thread.is_alive()
         assert "refused" in link.stats.last_error.lower()
         server.start()  # back on the same port
-        wait_for(lambda: len(server.samples) == 1)
+        wait_until(lambda: len(server.samples) == 1)
     finally:
         link.close()
         server.go_away()
@@ -270,7 +262,7 @@ def test_a_server_behind_a_path_is_posted_to_under_that_path(fake_server, tmp_pa
     ).start()
     try:
         link.submit(sample(0))
-        wait_for(lambda: len(fake_server.samples) == 1)
+        wait_until(lambda: len(fake_server.samples) == 1)
         assert link.stats.posts_failed == 0
     finally:
         link.close()

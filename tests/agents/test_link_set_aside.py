@@ -12,7 +12,8 @@ import pytest
 from agents.clock import VirtualClock
 from agents.link import Backoff, Link, SampleBuffer
 from tests.agents.fake_server import FakeFleetServer
-from tests.agents.test_link import sample, wait_for
+from tests.agents.test_link import sample
+from tests.waiting import wait_until
 
 
 @pytest.fixture
@@ -42,13 +43,13 @@ def test_a_sample_the_agent_cannot_encode_is_set_aside_and_the_rest_flow_on(fake
     link = links(fake_server)
     for i in range(10):
         link.submit(poisoned(i) if i == 3 else sample(i))
-    wait_for(lambda: len(fake_server.samples) == 9 and link.buffer.count() == 0)
+    wait_until(lambda: len(fake_server.samples) == 9 and link.buffer.count() == 0)
     assert delivered(fake_server) == [0, 1, 2, 4, 5, 6, 7, 8, 9]
     assert link.stats.set_aside == 1 and link.buffer.set_aside_count() == 1
     kept = link.buffer.set_aside_samples()
     assert [k["seq"] for k in kept] == [3] and "extras.slot_error_m" in kept[0]["reason"]
     assert "NaN" in kept[0]["body"]  # kept on disk as it was
-    wait_for(lambda: len(fake_server.set_aside) == 1)
+    wait_until(lambda: len(fake_server.set_aside) == 1)
     assert fake_server.set_aside[0] == {
         "boot_id": link.boot_id,
         "seq": 3,
@@ -75,13 +76,13 @@ def test_a_sample_the_server_refuses_is_set_aside_with_its_reason_and_the_batch_
     link = links(fake_server)
     for i in range(8):
         link.submit(sample(i))
-    wait_for(lambda: link.stats.posts_failed >= 1)
+    wait_until(lambda: link.stats.posts_failed >= 1)
     fake_server.start()  # one batch of all eight, two of them bad
-    wait_for(lambda: len(fake_server.samples) == 6 and link.buffer.count() == 0)
+    wait_until(lambda: len(fake_server.samples) == 6 and link.buffer.count() == 0)
     assert delivered(fake_server) == [0, 1, 3, 4, 6, 7]  # none of the good ones lost
     reasons = {k["seq"]: k["reason"] for k in link.buffer.set_aside_samples()}
     assert reasons == {2: "lat: too far north", 5: "lat: too far north"}
-    wait_for(lambda: {n["seq"] for n in fake_server.set_aside} == {2, 5})
+    wait_until(lambda: {n["seq"] for n in fake_server.set_aside} == {2, 5})
     assert fake_server.duplicates == 0
 
 
@@ -98,14 +99,14 @@ def test_a_refusal_that_names_no_sample_is_narrowed_down_to_the_one_that_causes_
     link = links(fake_server)
     for i in range(40):
         link.submit(sample(i) | {"extras": {"i": i, "deep": i == 29}})
-    wait_for(lambda: link.stats.posts_failed >= 1)
+    wait_until(lambda: link.stats.posts_failed >= 1)
     fake_server.start()
-    wait_for(lambda: len(fake_server.samples) == 39 and link.buffer.count() == 0, 20)
+    wait_until(lambda: len(fake_server.samples) == 39 and link.buffer.count() == 0, 20)
     assert 29 not in delivered(fake_server)
     assert [k["seq"] for k in link.buffer.set_aside_samples()] == [29]
     assert fake_server.refused <= 12  # halving, not one post per sample
     link.submit(sample(40))  # back to full batches
-    wait_for(lambda: len(fake_server.samples) == 40)
+    wait_until(lambda: len(fake_server.samples) == 40)
 
 
 def test_a_bad_sample_left_in_the_buffer_by_an_earlier_run_does_not_block_either(
@@ -122,7 +123,7 @@ def test_a_bad_sample_left_in_the_buffer_by_an_earlier_run_does_not_block_either
         db.execute("INSERT INTO sample (boot_id, seq, body) VALUES ('boot-old-1', 5, '{not')")
     link = links(fake_server, path="old.sqlite3")
     link.submit(sample(100))
-    wait_for(lambda: len(fake_server.samples) == 5 and link.buffer.count() == 0)
+    wait_until(lambda: len(fake_server.samples) == 5 and link.buffer.count() == 0)
     assert delivered(fake_server) == [0, 2, 3, 4, 100]
     assert sorted(k["seq"] for k in link.buffer.set_aside_samples()) == [1, 5]
 
@@ -135,14 +136,14 @@ def test_set_aside_samples_are_kept_across_a_restart_and_told_once(fake_server, 
     try:
         first.submit(sample(0))
         first.submit(sample(1))
-        wait_for(lambda: len(fake_server.samples) == 1 and len(fake_server.set_aside) == 1)
+        wait_until(lambda: len(fake_server.samples) == 1 and len(fake_server.set_aside) == 1)
     finally:
         first.close()
     second = Link(fake_server.url, fake_server.key, VirtualClock(), buffer=SampleBuffer(path))
     second.start()
     try:
         second.submit(sample(2))
-        wait_for(lambda: len(fake_server.samples) == 2)
+        wait_until(lambda: len(fake_server.samples) == 2)
         assert second.buffer.set_aside_count() == 1
         assert len(fake_server.set_aside) == 1  # not told again
     finally:
@@ -162,7 +163,7 @@ def test_a_refused_task_status_is_dropped_and_reports_go_on(fake_server, links):
     link.report_task_status(7, 1, "running", 0.5)
     link.report_task_status(8, 1, "succeeded", 1.0)
     link.submit(sample(0))
-    wait_for(lambda: len(fake_server.samples) == 1)
+    wait_until(lambda: len(fake_server.samples) == 1)
     assert [s["task_id"] for s in fake_server.task_status] == [8]
 
 
@@ -171,7 +172,7 @@ def test_a_refused_m2m_endpoint_is_no_longer_sent(fake_server, links):
     fake_server.refuse = lambda body: refusals.pop() if refusals else []
     link = links(fake_server, m2m_endpoint={"host": "a host", "port": 1})
     link.submit(sample(0))
-    wait_for(lambda: len(fake_server.samples) == 1)
+    wait_until(lambda: len(fake_server.samples) == 1)
     assert "m2m" not in fake_server.reports[-1] and link.m2m_endpoint is None
 
 
@@ -179,7 +180,7 @@ def test_a_server_failure_keeps_the_sample_and_sets_nothing_aside(fake_server, l
     fake_server.failures = [500, 503]
     link = links(fake_server)
     link.submit(sample(0))
-    wait_for(lambda: len(fake_server.samples) == 1)
+    wait_until(lambda: len(fake_server.samples) == 1)
     assert link.stats.posts_failed == 2 and link.buffer.set_aside_count() == 0
 
 

@@ -12,6 +12,7 @@ from pynmeagps import GET, NMEAMessage
 from agents.clock import ManualClock
 from agents.hardware.interface import FIX_FLOAT, FIX_NONE, FIX_RTK, FIX_STALE
 from agents.hardware.nmea import NmeaGnss, NmeaState
+from tests.waiting import wait_until
 
 
 def gga(quality: int, lat: float = 60.8707, lon: float = 10.6108) -> bytes:
@@ -35,14 +36,6 @@ def vtg(kmh: float, course: float) -> bytes:
 
 
 RECORDING = [gga(4), hdt(87.5), vtg(6.0, 88.0), rmc(3.24, 88.0)]
-
-
-def wait_for(predicate, timeout_s: float = 5.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise AssertionError("condition not met in time")
-        time.sleep(0.01)
 
 
 def test_an_rtk_fixed_solution_is_usable_for_control():
@@ -118,7 +111,7 @@ def test_sentences_streamed_over_tcp_give_a_fix():
     threading.Thread(target=stream, daemon=True).start()
     gnss = NmeaGnss(f"tcp://127.0.0.1:{port}").start()
     try:
-        wait_for(lambda: gnss.fix().usable_for_control)
+        wait_until(lambda: gnss.fix().usable_for_control)
         assert gnss.fix().heading_deg == pytest.approx(87.5)
     finally:
         gnss.close()
@@ -139,8 +132,8 @@ def test_sentences_streamed_over_udp_give_a_fix_and_go_stale_when_they_stop():
             time.sleep(0.02)
             return gnss.fix().usable_for_control
 
-        wait_for(send_burst)
-        wait_for(lambda: gnss.fix().quality == FIX_STALE, timeout_s=3.0)
+        wait_until(send_burst)
+        wait_until(lambda: gnss.fix().quality == FIX_STALE, timeout_s=3.0)
         assert not gnss.fix().usable_for_control
     finally:
         sender.close()
@@ -158,7 +151,7 @@ def test_sentences_from_a_serial_device_give_a_fix():
             time.sleep(0.02)
             return gnss.fix().usable_for_control
 
-        wait_for(send_burst)
+        wait_until(send_burst)
         assert gnss.fix().lat == pytest.approx(60.8707)
     finally:
         gnss.close()

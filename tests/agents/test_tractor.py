@@ -1,7 +1,5 @@
 """The manned tractor's scripted driver and its pose stream."""
 
-import time
-
 from agents import demo_farm
 from agents.behaviours.tractor import DRIVING, IDLE, TractorBehaviour
 from agents.cli import TRACTOR_LIMITS
@@ -9,6 +7,7 @@ from agents.clock import ManualClock
 from agents.hardware.sim import SimVehicle
 from agents.m2m import M2MSocket
 from tests.agents.helpers import answer
+from tests.waiting import wait_until
 
 
 def make(clock: ManualClock):
@@ -50,12 +49,14 @@ def test_the_driver_works_the_rows_at_about_6_kmh_and_faster_in_the_turns():
 
 
 def arrived(sock: M2MSocket, at_least: int = 1, timeout_s: float = 5.0) -> list:
-    """Datagrams waiting on `sock`: at least `at_least` of them, unless the time runs out."""
+    """Datagrams waiting on `sock`, once at least `at_least` of them have come."""
     got: list = []
-    deadline = time.monotonic() + timeout_s
-    while len(got) < at_least and time.monotonic() < deadline:
+
+    def enough() -> bool:
         got.extend(sock.poll())
-        time.sleep(0.002)
+        return len(got) >= at_least
+
+    wait_until(enough, timeout_s, f"{at_least} datagrams", every_s=0.005)
     return got + sock.poll()
 
 

@@ -33,6 +33,7 @@ import httpx
 import pytest
 
 from agents import demo_farm
+from tests.waiting import wait_until as wait_until  # the suite's one way to wait
 
 REPO = Path(__file__).resolve().parents[2]
 SERVER_ROOT = Path(os.environ.get("FLEET_SERVER_ROOT") or REPO)
@@ -329,13 +330,3 @@ def start_robot(
     )
     agents.append(robot)
     return robot
-
-
-def wait_until(predicate: Any, timeout_s: float, message: str, every_s: float = 0.2) -> Any:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(every_s)
-    raise AssertionError(f"timed out after {timeout_s:.0f} s: {message}")

@@ -38,6 +38,7 @@ class FakeLeader:
         self.stopped = threading.Event()
         self.subscribers: set = set()
         self.last_pose_at = 0.0
+        self.sending = threading.Lock()  # held while a pose goes out
         self.thread = threading.Thread(target=self._run, daemon=True)
 
     def _run(self) -> None:
@@ -46,29 +47,34 @@ class FakeLeader:
                 if message.type == "subscribe":
                     self.subscribers.add(message.addr)
                     self.sync[message.addr] = [message.t, round(message.received_at, 3)]
-            if self.streaming.is_set():
-                self.east_m += LEADER_SPEED_MPS * 0.1
-                lat, lon = demo_farm.latlon(self.east_m, 15.0)
-                for addr in self.subscribers:
-                    echo = {"sync": self.sync[addr]} if self.echo else {}
-                    self.sock.send(
-                        addr,
-                        "pose",
-                        lat=lat,
-                        lon=lon,
-                        heading=90.0,
-                        speed=LEADER_SPEED_MPS,
-                        yaw_rate=0.0,
-                        in_field=False,
-                        **echo,
-                    )
-                self.last_pose_at = time.time()
-            time.sleep(0.1)
+            with self.sending:
+                self._stream()
+            time.sleep(0.1)  # the leader's own 10 Hz beat, not a wait in the test
+
+    def _stream(self) -> None:
+        if self.streaming.is_set():
+            self.east_m += LEADER_SPEED_MPS * 0.1
+            lat, lon = demo_farm.latlon(self.east_m, 15.0)
+            for addr in self.subscribers:
+                echo = {"sync": self.sync[addr]} if self.echo else {}
+                self.sock.send(
+                    addr,
+                    "pose",
+                    lat=lat,
+                    lon=lon,
+                    heading=90.0,
+                    speed=LEADER_SPEED_MPS,
+                    yaw_rate=0.0,
+                    in_field=False,
+                    **echo,
+                )
+            self.last_pose_at = time.time()
 
     def pause(self) -> float:
-        self.streaming.clear()
-        time.sleep(0.15)  # let an in-flight pose go out before reading the time
-        return self.last_pose_at
+        """Stop streaming; the time of the last pose sent (none is half-way out)."""
+        with self.sending:
+            self.streaming.clear()
+            return self.last_pose_at
 
     def close(self) -> None:
         self.stopped.set()
@@ -105,6 +111,36 @@ def announce(server, leader: FakeLeader) -> None:
     assert answer.status_code == 200, answer.text
 
 
+def robot_samples(server) -> list[tuple]:
+    """The robot's stored samples: (unix time, speed, state, waiting for its leader, u_cmd)."""
+    rows = server.query(
+        "SELECT t, speed, state, json_extract(extras, '$.waiting_for_leader'), "
+        "json_extract(extras, '$.u_cmd') "
+        "FROM vehicles_telemetrysample WHERE vehicle_id = ? ORDER BY seq",
+        server.vehicle_id("Alsvinn"),
+    )
+    return [(unix(t), speed, state, bool(waiting), u) for t, speed, state, waiting, u in rows]
+
+
+def following_at_speed(server, settled_s: float = 2.0) -> bool:
+    """The robot's last stored `settled_s`: following, well over 0.5 m/s throughout
+    (a robot still catching up overshoots and may slow again)."""
+    samples = robot_samples(server)
+    if not samples or samples[-1][0] - samples[0][0] < settled_s:
+        return False
+    recent = [s for s in samples if s[0] > samples[-1][0] - settled_s]
+    return all(s[1] > 0.8 and not s[3] for s in recent)
+
+
+def halted_after(server, since: float) -> bool:
+    """Waiting for its leader and standing (under 0.1 m/s), after `since`."""
+    return any(s[0] > since and s[3] and s[1] < 0.1 for s in robot_samples(server))
+
+
+def moving_after(server, since: float) -> bool:
+    return any(s[0] > since and not s[3] and s[1] > 0.5 for s in robot_samples(server))
+
+
 def test_a_follower_halts_within_1_2_s_of_a_silent_leader_and_resumes(
     fleet_server, agents, tmp_path
 ):
@@ -123,26 +159,19 @@ def test_a_follower_halts_within_1_2_s_of_a_silent_leader_and_resumes(
             lambda_m=5.0,
         )
         wait_until(lambda: leader.subscribers, 10, "the follower's subscription")
-        time.sleep(6.0)
+        wait_until(lambda: following_at_speed(fleet_server), 30, "the robot following at speed")
         last_pose_at = leader.pause()
-        # Long enough to brake from the robot's top speed (2.5 m/s at 0.8 m/s²) after the 1 s.
-        time.sleep(4.5)
+        wait_until(
+            lambda: halted_after(fleet_server, last_pose_at), 20, "the robot braked to a halt"
+        )
         resumed_at = time.time()
         leader.streaming.set()
-        time.sleep(3.0)
+        wait_until(lambda: moving_after(fleet_server, resumed_at), 20, "the robot following again")
         robot.stop()
     finally:
         leader.close()
 
-    rows = fleet_server.query(
-        "SELECT t, speed, state, json_extract(extras, '$.waiting_for_leader'), "
-        "json_extract(extras, '$.u_cmd') "
-        "FROM vehicles_telemetrysample WHERE vehicle_id = ? ORDER BY seq",
-        fleet_server.vehicle_id("Alsvinn"),
-    )
-    samples = [
-        (unix(t), speed, state, bool(waiting), u_cmd) for t, speed, state, waiting, u_cmd in rows
-    ]
+    samples = robot_samples(fleet_server)
     before = [s for s in samples if last_pose_at - 1.0 < s[0] <= last_pose_at]
     assert before and all(not s[3] for s in before) and min(s[1] for s in before) > 0.5
     halted = next(s for s in samples if s[0] > last_pose_at and s[3])

@@ -31,6 +31,7 @@ from pathlib import Path
 import httpx
 import pytest
 
+from tests import waiting
 from tests.integration.conftest import server_command
 
 pytestmark = [pytest.mark.integration, pytest.mark.services]
@@ -60,13 +61,7 @@ def free_port() -> int:
 
 
 def wait_until(check: Callable[[], object], what: str, timeout_s: float = WAIT_S):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        value = check()
-        if value:
-            return value
-        time.sleep(0.2)
-    raise AssertionError(f"gave up waiting for {what}")
+    return waiting.wait_until(check, timeout_s, what, every_s=0.2)
 
 
 # --- the services ------------------------------------------------------------------

@@ -12,6 +12,7 @@ from channels.testing import HttpCommunicator
 from fleet import live
 from fleet.asgi import application
 from tests.conftest import now_iso
+from tests.waiting import wait_until_async
 from vehicles.agent import doorbell
 from vehicles.models import Vehicle
 
@@ -44,10 +45,9 @@ async def farmer_says(world, body: dict) -> int:
 
 async def listening(vehicle_id: int, timeout_s: float = 10.0) -> None:
     """Until the doorbell holds a wait for this vehicle: it hears whatever comes next."""
-    deadline = time.monotonic() + timeout_s
-    while vehicle_id not in doorbell._bells().waiting:
-        assert time.monotonic() < deadline, "the wait never started listening"
-        await asyncio.sleep(0.01)
+    await wait_until_async(
+        lambda: vehicle_id in doorbell._bells().waiting, timeout_s, "the wait to start listening"
+    )
 
 
 async def waiting(world, revision) -> asyncio.Task:

@@ -6,7 +6,6 @@ server does, so they need committed data (transaction=True).
 
 import asyncio
 import threading
-import time
 
 import orjson
 import pytest
@@ -15,23 +14,12 @@ from django.db import OperationalError, connection
 
 from fleet.asgi import application
 from tests.conftest import now_iso
+from tests.waiting import wait_until_async
 from vehicles.agent.writer import ReportWriter
 from vehicles.models import Event, EventKind, TelemetrySample
 
 pytestmark = pytest.mark.django_db(transaction=True)
 URL = "/api/agent/v1/report"
-
-
-async def until(check, what: str, timeout_s: float = 10.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not check():
-        assert time.monotonic() < deadline, f"gave up waiting for {what}"
-        await asyncio.sleep(0.01)
-
-
-@pytest.fixture
-def writer_thread(settings):
-    settings.AGENT_DB_THREAD = True  # off under the test profile; on in every server
 
 
 async def post(key: str, body: dict) -> tuple[int, dict]:
@@ -61,7 +49,7 @@ def report(boot_id: str, *seqs: int) -> dict:
     }
 
 
-async def test_concurrent_reports_of_several_vehicles_are_all_stored(world, writer_thread):
+async def test_concurrent_reports_of_several_vehicles_are_all_stored(world):
     sends = [
         post(key, report(f"boot-{name}", *range(seq * 5, seq * 5 + 5)))
         for seq in range(8)
@@ -94,10 +82,11 @@ async def test_a_report_that_fails_is_rolled_back_alone_and_the_group_commits(wo
     rest = [
         asyncio.ensure_future(writer.run(note, name, name == "bad")) for name in ("a", "bad", "b")
     ]
-    await until(lambda: writer.jobs.qsize() == 3, "the other three queued behind it")
+    await wait_until_async(lambda: writer.jobs.qsize() == 3, what="the others queued behind it")
     gate.set()
     assert await first == "first"
     outcomes = await asyncio.gather(*rest, return_exceptions=True)
+    assert writer.groups_written == 2  # the first alone, then the other three as one group
     assert outcomes[0] == "a" and outcomes[2] == "b"
     assert isinstance(outcomes[1], ValueError) and "bad went wrong" in str(outcomes[1])
     notes = Event.objects.filter(kind=EventKind.TASK_FAILED).values_list("message", flat=True)
@@ -105,9 +94,7 @@ async def test_a_report_that_fails_is_rolled_back_alone_and_the_group_commits(wo
     assert texts == ["a", "b", "first"]
 
 
-async def test_a_database_failure_is_a_503_that_asks_to_send_again(
-    world, writer_thread, monkeypatch
-):
+async def test_a_database_failure_is_a_503_that_asks_to_send_again(world, monkeypatch):
     def locked(*args, **kwargs):
         raise OperationalError("database is locked")
 

@@ -27,14 +27,14 @@ logger = logging.getLogger(__name__)
 _SQLITE = settings.DATABASES["default"]["ENGINE"].endswith("sqlite3")
 # SQLite: one writer per process (the file takes one writer at a time anyway);
 # PostgreSQL takes concurrent writers, and more of them hide the round trips.
-_WRITER = ReportWriter(threads=1 if _SQLITE else 4, sqlite=_SQLITE)
+WRITER = ReportWriter(threads=1 if _SQLITE else 4, sqlite=_SQLITE)
 
 
 async def _on_report_thread(work, *args, samples: int = 0):
-    """work(*args) on a report writer; the test client calls the view from the
-    test's own thread and transaction, so tests keep it (AGENT_DB_THREAD off)."""
+    """work(*args) on a report writer (AGENT_DB_THREAD off: on a thread made for
+    the request, as Django would, for bench/ to compare)."""
     if settings.AGENT_DB_THREAD:
-        return await _WRITER.run(work, *args, samples=samples)
+        return await WRITER.run(work, *args, samples=samples)
 
     def run():
         with held_messages() as messages:

@@ -19,14 +19,16 @@ lock file (fleet/write_turn.py).
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import logging
 import queue
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
-from django.db import DatabaseError, connection, transaction
+from django.db import DEFAULT_DB_ALIAS, DatabaseError, connection, connections, transaction
+from django.db.backends.base.base import BaseDatabaseWrapper
 
 from fleet.live import held_messages, send_soon
 from fleet.write_turn import NoTurn, SqliteTurn
@@ -53,6 +55,11 @@ class ReportWriter:
         self.turn: SqliteTurn | NoTurn = SqliteTurn() if sqlite else NoTurn()
         self.started = False
         self.lock = threading.Lock()
+        # A test inside a transaction of its own lends its connection (tests/conftest.py),
+        # as Django's live server thread borrows it; one group at a time uses it.
+        self.borrowed: BaseDatabaseWrapper | None = None
+        self.borrowed_lock = threading.Lock()
+        self.groups_written = 0  # groups committed (or rolled back and written alone)
 
     async def run(self, work, *args, samples: int = 0):
         """work(*args) on a writer thread, inside the group's transaction."""
@@ -103,7 +110,7 @@ class ReportWriter:
         return group
 
     def _write(self, group: list[_Job]) -> tuple[list, list]:
-        with held_messages() as messages, self.turn:
+        with self._connection() as own, held_messages() as messages, self.turn:
             try:
                 try:
                     with transaction.atomic():
@@ -114,20 +121,38 @@ class ReportWriter:
                         outcomes = [job.work(*job.args) for job in group]
                 except Exception:  # noqa: BLE001 - rolled back; each report again, alone
                     messages.clear()
-                    connection.close_if_unusable_or_obsolete()
-                    outcomes = [_alone(job) for job in group]
+                    if own:
+                        connection.close_if_unusable_or_obsolete()
+                    outcomes = [_alone(job, own) for job in group]
             finally:
-                if not self.sqlite:
+                self.groups_written += 1
+                if not self.sqlite and own:
                     connection.close()  # back to the process's pool
         return outcomes, list(messages)
 
+    @contextlib.contextmanager
+    def _connection(self) -> Iterator[bool]:
+        """True on the writer's own connection; False on a test's borrowed one, which
+        is never closed here (it holds the test's transaction)."""
+        borrowed = self.borrowed
+        if borrowed is None:
+            yield True
+            return
+        with self.borrowed_lock:
+            connections[DEFAULT_DB_ALIAS] = borrowed
+            try:
+                yield False
+            finally:
+                del connections[DEFAULT_DB_ALIAS]
 
-def _alone(job: _Job):
+
+def _alone(job: _Job, own_connection: bool = True):
     try:
         with transaction.atomic():
             return job.work(*job.args)
     except DatabaseError as problem:
-        connection.close()  # never reuse a connection that failed
+        if own_connection:
+            connection.close()  # never reuse a connection that failed
         return problem
     except Exception as problem:  # noqa: BLE001 - handed to the request that sent it
         return problem
