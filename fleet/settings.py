@@ -26,8 +26,10 @@ from fleet.env import (
 BASE_DIR = Path(__file__).resolve().parent.parent
 VAR_DIR = Path(env_str("FLEET_VAR_DIR", str(BASE_DIR / "var")) or "")
 
-# demo and dev run without a secret; anything else must be given one.
-PROFILE = env_str("FLEET_PROFILE", "test" if "pytest" in sys.modules else "production")
+# demo and dev run without a secret; anything else must be given one. The tests, and
+# mypy's Django plugin reading these settings, are the test profile unless told.
+_CHECKING = "pytest" in sys.modules or "mypy" in sys.modules
+PROFILE = env_str("FLEET_PROFILE", "test" if _CHECKING else "production")
 if PROFILE not in {"production", "demo", "dev", "test"}:
     raise BadSetting(f"FLEET_PROFILE={PROFILE!r}: expected production, demo, dev or test")
 _relaxed = PROFILE != "production"
@@ -110,7 +112,7 @@ TEMPLATES = [
 ]
 
 
-def _database() -> dict:
+def _database() -> dj_database_url.DBConfig:
     url = env_url("DATABASE_URL", ("sqlite", "postgres", "postgresql"))
     if url is None:
         VAR_DIR.mkdir(parents=True, exist_ok=True)
@@ -254,7 +256,7 @@ SPECTACULAR_SETTINGS = {
     # The agent protocol is not REST framework views: written in by hand.
     "POSTPROCESSING_HOOKS": [
         "drf_spectacular.hooks.postprocess_schema_enums",
-        "vehicles.agent_schema.add_agent_api",
+        "vehicles.agent.schema.add_agent_api",
     ],
     "ENUM_NAME_OVERRIDES": {
         "VehicleKindEnum": "vehicles.commands.Kind",
@@ -299,10 +301,10 @@ BATTERY_TARGET = env_float("BATTERY_TARGET", 90.0, 0.0)
 MAX_SAMPLES_PER_REPORT = env_int("MAX_SAMPLES_PER_REPORT", 500, 1)
 MAX_SAMPLE_AGE_DAYS = env_float("MAX_SAMPLE_AGE_DAYS", 30.0, 0.0)
 MAX_SAMPLE_FUTURE_S = env_float("MAX_SAMPLE_FUTURE_S", 300.0, 0.0)
-# With SQLite, agent reports use one database thread per process that keeps its
-# connection (vehicles/agent_api.py). The test client needs them on its own
-# thread, inside the test's transaction.
-AGENT_DB_THREAD = env_bool("AGENT_DB_THREAD", PROFILE != "test")
+# Agent reports are written by threads the process keeps, in groups
+# (vehicles/agent/writer.py), under every profile, the tests' too. Off only to
+# measure what the writer saves (bench/).
+AGENT_DB_THREAD = env_bool("AGENT_DB_THREAD", True)
 # The live map (fleet/live_feed.py): a vehicle's or task's state goes out at most
 # once per LIVE_MIN_INTERVAL (a vehicle at 5-10 Hz passes, a faster one is thinned),
 # and each browser gets one frame per LIVE_TICK with every change. A message waits

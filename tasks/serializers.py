@@ -8,7 +8,9 @@ from vehicles.commands import Command
 
 
 class RouteSerializer(serializers.ModelSerializer):
-    farm = serializers.SlugRelatedField(slug_field="slug", read_only=True)
+    farm: serializers.SlugRelatedField = serializers.SlugRelatedField(
+        slug_field="slug", read_only=True
+    )
     waypoint_count = serializers.IntegerField(read_only=True)
 
     class Meta:
@@ -31,7 +33,8 @@ class RouteSerializer(serializers.ModelSerializer):
 
 
 class TaskEventSerializer(serializers.ModelSerializer):
-    by = serializers.StringRelatedField(allow_null=True)  # null: the vehicle or the server
+    # null: the vehicle or the server
+    by: serializers.StringRelatedField = serializers.StringRelatedField(allow_null=True)
 
     class Meta:
         model = TaskEvent
@@ -40,7 +43,7 @@ class TaskEventSerializer(serializers.ModelSerializer):
 
 class TaskSerializer(serializers.ModelSerializer):
     vehicle_name = serializers.CharField(source="vehicle.name", read_only=True)
-    created_by = serializers.StringRelatedField(allow_null=True)
+    created_by: serializers.StringRelatedField = serializers.StringRelatedField(allow_null=True)
     history = TaskEventSerializer(many=True, read_only=True)
 
     class Meta:
@@ -107,3 +110,23 @@ class StopAllSerializer(serializers.Serializer):
 
 class ReleaseAllSerializer(serializers.Serializer):
     released = serializers.IntegerField()
+
+
+class CoverageSerializer(serializers.Serializer):
+    """A coverage plan's options: in a preview (tasks/uploads.py) and as a job."""
+
+    working_width_m = serializers.FloatField(min_value=0.5, max_value=100)
+    min_turn_radius_m = serializers.FloatField(default=0.0, min_value=0, max_value=100)
+    headland_m = serializers.FloatField(
+        required=False, min_value=0, max_value=200, help_text="default: the field's own"
+    )
+    angle_deg = serializers.FloatField(
+        required=False,
+        allow_null=True,
+        min_value=0,
+        max_value=180,
+        help_text="swath bearing; default: the angle with the fewest turns",
+    )
+    followers = serializers.IntegerField(default=0, min_value=0, max_value=10)
+    name = serializers.CharField(required=False, max_length=100)
+    preview = serializers.BooleanField(default=False)

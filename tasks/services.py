@@ -1,7 +1,8 @@
 """Task dispatch: the only way tasks are created or change state.
 
 Every workflow here runs in one transaction with the vehicle row locked, so
-two farmers clicking at once cannot leave a vehicle with two running tasks.
+two farmers clicking at once cannot leave a vehicle with two running tasks. The
+farmer's commands take the report writers' turn first (fleet/write_turn.py).
 """
 
 from datetime import timedelta
@@ -10,12 +11,15 @@ from django.conf import settings
 from django.db import transaction
 from django.utils import timezone
 
-from fleet.live import send_to_farm
+from agents import protocol
+from fleet.live import ring_doorbell, send_to_farm
 from fleet.models import Field
+from fleet.refused import Refused
 from fleet.rows import Rows
+from fleet.write_turn import in_farmers_turn
 from tasks import jobs, plans
 from tasks.models import OPEN_STATES, Route, State, Task
-from vehicles import doorbell, rules
+from vehicles import rules
 from vehicles.commands import Command, Kind, accepts
 from vehicles.models import EventKind, Vehicle
 
@@ -27,15 +31,7 @@ WAIT = "wait"  # when_offline: let the command wait a while for the vehicle to c
 ENDED_BY_US = {State.CANCELLED, State.SUPERSEDED, State.EXPIRED}
 
 
-class Refused(Exception):
-    """The command cannot be given: `field` names the parameter, `message` says why."""
-
-    def __init__(self, message: str, field: str = "kind") -> None:
-        super().__init__(message)
-        self.message = message
-        self.field = field
-
-
+@in_farmers_turn
 def dispatch(
     *,
     vehicle: Vehicle,
@@ -72,7 +68,7 @@ def dispatch(
         task.history.create(from_state="", to_state=State.QUEUED, by=by, reason="dispatched")
         send_to_farm(vehicle.farm_id, "task", task.as_message())
         send_to_farm(vehicle.farm_id, "vehicle", vehicle.live_state())
-        doorbell.ring(vehicle.id)
+        ring_doorbell(vehicle.id)
     return task
 
 
@@ -126,7 +122,7 @@ def stop(*, vehicle: Vehicle, by=None, reason: str = "Stop") -> None:
         who = f" by {by}" if by else ""
         rules.record(EventKind.STOP, f"{reason}{who}", farm_id=vehicle.farm_id, vehicle=vehicle)
         send_to_farm(vehicle.farm_id, "vehicle", vehicle.live_state())
-        doorbell.ring(vehicle.id)
+        ring_doorbell(vehicle.id)
 
 
 def release(*, vehicle: Vehicle, by=None) -> None:
@@ -143,9 +139,10 @@ def release(*, vehicle: Vehicle, by=None) -> None:
             EventKind.RELEASE, f"Stop lifted{who}", farm_id=vehicle.farm_id, vehicle=vehicle
         )
         send_to_farm(vehicle.farm_id, "vehicle", vehicle.live_state())
-        doorbell.ring(vehicle.id)
+        ring_doorbell(vehicle.id)
 
 
+@in_farmers_turn
 def release_all(*, farm, by=None) -> int:
     """Release every stopped vehicle of the farm, each in its own transaction (as Stop all)."""
     stopped = list(Vehicle.objects.filter(farm=farm, stop_requested=True).order_by("id"))
@@ -161,6 +158,7 @@ def release_all(*, farm, by=None) -> int:
     return released
 
 
+@in_farmers_turn
 def stop_all(*, farm, by=None) -> int:
     """Stop every vehicle of the farm (manned tractors too: their agents stop streaming work).
 
@@ -173,6 +171,7 @@ def stop_all(*, farm, by=None) -> int:
     return len(vehicles)
 
 
+@in_farmers_turn
 def cancel(*, task: Task, by=None) -> Task:
     if not task.is_open():
         raise Refused(f"the task is already {task.state}", field="state")
@@ -183,7 +182,7 @@ def cancel(*, task: Task, by=None) -> Task:
         # A new command revision, so the vehicle's doorbell tells it to report now.
         vehicle.revision += 1
         vehicle.save(update_fields=["revision"])
-        doorbell.ring(vehicle.id)
+        ring_doorbell(vehicle.id)
     return task
 
 
@@ -200,7 +199,7 @@ def _end(task: Task, state: str, *, by, reason: str) -> None:
 
 
 def _build(vehicle: Vehicle, kind: str, params: dict) -> Task:
-    builder = BUILDERS[kind]
+    builder = BUILDERS[Command(kind)]
     return builder(vehicle, params)
 
 
@@ -400,7 +399,7 @@ def apply_task_status(vehicle: Vehicle, statuses: list[dict]) -> None:
         if not task.is_open():
             _keep_last_status(vehicle, task, status)
             continue
-        new_state = State.RUNNING if status["status"] == "running" else status["status"]
+        new_state = State.RUNNING if status["status"] == protocol.RUNNING else status["status"]
         task.progress = status["progress"]
         task.message = status["message"] or task.message
         if new_state != task.state:
@@ -426,8 +425,12 @@ def _keep_last_status(vehicle: Vehicle, task: Task, status: dict) -> None:
 
 
 def _record_outcome(vehicle: Vehicle, task: Task) -> None:
-    kinds = {State.SUCCEEDED: EventKind.TASK_SUCCEEDED, State.FAILED: EventKind.TASK_FAILED}
-    if task.state in kinds:
+    kinds: dict[str, str] = {
+        State.SUCCEEDED: EventKind.TASK_SUCCEEDED,
+        State.FAILED: EventKind.TASK_FAILED,
+    }
+    kind = kinds.get(task.state)
+    if kind is not None:
         text = f"{task.get_kind_display()}: {task.message or task.state}"
-        rules.record(kinds[task.state], text, farm_id=vehicle.farm_id, vehicle=vehicle)
+        rules.record(kind, text, farm_id=vehicle.farm_id, vehicle=vehicle)
         jobs.after_task_finished(task)

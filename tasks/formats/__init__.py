@@ -13,13 +13,15 @@ fields gives one field each, named from the file's own names.
 """
 
 import re
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import PurePath
 from typing import TypeVar
 
 from shapely.geometry import MultiPolygon, Polygon
+
+from fleet.xml_text import xml_text
 
 from . import (
     csv_format,
@@ -45,7 +47,6 @@ from .validate import (
     check_size,
     route_length_m,
 )
-from .xml import xml_text
 
 __all__ = [
     "EXPORT_FORMATS",
@@ -260,7 +261,7 @@ def field_names(found: list[str | None], stem: str, warnings: list[str]) -> list
     return unique_names(wanted, stem, warnings)
 
 
-def unique_names(found: list[str | None], kind: str, warnings: list[str]) -> list[str]:
+def unique_names(found: Sequence[str | None], kind: str, warnings: list[str]) -> list[str]:
     names: list[str] = []
     seen: set[str] = set()
     for i, name in enumerate(found, start=1):

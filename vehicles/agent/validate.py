@@ -14,14 +14,16 @@ stored as (orjson, in C), and only nested extras are walked, within the size lim
 
 import math
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime, timedelta
 
 import orjson
 
+from agents.protocol import TASK_STATUSES
+
 BOOT_ID = re.compile(r"^[A-Za-z0-9_-]{8,64}$")
 HOST = re.compile(r"^[A-Za-z0-9._:%-]{1,100}$")  # a name or an IPv4/IPv6 address
-TASK_STATUSES = {"running", "succeeded", "failed"}
 BIGINT = 2**63  # seq, task ids and revisions are 64-bit columns
 TIME_MAX_CHARS = 40  # "2026-12-13T11:30:00.123456+01:00" is 32
 EXTRAS_MAX_BYTES = 4096  # a sample's extras as compact JSON; the agents send ~300
@@ -219,6 +221,7 @@ def _not_finite(value, where: str) -> str | None:
     Python's json read, which orjson had refused (never on the hot path)."""
     if isinstance(value, float):
         return None if math.isfinite(value) else where
+    children: Iterable[tuple[str, object]]
     if isinstance(value, dict):
         children = value.items()
     elif isinstance(value, list):

@@ -1,11 +1,12 @@
 """The agent protocol (docs/protocol.md) in the OpenAPI schema at /api/schema/.
 
 The agents' routes are not REST framework views (the report and the doorbell take a
-lean ASGI route, vehicles/agent_asgi.py), so drf-spectacular cannot see them; this
+lean ASGI route, vehicles/agent/route.py), so drf-spectacular cannot see them; this
 post-processing hook writes them in by hand, from the same limits the server checks.
 """
 
-from vehicles.report import (
+from agents.protocol import TASK_STATUSES
+from vehicles.agent.validate import (
     EXTRAS_MAX_BYTES,
     EXTRAS_MAX_DEPTH,
     MAX_SET_ASIDE,
@@ -14,7 +15,7 @@ from vehicles.report import (
 )
 
 BIGINT_MAX = 2**63 - 1
-SECURITY = [{"agentKey": []}]
+SECURITY: list[dict[str, list[str]]] = [{"agentKey": []}]
 TAGS = ["agent"]
 
 
@@ -80,7 +81,7 @@ COMPONENTS = {
         "properties": {
             "task_id": {"type": "integer", "minimum": 0, "maximum": BIGINT_MAX},
             "revision": {"type": "integer", "minimum": 0, "maximum": BIGINT_MAX},
-            "status": {"type": "string", "enum": ["running", "succeeded", "failed"]},
+            "status": {"type": "string", "enum": list(TASK_STATUSES)},
             "progress": {"type": "number", "minimum": 0, "maximum": 1},
             "message": {"type": "string", "description": f"kept to {MESSAGE_MAX_CHARS} chars"},
         },

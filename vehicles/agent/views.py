@@ -15,26 +15,26 @@ from django.views.decorators.csrf import csrf_exempt
 from django.views.decorators.http import require_POST
 
 from fleet.live import held_messages, send_held, send_to_farm
-from vehicles.doorbell import wait_for_command
-from vehicles.ingest import ingest_for_key, sample_rows, vehicle_for_key
+from vehicles.agent.doorbell import wait_for_command
+from vehicles.agent.store import ingest_for_key, sample_rows, vehicle_for_key
+from vehicles.agent.validate import Limits, Problem, Report, read_report
+from vehicles.agent.writer import ReportWriter
 from vehicles.jpeg import jpeg_problem
 from vehicles.models import CameraFrame, Vehicle, iso_ms
-from vehicles.report import Limits, Problem, Report, read_report
-from vehicles.report_writer import ReportWriter
 
 logger = logging.getLogger(__name__)
 
 _SQLITE = settings.DATABASES["default"]["ENGINE"].endswith("sqlite3")
 # SQLite: one writer per process (the file takes one writer at a time anyway);
 # PostgreSQL takes concurrent writers, and more of them hide the round trips.
-_WRITER = ReportWriter(threads=1 if _SQLITE else 4, sqlite=_SQLITE)
+WRITER = ReportWriter(threads=1 if _SQLITE else 4, sqlite=_SQLITE)
 
 
 async def _on_report_thread(work, *args, samples: int = 0):
-    """work(*args) on a report writer; the test client calls the view from the
-    test's own thread and transaction, so tests keep it (AGENT_DB_THREAD off)."""
+    """work(*args) on a report writer (AGENT_DB_THREAD off: on a thread made for
+    the request, as Django would, for bench/ to compare)."""
     if settings.AGENT_DB_THREAD:
-        return await _WRITER.run(work, *args, samples=samples)
+        return await WRITER.run(work, *args, samples=samples)
 
     def run():
         with held_messages() as messages:
@@ -97,7 +97,7 @@ async def answer_report(
     secret: str | None, raw: bytes, content_type: str | None = "application/json"
 ) -> tuple[int, dict]:
     """(status, JSON body) for a report: shared by the Django view and the lean
-    ASGI route (vehicles/agent_asgi.py) so both check and answer alike.
+    ASGI route (vehicles/agent/route.py) so both check and answer alike.
 
     The body is read before the key is checked so that both the key lookup and
     the ingest take one trip to the database thread, not two (a trip costs
@@ -128,7 +128,7 @@ async def answer_wait(
     gone: asyncio.Future | None = None,
     content_type: str | None = "application/json",
 ) -> tuple[int, dict]:
-    """(status, JSON body) for the doorbell (vehicles/doorbell.py): the vehicle's
+    """(status, JSON body) for the doorbell (vehicles/agent/doorbell.py): the vehicle's
     command revision, as soon as it differs from the one the agent sent."""
     try:
         vehicle = (
@@ -208,7 +208,7 @@ async def camera(request: HttpRequest) -> HttpResponse:
     vehicle = await _vehicle(request)
     if vehicle is None:
         return _unauthorised()
-    media_type = request.content_type.strip().lower()
+    media_type = (request.content_type or "").strip().lower()
     if media_type != "image/jpeg":
         return _json({"error": "the body must be a JPEG image (Content-Type: image/jpeg)"}, 415)
     body = request.body

@@ -13,25 +13,25 @@ one bad report never costs the others (savepoints would do the same at two more
 round trips per report, on the path where nothing fails).
 
 Why a turn: with SQLite the writers of all server processes take turns through a
-lock file, queued by the kernel. SQLite's busy handler polls with sleeps of 1, 2,
-5 ... 100 ms, so with two processes the waiting one slept while the lock was
-free and the other went again (bench/: one core of two busy, p99 0.9 s).
+lock file (fleet/write_turn.py).
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
-import fcntl
 import logging
-import os
 import queue
 import threading
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import Any
 
-from django.db import DatabaseError, connection, transaction
+from django.db import DEFAULT_DB_ALIAS, DatabaseError, connection, connections, transaction
+from django.db.backends.base.base import BaseDatabaseWrapper
 
 from fleet.live import held_messages, send_soon
+from fleet.write_turn import NoTurn, SqliteTurn
 
 # A group is at most this many reports or samples, so one process's group never
 # keeps the other process from writing for long (a batch of 50 takes ~1 ms).
@@ -41,7 +41,7 @@ log = logging.getLogger(__name__)
 
 @dataclass
 class _Job:
-    work: object
+    work: Callable[..., Any]
     args: tuple
     samples: int
     future: asyncio.Future
@@ -52,9 +52,14 @@ class ReportWriter:
     def __init__(self, threads: int, sqlite: bool) -> None:
         self.jobs: queue.SimpleQueue[_Job] = queue.SimpleQueue()
         self.threads, self.sqlite = threads, sqlite
-        self.turn = _SqliteTurn() if sqlite else _NoTurn()
+        self.turn: SqliteTurn | NoTurn = SqliteTurn() if sqlite else NoTurn()
         self.started = False
         self.lock = threading.Lock()
+        # A test inside a transaction of its own lends its connection (tests/conftest.py),
+        # as Django's live server thread borrows it; one group at a time uses it.
+        self.borrowed: BaseDatabaseWrapper | None = None
+        self.borrowed_lock = threading.Lock()
+        self.groups_written = 0  # groups committed (or rolled back and written alone)
 
     async def run(self, work, *args, samples: int = 0):
         """work(*args) on a writer thread, inside the group's transaction."""
@@ -105,7 +110,7 @@ class ReportWriter:
         return group
 
     def _write(self, group: list[_Job]) -> tuple[list, list]:
-        with held_messages() as messages, self.turn:
+        with self._connection() as own, held_messages() as messages, self.turn:
             try:
                 try:
                     with transaction.atomic():
@@ -116,20 +121,38 @@ class ReportWriter:
                         outcomes = [job.work(*job.args) for job in group]
                 except Exception:  # noqa: BLE001 - rolled back; each report again, alone
                     messages.clear()
-                    connection.close_if_unusable_or_obsolete()
-                    outcomes = [_alone(job) for job in group]
+                    if own:
+                        connection.close_if_unusable_or_obsolete()
+                    outcomes = [_alone(job, own) for job in group]
             finally:
-                if not self.sqlite:
+                self.groups_written += 1
+                if not self.sqlite and own:
                     connection.close()  # back to the process's pool
         return outcomes, list(messages)
 
+    @contextlib.contextmanager
+    def _connection(self) -> Iterator[bool]:
+        """True on the writer's own connection; False on a test's borrowed one, which
+        is never closed here (it holds the test's transaction)."""
+        borrowed = self.borrowed
+        if borrowed is None:
+            yield True
+            return
+        with self.borrowed_lock:
+            connections[DEFAULT_DB_ALIAS] = borrowed
+            try:
+                yield False
+            finally:
+                del connections[DEFAULT_DB_ALIAS]
 
-def _alone(job: _Job):
+
+def _alone(job: _Job, own_connection: bool = True):
     try:
         with transaction.atomic():
             return job.work(*job.args)
     except DatabaseError as problem:
-        connection.close()  # never reuse a connection that failed
+        if own_connection:
+            connection.close()  # never reuse a connection that failed
         return problem
     except Exception as problem:  # noqa: BLE001 - handed to the request that sent it
         return problem
@@ -146,60 +169,3 @@ def _deliver(settled: list[tuple[asyncio.Future, object]], messages: list) -> No
             future.set_result(outcome)
     if messages:
         send_soon(messages)
-
-
-@contextlib.contextmanager
-def farmers_turn():
-    """For a farmer's command: the report writers' turn (see above), so that a Stop
-    queues behind at most one group of reports, instead of polling SQLite's busy
-    handler while the writers take the lock again and again (bench/stop.py: the Stop
-    request's p99 was 137 ms with reports at full rate). A new lock file description
-    each time: flock excludes descriptions, not threads."""
-    turn = _SqliteTurn() if connection.vendor == "sqlite" else None
-    if turn is None:
-        yield
-        return
-    try:
-        with turn:
-            yield
-    finally:
-        turn.close()
-
-
-class _SqliteTurn:
-    def __init__(self) -> None:
-        self.fd: int | None = None
-        self.held = False
-
-    def close(self) -> None:
-        if self.fd is not None and self.fd >= 0:
-            os.close(self.fd)
-        self.fd = None
-
-    def __enter__(self) -> None:
-        if self.fd is None:
-            self.fd = _turn_file(str(connection.settings_dict["NAME"]))
-        if self.fd >= 0:
-            fcntl.flock(self.fd, fcntl.LOCK_EX)
-            self.held = True
-
-    def __exit__(self, *exc) -> None:
-        self.release()
-
-    def release(self) -> None:
-        if self.held and self.fd is not None and self.fd >= 0:
-            fcntl.flock(self.fd, fcntl.LOCK_UN)
-        self.held = False
-
-
-class _NoTurn(contextlib.nullcontext):
-    def release(self) -> None:
-        pass
-
-
-def _turn_file(database: str) -> int:
-    """The lock file beside the database file; -1 for an in-memory database (tests),
-    which no other process can open anyway."""
-    if database.startswith("file:") or database == ":memory:":
-        return -1
-    return os.open(f"{database}.report-turn", os.O_RDWR | os.O_CREAT, 0o600)
