@@ -1,147 +1,105 @@
-"""Ingest: agents posting single-sample reports and 50-sample batches, against two limits.
+"""Ingest: one-sample reports and 50-sample batches, each figure against three yardsticks.
 
-In the same run, on the same machine: the same server stack answering a trivial
-view (what the framework alone costs) and raw inserts of the same rows into the
-same database (what storage alone costs). Our figures are printed as a share of
-each. Afterwards every agent's samples are counted in the database: nothing
-lost, nothing stored twice.
+wrk (bench/wrk.py: 2 threads, 32 connections, beside the server) posts the
+reports to the server as deployed (`python -m fleet.server`, the configuration's
+workers). In the same run, on the same machine, the yardsticks:
+
+- the server alone: the same server and options answering from a raw ASGI app
+  (bench/raw_server.py), the same bodies posted;
+- Django: a bare Django view behind the same server, middleware and URL resolver
+  (bench/urls.py), the same bodies posted;
+- the storage: raw inserts of the same rows into the same database and table
+  through the DB-API connection, one row a commit and 50 rows a commit.
+
+Each of our figures is printed as a ratio of each yardstick. Afterwards the
+samples of every wrk boot are counted in the database: nothing lost, nothing
+stored twice. Last, the CPU of the report path's parts, called in process.
 """
 
 from __future__ import annotations
 
-import asyncio
-import os
 import secrets
 import time
 from datetime import UTC, datetime, timedelta
 
 from django.db import connection, transaction
-from django.db.models import Count, Max
+from django.db.models import Count
 
-from bench.common import LIMITS, latency_summary, print_table
-from bench.load import AgentRun, run_agent, sample, spread
+from bench import wrk
+from bench.common import LIMITS, print_table
+from bench.load import sample
 from bench.provision import bench_vehicles
-from bench.stack import ProcessMeter
+from bench.stack import ProcessMeter, Server
 from vehicles.models import TelemetrySample
 
-SINGLE_AGENTS, BATCH = 64, 50
-BATCH_AGENTS = int(os.environ.get("BENCH_BATCH_AGENTS", "16"))
+VEHICLES, BATCH = 64, 50
 WARMUP_S = 2.0
 
 
-def run(ctx, seconds: float = 12.0) -> dict:
+def run(ctx, seconds: float = 10.0) -> dict:
     seconds = max(3.0, seconds * ctx.scale)
-    agents = bench_vehicles("Ingest", SINGLE_AGENTS)
-    trivial = _phase(ctx, agents, batch=1, seconds=seconds * 0.6, path="/bench/noop")
-    single = _phase(ctx, agents, batch=1, seconds=seconds)
-    batched = _phase(ctx, agents[:BATCH_AGENTS], batch=BATCH, seconds=seconds)
-    raw_single = _raw_inserts(agents[0].vehicle_id, rows_per_commit=1, seconds=seconds / 3)
-    raw_batched = _raw_inserts(agents[0].vehicle_id, rows_per_commit=BATCH, seconds=seconds / 3)
-    parts = _cpu_per_report(agents[1])
-    figures = {
-        "trivial_view": trivial,
-        "single": single,
-        "batch_50": batched,
-        "raw_inserts_1_per_commit": raw_single,
-        "raw_inserts_50_per_commit": raw_batched,
-        "cpu_ms_per_single_report_in_process": parts,
-        "ratios": {
-            "single_reports_vs_trivial_view": _ratio(
-                single["requests_per_s"], trivial["requests_per_s"]
-            ),
-            "single_samples_vs_raw_inserts": _ratio(
-                single["samples_per_s"], raw_single["rows_per_s"]
-            ),
-            "batch_requests_vs_trivial_view": _ratio(
-                batched["requests_per_s"], trivial["requests_per_s"]
-            ),
-            "batch_samples_vs_raw_inserts": _ratio(
-                batched["samples_per_s"], raw_batched["rows_per_s"]
-            ),
-        },
-    }
+    agents = bench_vehicles("Ingest", VEHICLES)
+    keys = [a.key for a in agents]
+    url = ctx.server.url
+    figures: dict = {"load": f"wrk -t{wrk.THREADS} -c{wrk.CONNECTIONS}", "seconds": seconds}
+    with Server(workers=ctx.server.workers, module="bench.raw_server") as raw:
+        figures["raw_asgi"] = _load(raw, keys, seconds, path="/bench/raw")
+    figures["django_view"] = _load(ctx.server, keys, seconds, path="/bench/noop")
+    wrk.run(url, keys, WARMUP_S, boot=wrk.boot_prefix())  # every vehicle online, keys looked up
+    figures["single"] = _load(ctx.server, keys, seconds, count=True)
+    figures["batch_50"] = _load(ctx.server, keys, seconds, batch=BATCH, count=True)
+    figures["raw_inserts_1_per_commit"] = _raw_inserts(agents[0].vehicle_id, 1, seconds / 2)
+    figures["raw_inserts_50_per_commit"] = _raw_inserts(agents[0].vehicle_id, BATCH, seconds / 2)
+    figures["cpu_ms_per_single_report_in_process"] = _cpu_per_report(agents[1])
+    figures["ratios"] = _ratios(figures)
     _show(ctx.config_name, figures)
     return figures
 
 
-def _ratio(ours: float, limit: float) -> float | None:
-    return round(ours / limit, 3) if limit else None
-
-
-def _phase(ctx, agents, *, batch: int, seconds: float, path: str | None = None) -> dict:
-    runs = [AgentRun(agent) for agent in agents]
-    meter = ProcessMeter(ctx.server.processes())
-    cpu_before, started = time.process_time(), time.monotonic()
-    asyncio.run(_drive(ctx.server.url, runs, batch, seconds, path))
-    wall = time.monotonic() - started - WARMUP_S
-    measured = [latency for r in runs for latency in r.latencies]
-    figures = {
-        "agents": len(runs),
-        "samples_per_report": batch,
-        "seconds": round(wall, 1),
-        "requests_per_s": round(len(measured) / wall, 1),
-        "samples_per_s": round(len(measured) * batch / wall, 1),
-        "latency": latency_summary(measured),
-        "server": meter.result(),
-        "load_generator_cpu_pct": round(
-            100 * (time.process_time() - cpu_before) / (wall + WARMUP_S), 1
-        ),
-        **spread(runs),
-    }
-    if path is None:
-        figures["stored"] = _count_stored(runs)
+def _load(server, keys, seconds, *, path=wrk.REPORT_PATH, batch=1, count=False) -> dict:
+    meter = ProcessMeter(server.processes())
+    figures = wrk.run(server.url, keys, seconds, path=path, batch=batch)
+    figures["server"] = meter.result()
+    if count:
+        figures["stored"] = _count_stored(figures)
     return figures
 
 
-async def _drive(
-    url: str, runs: list[AgentRun], batch: int, seconds: float, path: str | None
-) -> None:
-    measure_from = time.monotonic() + WARMUP_S
-    until = measure_from + seconds
-    extra = {"path": path} if path else {}
-    async with asyncio.timeout(seconds + WARMUP_S + 120):
-        await asyncio.gather(
-            *(
-                run_agent(
-                    r, url, batch=batch, until=until, measure_from=measure_from, index=n, **extra
-                )
-                for n, r in enumerate(runs)
-            )
-        )
-
-
-def _count_stored(runs: list[AgentRun]) -> dict:
-    """Samples in the database per agent's boot, against what the agents were told was stored."""
-    by_boot = {
-        row["boot_id"]: row
-        for row in TelemetrySample.objects.filter(boot_id__in=[r.boot_id for r in runs])
-        .values("vehicle_id", "boot_id")
-        .annotate(rows=Count("id"), seqs=Count("seq", distinct=True), top=Max("seq"))
-    }
-    lost = duplicated = unexpected = 0
-    for run in runs:
-        row = by_boot.get(run.boot_id, {"rows": 0, "seqs": 0, "top": None})
-        lost += max(0, run.accepted - row["seqs"])
-        duplicated += row["rows"] - row["seqs"]
-        # Stored although the answer was not 200 would break "a batch is atomic".
-        unexpected += max(0, row["seqs"] - run.accepted)
+def _count_stored(figures: dict) -> dict:
+    """Samples in the database of the run's boots, against what the 200s acknowledged.
+    wrk stops with up to one report per connection in flight: those may be stored
+    without the 200 having been counted (`stored_without_200`, at most 32 reports)."""
+    rows = TelemetrySample.objects.filter(boot_id__startswith=figures["boot_prefix"]).aggregate(
+        rows=Count("id")
+    )["rows"]
+    distinct = (
+        TelemetrySample.objects.filter(boot_id__startswith=figures["boot_prefix"])
+        .values("vehicle_id", "boot_id", "seq")
+        .distinct()
+        .count()
+    )
+    accepted = figures["ok"] * figures["samples_per_report"]
     return {
-        "rows_in_database": sum(r["rows"] for r in by_boot.values()),
-        "lost": lost,
-        "duplicated": duplicated,
-        "stored_without_200": unexpected,
+        "acknowledged_samples": accepted,
+        "rows_in_database": rows,
+        "lost": max(0, accepted - distinct),
+        "duplicated": rows - distinct,
+        "stored_without_200": max(0, distinct - accepted),
     }
 
 
 def _raw_inserts(vehicle_id: int, rows_per_commit: int, seconds: float) -> dict:
-    """The same rows through the same database, one transaction per report, no framework."""
+    """The same rows into the same table on one connection of the DB-API driver (no
+    Django cursor), a transaction per `rows_per_commit` rows, as the server opens it
+    (SQLite: BEGIN IMMEDIATE, WAL, synchronous=NORMAL)."""
     boot_id, seq, commits = secrets.token_hex(8), 0, 0
+    marks = ", ".join(["?" if connection.vendor == "sqlite" else "%s"] * 10)
     sql = (
         "INSERT INTO vehicles_telemetrysample (vehicle_id, boot_id, seq, t, lat, lon, "
-        "heading, speed, battery, state, extras) VALUES (%s, %s, %s, %s, %s, %s, %s, %s, "
-        "%s, %s, NULL)"
+        f"heading, speed, battery, state, extras) VALUES ({marks}, NULL)"
     )
     adapt = connection.ops.adapt_datetimefield_value
+    connection.ensure_connection()
     started = time.monotonic()
     until = started + seconds
     while time.monotonic() < until:
@@ -150,21 +108,13 @@ def _raw_inserts(vehicle_id: int, rows_per_commit: int, seconds: float) -> dict:
         for n in range(rows_per_commit):
             s = sample(seq + n, now - timedelta(seconds=0.1 * (rows_per_commit - 1 - n)))
             rows.append(
-                (
-                    vehicle_id,
-                    boot_id,
-                    s["seq"],
-                    adapt(now),
-                    s["lat"],
-                    s["lon"],
-                    s["heading"],
-                    s["speed"],
-                    s["battery"],
-                    s["state"],
-                )
-            )
-        with transaction.atomic(), connection.cursor() as cursor:
+                (vehicle_id, boot_id, s["seq"], adapt(now), s["lat"], s["lon"], s["heading"],
+                 s["speed"], s["battery"], s["state"])
+            )  # fmt: skip
+        with transaction.atomic():
+            cursor = connection.connection.cursor()
             cursor.executemany(sql, rows)
+            cursor.close()
         seq += rows_per_commit
         commits += 1
     wall = time.monotonic() - started
@@ -174,6 +124,30 @@ def _raw_inserts(vehicle_id: int, rows_per_commit: int, seconds: float) -> dict:
         "rows_per_s": round(seq / wall, 1),
         "connections": 1,
     }
+
+
+def _ratios(f: dict) -> dict:
+    """Each of our figures over each yardstick (requests to requests, rows to samples)."""
+    ours = {
+        "single_reports": f["single"]["requests_per_s"],
+        "batch_samples": f["batch_50"]["samples_per_s"],
+    }
+    yardsticks = {
+        "raw_asgi_requests": f["raw_asgi"]["requests_per_s"],
+        "django_view_requests": f["django_view"]["requests_per_s"],
+        "raw_inserts_1_per_commit": f["raw_inserts_1_per_commit"]["rows_per_s"],
+        "raw_inserts_50_per_commit": f["raw_inserts_50_per_commit"]["rows_per_s"],
+    }
+    ratios = {}
+    for name, value in ours.items():
+        for against, yardstick in yardsticks.items():
+            if name == "batch_samples" and against.endswith("_requests"):
+                value_here = f["batch_50"]["requests_per_s"]  # a batch is one request
+                key = f"batch_requests_vs_{against}"
+            else:
+                value_here, key = value, f"{name}_vs_{against}"
+            ratios[key] = round(value_here / yardstick, 3) if yardstick else None
+    return ratios
 
 
 def _cpu_per_report(agent, reports: int = 300) -> dict:
@@ -210,57 +184,33 @@ def _cpu_per_report(agent, reports: int = 300) -> dict:
 
 
 def _show(config: str, f: dict) -> None:
-    def row(name, phase, per_s_key, limit=""):
-        lat = phase["latency"]
-        return (
-            name,
-            f"{phase[per_s_key]:,.0f}",
-            f"{lat['p50_ms']}",
-            f"{lat['p99_ms']}",
-            f"{phase['server']['cpu_pct_of_one_core']}",
-            limit,
-        )
+    def row(name, phase, per_s="requests_per_s", limit=""):
+        cpu = phase["server"]["cpu_pct_of_one_core"]
+        return (name, f"{phase[per_s]:,.0f}", phase["p50_ms"], phase["p99_ms"], cpu,
+                phase["wrk_cpu_pct_of_one_core"], limit)  # fmt: skip
 
+    raw1, raw50 = f["raw_inserts_1_per_commit"], f["raw_inserts_50_per_commit"]
     rows = [
-        ("ingest", "per s", "p50 ms", "p99 ms", "server CPU %", "limit"),
-        row("trivial view, requests", f["trivial_view"], "requests_per_s"),
-        row("single-sample reports", f["single"], "requests_per_s", LIMITS["single_reports_per_s"]),
-        row(
-            "batches of 50, samples", f["batch_50"], "samples_per_s", LIMITS["batch_samples_per_s"]
-        ),
-        (
-            "raw inserts, 1 row/commit",
-            f"{f['raw_inserts_1_per_commit']['rows_per_s']:,.0f}",
-            "",
-            "",
-            "",
-            "",
-        ),
-        (
-            "raw inserts, 50 rows/commit",
-            f"{f['raw_inserts_50_per_commit']['rows_per_s']:,.0f}",
-            "",
-            "",
-            "",
-            "",
-        ),
-    ]
+        ("ingest", "per s", "p50 ms", "p99 ms", "server CPU %", "wrk CPU %", "limit"),
+        row("yardstick: raw ASGI app, requests", f["raw_asgi"]),
+        row("yardstick: bare Django view, requests", f["django_view"]),
+        ("yardstick: raw inserts, 1 row/commit", f"{raw1['rows_per_s']:,.0f}", "", "", "", "", ""),
+        ("yardstick: raw inserts, 50 rows/commit", f"{raw50['rows_per_s']:,.0f}", "", "", "", "",
+         ""),
+        row("one-sample reports", f["single"], limit=LIMITS["single_reports_per_s"]),
+        row("batches of 50, samples", f["batch_50"], "samples_per_s",
+            LIMITS["batch_samples_per_s"]),
+    ]  # fmt: skip
     for name, ms in f["cpu_ms_per_single_report_in_process"].items():
-        rows.append(
-            (f"CPU ms per report: {name.replace('_', ' ')}", f"{ms}", "", "", "", "in process")
-        )
-    for name, value in f["ratios"].items():
-        rows.append((name.replace("_", " "), f"{value}", "", "", "", "ratio"))
+        rows.append((f"CPU ms per report: {name.replace('_', ' ')}", ms, "", "", "", "", ""))
     for phase in ("single", "batch_50"):
-        stored = f[phase]["stored"]
+        s = f[phase]["stored"]
         rows.append(
-            (
-                f"{phase}: lost / duplicated",
-                f"{stored['lost']} / {stored['duplicated']}",
-                "",
-                "",
-                "",
-                "counted in the database",
-            )
-        )
-    print_table(f"Ingest ({config})", rows)
+            (f"{phase}: lost / duplicated (in flight at the end)",
+             f"{s['lost']} / {s['duplicated']} ({s['stored_without_200']})", "", "", "", "",
+             "counted in the database")
+        )  # fmt: skip
+    print_table(f"Ingest ({config}), {f['load']}, {f['seconds']:g} s each", rows)
+    ratio_rows = [("ratio", "ours / yardstick")]
+    ratio_rows += [(name.replace("_", " "), value) for name, value in f["ratios"].items()]
+    print_table(f"Ingest ({config}): each figure as a ratio of each yardstick", ratio_rows)

@@ -33,10 +33,10 @@ import sys
 import threading
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import psutil
 
+from bench import wrk
 from bench.common import latency_summary, load_average, print_table, write_result
 from bench.stack import ROOT, discard, embedded_config, free_port
 
@@ -148,12 +148,7 @@ async def websocket_works(url: str, farmer, agent) -> bool:
 
 
 def wrk_rate(url: str, keys: list[str], seconds: float) -> dict:
-    script = Path(__file__).with_name("report.lua")
-    command = ["wrk", "-t2", "-c32", f"-d{seconds:.0f}s", "-s", str(script), url, "--", *keys]
-    done = subprocess.run(command, capture_output=True, text=True, timeout=seconds + 60)
-    figures = json.loads(done.stdout.strip().splitlines()[-1])
-    figures["requests_per_s"] = round(figures["requests"] / figures["seconds"], 1)
-    return figures
+    return wrk.run(url, keys, seconds)
 
 
 # --- the hostile body -------------------------------------------------------------------

@@ -96,10 +96,12 @@ def free_port() -> int:
 
 
 class Server:
-    """`python -m fleet.server` (HTTP and websockets) on a loopback port."""
+    """`python -m fleet.server` (HTTP and websockets) on a loopback port, started as
+    `make demo`, `make serve` and deploy/systemd start it. `module="bench.raw_server"`
+    is the yardstick: the same server and options with a raw ASGI app."""
 
-    def __init__(self, workers: int = 2) -> None:
-        self.workers = workers
+    def __init__(self, workers: int = 2, module: str = "fleet.server") -> None:
+        self.workers, self.module = workers, module
         self.port = free_port()
         self.process: subprocess.Popen | None = None
 
@@ -111,7 +113,7 @@ class Server:
         command = [
             sys.executable,
             "-m",
-            "fleet.server",
+            self.module,
             "--host",
             "127.0.0.1",
             "--port",

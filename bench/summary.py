@@ -11,14 +11,27 @@ CONFIGS = ["embedded", "services"]
 # (label, benchmark, path into its figures, limit key)
 HEADLINES = [
     ("Single-sample reports/s", "ingest", "single.requests_per_s", "single_reports_per_s"),
-    ("  p50 / p99 ms", "ingest", "single.latency.p50_ms|single.latency.p99_ms", None),
+    ("  p50 / p99 ms", "ingest", "single.p50_ms|single.p99_ms", None),
     ("Samples/s in batches of 50", "ingest", "batch_50.samples_per_s", "batch_samples_per_s"),
-    ("  p50 / p99 ms", "ingest", "batch_50.latency.p50_ms|batch_50.latency.p99_ms", None),
-    ("Trivial view requests/s", "ingest", "trivial_view.requests_per_s", None),
+    ("  p50 / p99 ms", "ingest", "batch_50.p50_ms|batch_50.p99_ms", None),
+    ("Raw ASGI app requests/s (same server)", "ingest", "raw_asgi.requests_per_s", None),
+    ("Bare Django view requests/s", "ingest", "django_view.requests_per_s", None),
     (
         "Raw inserts rows/s (1 / 50 per commit)",
         "ingest",
         "raw_inserts_1_per_commit.rows_per_s|raw_inserts_50_per_commit.rows_per_s",
+        None,
+    ),
+    (
+        "Reports / raw inserts at 1 row a commit",
+        "ingest",
+        "ratios.single_reports_vs_raw_inserts_1_per_commit",
+        None,
+    ),
+    (
+        "Batch samples / raw inserts at 50 a commit",
+        "ingest",
+        "ratios.batch_samples_vs_raw_inserts_50_per_commit",
         None,
     ),
     ("Lost / duplicated samples", "ingest", "single.stored.lost|single.stored.duplicated", None),

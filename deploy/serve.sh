@@ -1,21 +1,21 @@
 #!/usr/bin/env bash
 # make serve: the production shape on this machine, against PostgreSQL and Redis on
-# 127.0.0.1: migrate, collect static files, seed the demo farm, then several server
-# processes (python -m fleet.server), a Celery worker per queue and Celery beat.
+# 127.0.0.1: migrate, collect static files, seed the demo farm, then the server as
+# deploy/systemd/fleet-web.service starts it (python -m fleet.server --workers N, the
+# processes sharing one port), a Celery worker per queue and Celery beat.
 # Ctrl-C stops them all.
 #
-#   SERVERS=2 FIRST_PORT=8001 make serve      (the defaults)
+#   WORKERS=2 PORT=8001 make serve            (the defaults)
 #   DATABASE_URL=... REDIS_URL=... make serve (other servers)
 #
-# There is no proxy here: every server process answers on its own port and they share
-# everything (open the map on one, drive a vehicle through another). In
-# production nginx spreads the load over them: see deploy/ and docs/deployment.md.
+# There is no proxy here (in production nginx terminates TLS in front of the port):
+# see deploy/ and docs/deployment.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 BIN=${BIN:-.venv/bin}
-SERVERS=${SERVERS:-2}
-FIRST_PORT=${FIRST_PORT:-8001}
+WORKERS=${WORKERS:-2}
+PORT=${PORT:-8001}
 export DATABASE_URL=${DATABASE_URL:-postgres://postgres@127.0.0.1:5432/fleet}
 export REDIS_URL=${REDIS_URL:-redis://127.0.0.1:6379/0}
 export FLEET_PROFILE=${FLEET_PROFILE:-dev}
@@ -57,12 +57,9 @@ stop() {
 }
 trap stop EXIT INT TERM
 
-for ((i = 0; i < SERVERS; i++)); do
-    port=$((FIRST_PORT + i))
-    "$BIN/python" -m fleet.server --host 127.0.0.1 --port "$port" &
-    pids+=($!)
-    echo "serve: fleet server on http://127.0.0.1:$port/"
-done
+"$BIN/python" -m fleet.server --host 127.0.0.1 --port "$PORT" --workers "$WORKERS" &
+pids+=($!)
+echo "serve: fleet server ($WORKERS processes) on http://127.0.0.1:$PORT/"
 "$BIN/celery" -A fleet worker -Q "$QUEUE" --concurrency 1 --hostname "quick@%h" \
     --loglevel WARNING &
 pids+=($!)
@@ -74,7 +71,7 @@ pids+=($!)
 pids+=($!)
 
 echo "serve: log in as farmer / apelsvoll; the simulated fleet (optional):"
-echo "  $BIN/python -m agents fleet --server http://127.0.0.1:$FIRST_PORT --keys-file $FLEET_VAR_DIR/serve-keys.json"
+echo "  $BIN/python -m agents fleet --server http://127.0.0.1:$PORT --keys-file $FLEET_VAR_DIR/serve-keys.json"
 echo "serve: Ctrl-C stops everything"
 # Whichever process ends first (a crash, or Ctrl-C) stops the rest.
 wait -n "${pids[@]}"

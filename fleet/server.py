@@ -83,7 +83,9 @@ def log_config(access_log: str | None, level: str) -> dict[str, Any]:
     return config
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, app: str = APP) -> int:
+    """`app` is for the benchmarks' yardstick only (bench/raw_server.py): another
+    application behind the very same server and options."""
     args = parse(argv)
     problem = check_settings(args.workers)
     if problem:
@@ -92,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     import uvicorn
 
     uvicorn.run(
-        APP,
+        app,
         host=args.host,
         port=args.port,
         workers=args.workers,

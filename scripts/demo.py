@@ -39,21 +39,10 @@ def main() -> None:
     manage("migrate", "--noinput", "-v0")
     manage("seed_demo", "--keys-file", str(KEYS))
     url = f"http://{HOST}:{PORT}/"
-    # The access log (several lines a second per vehicle) goes to a file, so the
-    # console keeps what a person needs to read.
+    # The server exactly as deploy/systemd and `make bench` start it (no access
+    # log: nginx keeps that in production, and the benchmarks measure it without).
     server = subprocess.Popen(
-        [
-            PY,
-            "-m",
-            "fleet.server",
-            "--host",
-            HOST,
-            "--port",
-            str(PORT),
-            "--access-log",
-            str(VAR / "access.log"),
-        ],
-        cwd=ROOT,
+        [PY, "-m", "fleet.server", "--host", HOST, "--port", str(PORT)], cwd=ROOT
     )
     # Without Redis there is no Celery beat: run_jobs runs the same schedule in-process.
     children = [server, subprocess.Popen([PY, "manage.py", "run_jobs"], cwd=ROOT)]
