@@ -60,6 +60,10 @@ def _load(server, keys, seconds, *, path=wrk.REPORT_PATH, batch=1, count=False) 
     meter = ProcessMeter(server.processes())
     figures = wrk.run(server.url, keys, seconds, path=path, batch=batch)
     figures["server"] = meter.result()
+    # CPU per request moves less with the neighbours' load than the rate does.
+    rate = figures["requests_per_s"]
+    cpu = figures["server"]["cpu_pct_of_one_core"]
+    figures["server_cpu_ms_per_request"] = round(10 * cpu / rate, 3) if rate else None
     if count:
         figures["stored"] = _count_stored(figures)
     return figures
@@ -185,29 +189,31 @@ def _cpu_per_report(agent, reports: int = 300) -> dict:
 
 def _show(config: str, f: dict) -> None:
     def row(name, phase, per_s="requests_per_s", limit=""):
-        cpu = phase["server"]["cpu_pct_of_one_core"]
-        return (name, f"{phase[per_s]:,.0f}", phase["p50_ms"], phase["p99_ms"], cpu,
+        cpu, per = phase["server"]["cpu_pct_of_one_core"], phase["server_cpu_ms_per_request"]
+        return (name, f"{phase[per_s]:,.0f}", phase["p50_ms"], phase["p99_ms"], cpu, per,
                 phase["wrk_cpu_pct_of_one_core"], limit)  # fmt: skip
 
     raw1, raw50 = f["raw_inserts_1_per_commit"], f["raw_inserts_50_per_commit"]
     rows = [
-        ("ingest", "per s", "p50 ms", "p99 ms", "server CPU %", "wrk CPU %", "limit"),
+        ("ingest", "per s", "p50 ms", "p99 ms", "server CPU %", "CPU ms/request", "wrk CPU %",
+         "limit"),
         row("yardstick: raw ASGI app, requests", f["raw_asgi"]),
         row("yardstick: bare Django view, requests", f["django_view"]),
-        ("yardstick: raw inserts, 1 row/commit", f"{raw1['rows_per_s']:,.0f}", "", "", "", "", ""),
-        ("yardstick: raw inserts, 50 rows/commit", f"{raw50['rows_per_s']:,.0f}", "", "", "", "",
+        ("yardstick: raw inserts, 1 row/commit", f"{raw1['rows_per_s']:,.0f}", "", "", "", "", "",
          ""),
+        ("yardstick: raw inserts, 50 rows/commit", f"{raw50['rows_per_s']:,.0f}", "", "", "", "",
+         "", ""),
         row("one-sample reports", f["single"], limit=LIMITS["single_reports_per_s"]),
         row("batches of 50, samples", f["batch_50"], "samples_per_s",
             LIMITS["batch_samples_per_s"]),
     ]  # fmt: skip
     for name, ms in f["cpu_ms_per_single_report_in_process"].items():
-        rows.append((f"CPU ms per report: {name.replace('_', ' ')}", ms, "", "", "", "", ""))
+        rows.append((f"CPU ms per report: {name.replace('_', ' ')}", ms, "", "", "", "", "", ""))
     for phase in ("single", "batch_50"):
         s = f[phase]["stored"]
         rows.append(
             (f"{phase}: lost / duplicated (in flight at the end)",
-             f"{s['lost']} / {s['duplicated']} ({s['stored_without_200']})", "", "", "", "",
+             f"{s['lost']} / {s['duplicated']} ({s['stored_without_200']})", "", "", "", "", "",
              "counted in the database")
         )  # fmt: skip
     print_table(f"Ingest ({config}), {f['load']}, {f['seconds']:g} s each", rows)

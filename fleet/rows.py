@@ -7,7 +7,9 @@ ordinary instances with the ORM's own converters, so the code that follows
 (rules, directives, live state) sees the same objects as everywhere else.
 """
 
-from django.db import connection
+import threading
+
+from django.db import DEFAULT_DB_ALIAS, connection, connections
 from django.db.models import Model
 from django.db.models.expressions import Col
 
@@ -27,12 +29,13 @@ class Rows:
 
     def instance(self, values) -> Model:
         """An instance as the ORM would have loaded it (JSON parsed, times aware, booleans)."""
+        db = default_db()
         converted = []
         for (expression, converters), value in zip(self._converters_now(), values, strict=True):
             for convert in converters:
-                value = convert(value, expression, connection)
+                value = convert(value, expression, db)
             converted.append(value)
-        return self.model.from_db(connection.alias, self.attnames, converted)
+        return self.model.from_db(DEFAULT_DB_ALIAS, self.attnames, converted)
 
     def _converters_now(self) -> list:
         if self._converters is None:
@@ -50,7 +53,44 @@ class Rows:
         return self._converters
 
     def first(self, sql: str, params) -> Model | None:
-        with connection.cursor() as cursor:
-            cursor.execute(sql, params)
-            row = cursor.fetchone()
+        row = hot(sql, params, fetch=True)
         return None if row is None else self.instance(row)
+
+
+_thread = threading.local()
+
+
+def default_db():
+    """This thread's default database connection (Django's wrapper), looked up once per
+    thread: every lookup through django.db.connection goes through asgiref's Local,
+    which cost 8-13 % of a report (py-spy, BENCHMARKS.md)."""
+    db = getattr(_thread, "db", None)
+    if db is None:
+        db = _thread.db = connections[DEFAULT_DB_ALIAS]
+    return db
+
+
+_DRIVER_SQL: dict[tuple[str, str], str] = {}
+
+
+def hot(sql: str, params, *, fetch: bool = False, many: bool = False):
+    """A statement of the report path on the driver's own cursor, its errors still
+    Django's (DatabaseError). Django's cursor wrapper (the %s to ? rewrite of every
+    SQLite statement, the debug hooks) cost as much as SQLite's own work here. The
+    SQL must hold no literal %."""
+    db = default_db()
+    text = _DRIVER_SQL.get((db.vendor, sql))
+    if text is None:
+        text = sql.replace("%s", "?") if db.vendor == "sqlite" else sql
+        _DRIVER_SQL[(db.vendor, sql)] = text
+    db.ensure_connection()
+    with db.wrap_database_errors:
+        cursor = db.connection.cursor()
+        try:
+            if many:
+                cursor.executemany(text, params)
+                return None
+            cursor.execute(text, params)
+            return cursor.fetchone() if fetch else None
+        finally:
+            cursor.close()

@@ -7,13 +7,14 @@ reports of one vehicle cannot interleave.
 
 import time
 
+import orjson
 from django.conf import settings
-from django.db import connection, transaction
+from django.db import models, transaction
 from django.utils import timezone
 
 from fleet.live import send_to_farm
 from fleet.models import Farm
-from fleet.rows import Rows
+from fleet.rows import Rows, default_db, hot
 from tasks.plans import station_position
 from tasks.services import apply_task_status, current_directive
 from vehicles import rules, track_hours
@@ -74,6 +75,10 @@ INSERT_SAMPLE = (
     f" VALUES ({', '.join(['%s'] * len(SAMPLE_COLUMNS))}) ON CONFLICT DO NOTHING"
 )
 REPORTED_FIELDS = [Vehicle._meta.get_field(name) for name in REPORTED]
+# How each reported column goes to the driver: as the field's get_db_prep_save would
+# make it, without the per-field calls (they were half of the UPDATE's cost, py-spy).
+REPORTED_TIMES = [isinstance(f, models.DateTimeField) for f in REPORTED_FIELDS]
+REPORTED_JSON = [isinstance(f, models.JSONField) for f in REPORTED_FIELDS]
 UPDATE_REPORTED = (
     f"UPDATE {VEHICLE_ROWS.table} SET "
     + ", ".join(f"{name} = %s" for name in REPORTED)
@@ -117,14 +122,12 @@ def vehicle_for_key(secret: str, touch: bool = True) -> Vehicle | None:
 
 
 def _locked_vehicle_for_key(secret: str) -> Vehicle | None:
-    return _vehicle_for_key(secret, lock=connection.features.has_select_for_update_of)
+    return _vehicle_for_key(secret, lock=default_db().features.has_select_for_update_of)
 
 
 def _vehicle_for_key(secret: str, *, lock: bool, touch: bool = True) -> Vehicle | None:
     hashed = hash_key(secret)
-    with connection.cursor() as cursor:
-        cursor.execute(VEHICLE_FOR_KEY + (" FOR UPDATE OF v" if lock else ""), [hashed])
-        row = cursor.fetchone()
+    row = hot(VEHICLE_FOR_KEY + (" FOR UPDATE OF v" if lock else ""), [hashed], fetch=True)
     if row is None:
         return None
     split = len(VEHICLE_ROWS.fields)
@@ -172,16 +175,23 @@ def _ingest(vehicle: Vehicle, report: Report, samples: list[list], now) -> dict:
 
 
 def _save_reported(vehicle: Vehicle) -> None:
-    values = [f.get_db_prep_save(getattr(vehicle, f.attname), connection) for f in REPORTED_FIELDS]
-    with connection.cursor() as cursor:
-        cursor.execute(UPDATE_REPORTED, [*values, vehicle.id])
+    adapt_time = default_db().ops.adapt_datetimefield_value
+    values = []
+    for name, is_time, is_json in zip(REPORTED, REPORTED_TIMES, REPORTED_JSON, strict=True):
+        value = getattr(vehicle, name)
+        if value is not None and is_time:
+            value = adapt_time(value)
+        elif value is not None and is_json:
+            value = orjson.dumps(value).decode()
+        values.append(value)
+    hot(UPDATE_REPORTED, [*values, vehicle.id])
 
 
 def sample_rows(report: Report) -> list[list]:
     """The samples' columns after vehicle_id, adapted as the ORM would (times); the
     extras go as the JSON text vehicles.report measured (both databases cast text
     to their JSON column, and orjson wrote it faster than the ORM would)."""
-    adapt_time = connection.ops.adapt_datetimefield_value
+    adapt_time = default_db().ops.adapt_datetimefield_value
     return [
         [
             report.boot_id,
@@ -201,8 +211,7 @@ def sample_rows(report: Report) -> list[list]:
 
 def _store_samples(vehicle_id: int, samples: list[list]) -> None:
     if samples:
-        with connection.cursor() as cursor:
-            cursor.executemany(INSERT_SAMPLE, [[vehicle_id, *row] for row in samples])
+        hot(INSERT_SAMPLE, [[vehicle_id, *row] for row in samples], many=True)
 
 
 def _acked_seq(vehicle: Vehicle, report: Report) -> int | None:
