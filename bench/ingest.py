@@ -73,9 +73,16 @@ def _count_stored(figures: dict) -> dict:
     """Samples in the database of the run's boots, against what the 200s acknowledged.
     wrk stops with up to one report per connection in flight: those may be stored
     without the 200 having been counted (`stored_without_200`, at most 32 reports)."""
-    rows = TelemetrySample.objects.filter(boot_id__startswith=figures["boot_prefix"]).aggregate(
-        rows=Count("id")
-    )["rows"]
+    stored = TelemetrySample.objects.filter(boot_id__startswith=figures["boot_prefix"])
+    # The reports still in the server's queue when wrk stopped are written after it:
+    # count once the number stops changing.
+    rows, deadline = -1, time.monotonic() + 60
+    while time.monotonic() < deadline:
+        now = stored.aggregate(rows=Count("id"))["rows"]
+        if now == rows:
+            break
+        rows = now
+        time.sleep(0.5)
     distinct = (
         TelemetrySample.objects.filter(boot_id__startswith=figures["boot_prefix"])
         .values("vehicle_id", "boot_id", "seq")

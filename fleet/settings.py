@@ -311,6 +311,9 @@ AGENT_DB_THREAD = env_bool("AGENT_DB_THREAD", PROFILE != "test")
 LIVE_MIN_INTERVAL = env_float("LIVE_MIN_INTERVAL", 0.1, 0.0)
 LIVE_TICK = env_float("LIVE_TICK", 0.02, 0.0)
 TELEMETRY_RAW_DAYS = env_float("TELEMETRY_RAW_DAYS", 14.0, 0.0)
+# Whole months of telemetry kept before the month under way (0: every season kept).
+# On PostgreSQL an older month's partition is dropped whole (vehicles/partitions.py).
+TELEMETRY_KEEP_MONTHS = env_int("TELEMETRY_KEEP_MONTHS", 0, 0)
 # Events: a condition that clears must stay clear this long before it is announced
 # (back online, charging finished) or may fire again, so a flapping link is one pair.
 EVENT_SETTLE = env_float("EVENT_SETTLE", 30.0, 0.0)

@@ -30,8 +30,11 @@ def sweep_liveness() -> int:
 
 @shared_task(**RETRIED, soft_time_limit=3000, time_limit=3600)
 def thin_telemetry() -> int:
-    """Thin raw telemetry past TELEMETRY_RAW_DAYS, from where the last run stopped."""
+    """Drop the months past TELEMETRY_KEEP_MONTHS (on PostgreSQL, whole partitions; and
+    the months ahead made), then thin raw telemetry past TELEMETRY_RAW_DAYS, from where
+    the last run stopped."""
     now = timezone.now()
+    retention.drop_old_months(now)
     since = cache.get(THINNED_UNTIL)
     since = datetime.fromisoformat(since) - THIN_OVERLAP if since else None
     deleted = retention.thin(now=now, since=since)

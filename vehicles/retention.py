@@ -1,12 +1,15 @@
-"""Telemetry retention: raw samples for TELEMETRY_RAW_DAYS, then one per second.
+"""Telemetry retention: raw samples for TELEMETRY_RAW_DAYS, then one per second;
+whole months past TELEMETRY_KEEP_MONTHS dropped.
 
 Vehicles report at 5-10 Hz while moving; after the raw period each vehicle
 keeps the first sample of every second, and always the first and last sample
 of every task (where the track of a task begins and ends), so seasons of
 records stay small enough to keep and every task's track still has its ends.
+On PostgreSQL a month past the kept ones is one partition dropped at once
+(vehicles/partitions.py); SQLite deletes it in batches.
 """
 
-from datetime import datetime, timedelta
+from datetime import UTC, date, datetime, timedelta
 
 from django.conf import settings
 from django.db.models import F, Min, Window
@@ -14,6 +17,7 @@ from django.db.models.functions import Coalesce, RowNumber, Trunc
 from django.utils import timezone
 
 from tasks.models import Task
+from vehicles import partitions
 from vehicles.models import TelemetrySample
 
 CHUNK = timedelta(days=1)  # one day of one vehicle at a time keeps memory bounded
@@ -81,3 +85,35 @@ def task_ends(vehicle_id: int, start: datetime, cutoff: datetime) -> set[int]:
             if first is not None:
                 keep.add(first)
     return keep
+
+
+def keep_from(now=None) -> date | None:
+    """The first day of the oldest month kept, or None when every month is kept."""
+    months = settings.TELEMETRY_KEEP_MONTHS
+    if not months:
+        return None
+    month = partitions.month_start(now or timezone.now())
+    for _ in range(months):
+        month = date(month.year - (month.month == 1), (month.month - 2) % 12 + 1, 1)
+    return month
+
+
+def drop_old_months(now=None) -> int:
+    """Telemetry of the months before keep_from(): on PostgreSQL their partitions are
+    dropped whole (the months dropped are counted), with SQLite deleted in batches (the
+    samples deleted are counted). On PostgreSQL it also makes the months ahead."""
+    cutoff = keep_from(now)
+    if partitions.is_partitioned():
+        partitions.ensure_months(now)
+        return len(partitions.drop_months_before(cutoff)) if cutoff else 0
+    if cutoff is None:
+        return 0
+    moment = datetime(cutoff.year, cutoff.month, 1, tzinfo=UTC)
+    deleted = 0
+    while True:
+        ids = list(
+            TelemetrySample.objects.filter(t__lt=moment).values_list("id", flat=True)[:DELETE_BATCH]
+        )
+        if not ids:
+            return deleted
+        deleted += TelemetrySample.objects.filter(pk__in=ids).delete()[0]

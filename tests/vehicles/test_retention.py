@@ -100,3 +100,15 @@ def test_the_job_thins_and_goes_on_from_where_it_stopped(world):
     track(world.robot, OLD - timedelta(days=10), 30, first_seq=1000)
     assert thin_telemetry.delay().get() == 0
     assert retention.thin(now=datetime.now(UTC)) == 27
+
+
+def test_months_past_the_kept_ones_are_dropped_and_none_by_default(world, settings):
+    track(world.robot, datetime(2026, 8, 31, 23, 59, 59, tzinfo=UTC), 5)
+    track(world.robot, datetime(2026, 10, 2, tzinfo=UTC), 5, first_seq=100)
+    assert retention.drop_old_months(NOW) == 0  # TELEMETRY_KEEP_MONTHS 0: every season kept
+    assert TelemetrySample.objects.count() == 10
+
+    settings.TELEMETRY_KEEP_MONTHS = 2  # October and November, and December under way
+    assert retention.drop_old_months(NOW) == 5
+
+    assert sorted(TelemetrySample.objects.values_list("seq", flat=True)) == list(range(100, 105))
