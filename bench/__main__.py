@@ -16,13 +16,15 @@ import sys
 
 from bench import summary
 from bench.common import load_average
-from bench.stack import discard, embedded_config, services_config
+from bench.stack import discard, embedded_config, season_config, services_config
 from bench.suite import BENCHMARKS
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m bench")
-    parser.add_argument("--config", choices=["embedded", "services", "all"], default="all")
+    parser.add_argument(
+        "--config", choices=["embedded", "services", "season", "all"], default="all"
+    )
     every = [*BENCHMARKS, "servers"]
     parser.add_argument(
         "--only", default=",".join(every), help=f"comma-separated, from {','.join(every)}"
@@ -65,6 +67,8 @@ def _configs(which: str):
         yield embedded_config
     if which in ("services", "all"):
         yield services_config
+    if which == "season":  # a season of telemetry: 20 million samples, ~25 minutes
+        yield season_config
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ dropped (neither: the dashboard was left showing an older state).
 from __future__ import annotations
 
 import asyncio
+import os
 import random
 import time
 from collections import defaultdict
@@ -22,7 +23,14 @@ from bench.load import AgentRun, run_agent, spread
 from bench.provision import FARM_SLUG, bench_vehicles
 from bench.stack import ProcessMeter, Server
 
-VEHICLES, DASHBOARDS, RATE_HZ = 100, 20, 5.0
+# BENCH_LIVE_FLEET="1000,1,50": a bigger fleet (vehicles, reports a second each,
+# dashboards), measured without the 20-vehicle run.
+_FLEET = os.environ.get("BENCH_LIVE_FLEET", "")
+VEHICLES, RATE_HZ, DASHBOARDS = (
+    (int(_FLEET.split(",")[0]), float(_FLEET.split(",")[1]), int(_FLEET.split(",")[2]))
+    if _FLEET
+    else (100, 5.0, 20)
+)
 LIGHT_VEHICLES = 20
 DRAIN_S = 1.5  # after the last report, for the last messages to arrive
 # Every vehicle's first reports after the server started cost more (its key looked
@@ -42,7 +50,8 @@ def run(ctx, seconds: float = 15.0) -> dict:
     }
     figures |= {"server_workers": ctx.server.workers}
     figures |= _measure(ctx, ctx.server, agents, seconds)
-    figures["twenty_vehicles"] = _light(ctx, ctx.server, agents, seconds)
+    if not _FLEET:
+        figures["twenty_vehicles"] = _light(ctx, ctx.server, agents, seconds)
     # The embedded stack is one process: its in-memory channel layer lives inside
     # it, and `python -m fleet.server` refuses --workers there (docs/deployment.md).
     _show(ctx.config_name, figures)
@@ -64,7 +73,7 @@ def _measure(ctx, server: Server, agents, seconds: float) -> dict:
     return _account(runs, sent, dashboards, measure_from) | {
         "server": meter.result(),
         "reports": spread(runs),
-        # Offered: 500 a second. Fewer means the server answered too slowly for 5 Hz.
+        # Offered: vehicles x rate. Fewer means the server answered too slowly for it.
         "reports_per_s": round(measured / seconds, 1),
     }
 
@@ -191,8 +200,7 @@ def _show(config: str, f: dict) -> None:
     ]
     light = f.get("twenty_vehicles", {})
     for label, part, workers in (
-        ("100 vehicles", f, f["server_workers"]),
-        ("100 vehicles", f.get("two_workers"), 2),
+        (f"{f['vehicles']} vehicles", f, f["server_workers"]),
         ("20 vehicles", light, light.get("workers")),
     ):
         if not part:

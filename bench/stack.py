@@ -35,10 +35,13 @@ class Config:
     tmp: Path
     env: dict[str, str] = field(default_factory=dict)
     pg_database: str | None = None
+    cluster: object | None = None
 
     def describe(self) -> str:
         if self.name == "embedded":
             return "embedded: SQLite (WAL), in-memory channel layer"
+        if self.name == "season":
+            return "PostgreSQL (a throwaway cluster) + Redis, a season of telemetry"
         return "PostgreSQL + Redis (channel layer and cache)"
 
 
@@ -71,6 +74,27 @@ def services_config() -> Config | None:
     )
 
 
+def season_config() -> Config | None:
+    """PostgreSQL + Redis as services_config, but the database in a throwaway cluster
+    of its own (bench/cluster.py): the season benchmark writes gigabytes into it."""
+    import psycopg
+    import redis
+
+    from bench.cluster import Cluster
+
+    try:
+        redis.Redis.from_url(REDIS_URL, socket_timeout=2).ping()
+        cluster = Cluster(free_port()).start()
+    except Exception as problem:  # noqa: BLE001 - any failure means "not here"
+        print(f"bench: no Redis or no throwaway PostgreSQL ({problem}); skipping the season")
+        return None
+    with psycopg.connect(f"{cluster.url}/postgres", autocommit=True) as pg:
+        pg.execute('CREATE DATABASE "fleet"')
+    tmp = Path(tempfile.mkdtemp(prefix="fleet-bench-"))
+    env = _base_env(tmp) | {"DATABASE_URL": f"{cluster.url}/fleet", "REDIS_URL": REDIS_URL}
+    return Config("season", tmp, env, cluster=cluster)
+
+
 def _base_env(tmp: Path) -> dict[str, str]:
     return {
         "FLEET_PROFILE": "dev",
@@ -82,6 +106,8 @@ def _base_env(tmp: Path) -> dict[str, str]:
 
 def discard(config: Config) -> None:
     shutil.rmtree(config.tmp, ignore_errors=True)
+    if config.cluster is not None:
+        config.cluster.discard()
     if config.pg_database:
         import psycopg
 

@@ -59,6 +59,7 @@ def _one(name: str, ctx: Context) -> None:
     before = load_average()
     print(f"\n== {name} ({ctx.config_name}), load average before: {before}", flush=True)
     figures = module.run(ctx)
+    ctx.extra[name] = figures  # a later benchmark may compare (season: ingest on empty)
     if figures is not None:
         path = write_result(name, ctx.config_name, figures, before)
         print(f"   written to bench/results/{path.name}", flush=True)
