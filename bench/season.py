@@ -102,7 +102,7 @@ def _copy(vehicles: list[int]) -> dict:
     return {
         "seconds": round(copied, 1),
         "rows_per_s": round(rows / copied),
-        "table_gb": round(size / 2**30, 2),
+        "table_gb": round(float(size) / 2**30, 2),
     }
 
 
