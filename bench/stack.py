@@ -35,10 +35,13 @@ class Config:
     tmp: Path
     env: dict[str, str] = field(default_factory=dict)
     pg_database: str | None = None
+    cluster: object | None = None
 
     def describe(self) -> str:
         if self.name == "embedded":
             return "embedded: SQLite (WAL), in-memory channel layer"
+        if self.name == "season":
+            return "PostgreSQL (a throwaway cluster) + Redis, a season of telemetry"
         return "PostgreSQL + Redis (channel layer and cache)"
 
 
@@ -71,6 +74,27 @@ def services_config() -> Config | None:
     )
 
 
+def season_config() -> Config | None:
+    """PostgreSQL + Redis as services_config, but the database in a throwaway cluster
+    of its own (bench/cluster.py): the season benchmark writes gigabytes into it."""
+    import psycopg
+    import redis
+
+    from bench.cluster import Cluster
+
+    try:
+        redis.Redis.from_url(REDIS_URL, socket_timeout=2).ping()
+        cluster = Cluster(free_port()).start()
+    except Exception as problem:  # noqa: BLE001 - any failure means "not here"
+        print(f"bench: no Redis or no throwaway PostgreSQL ({problem}); skipping the season")
+        return None
+    with psycopg.connect(f"{cluster.url}/postgres", autocommit=True) as pg:
+        pg.execute('CREATE DATABASE "fleet"')
+    tmp = Path(tempfile.mkdtemp(prefix="fleet-bench-"))
+    env = _base_env(tmp) | {"DATABASE_URL": f"{cluster.url}/fleet", "REDIS_URL": REDIS_URL}
+    return Config("season", tmp, env, cluster=cluster)
+
+
 def _base_env(tmp: Path) -> dict[str, str]:
     return {
         "FLEET_PROFILE": "dev",
@@ -82,6 +106,8 @@ def _base_env(tmp: Path) -> dict[str, str]:
 
 def discard(config: Config) -> None:
     shutil.rmtree(config.tmp, ignore_errors=True)
+    if config.cluster is not None:
+        config.cluster.discard()
     if config.pg_database:
         import psycopg
 
@@ -96,10 +122,12 @@ def free_port() -> int:
 
 
 class Server:
-    """`python -m fleet.server` (HTTP and websockets) on a loopback port."""
+    """`python -m fleet.server` (HTTP and websockets) on a loopback port, started as
+    `make demo`, `make serve` and deploy/systemd start it. `module="bench.raw_server"`
+    is the yardstick: the same server and options with a raw ASGI app."""
 
-    def __init__(self, workers: int = 2) -> None:
-        self.workers = workers
+    def __init__(self, workers: int = 2, module: str = "fleet.server") -> None:
+        self.workers, self.module = workers, module
         self.port = free_port()
         self.process: subprocess.Popen | None = None
 
@@ -111,7 +139,7 @@ class Server:
         command = [
             sys.executable,
             "-m",
-            "fleet.server",
+            self.module,
             "--host",
             "127.0.0.1",
             "--port",
