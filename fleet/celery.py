@@ -22,6 +22,8 @@ app.autodiscover_tasks(related_name="jobs")
 # The hourly track pieces (vehicles.track_hours): an hour's piece is built within this
 # long of the hour closing, and a late backlog's hours are rebuilt as soon.
 TRACK_HOURS_INTERVAL_S = 300.0
+# The work records and the map's swath layer follow the vehicles this closely.
+WORK_INTERVAL_S = 2.0
 
 
 def beat_schedule(sweep_interval_s: float) -> dict:
@@ -37,6 +39,11 @@ def beat_schedule(sweep_interval_s: float) -> dict:
             "task": "vehicles.jobs.build_track_hours",
             "schedule": TRACK_HOURS_INTERVAL_S,
             "options": {"expires": TRACK_HOURS_INTERVAL_S},
+        },
+        "work-records": {
+            "task": "tasks.jobs.update_work",
+            "schedule": WORK_INTERVAL_S,
+            "options": {"expires": WORK_INTERVAL_S},
         },
         "thin-telemetry": {
             "task": "vehicles.jobs.thin_telemetry",

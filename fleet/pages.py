@@ -9,6 +9,7 @@ the same rules. Every page needs a login and is scoped to the caller's farms
 from django.conf import settings
 from django.contrib.auth.decorators import login_required
 from django.shortcuts import get_object_or_404, redirect, render
+from django.utils import timezone
 
 from fleet.models import CAN_COMMAND, CAN_MANAGE
 from fleet.permissions import farms_of
@@ -68,6 +69,7 @@ def page_config(farm, role: str | None) -> dict:
         "offline_command_wait": settings.OFFLINE_COMMAND_WAIT,
         "live_path": f"/ws/farms/{farm.slug}/live/",
         "kinds": {kind.value: kind.label for kind in Kind},
+        "today": timezone.now().date().isoformat(),  # the work records' day (UTC)
         # Motion commands ask the farmer to confirm; Stop never does.
         "motion_commands": sorted(str(command) for command in MOTION_COMMANDS),
     }

@@ -10,6 +10,8 @@ from fleet import api as fleet_api
 from fleet import cab, notification_api, pages
 from tasks import api as tasks_api
 from tasks import coverage_jobs_api
+from tasks.work import api as work_api
+from tasks.work import pages as work_pages
 from vehicles import agent_api
 from vehicles import api as vehicles_api
 
@@ -21,6 +23,7 @@ router.register("vehicles", vehicles_api.VehicleViewSet, basename="vehicle")
 router.register("events", vehicles_api.EventViewSet, basename="event")
 router.register("routes", tasks_api.RouteViewSet, basename="route")
 router.register("tasks", tasks_api.TaskViewSet, basename="task")
+router.register("work", work_api.WorkRecordViewSet, basename="work")
 
 urlpatterns = [
     path("", pages.home, name="home"),
@@ -52,6 +55,21 @@ urlpatterns = [
     path("", include("tasks.analysis_urls")),
     path("cab/<int:vehicle_id>/", cab.cab, name="cab"),
     path("cab/<int:vehicle_id>/state.json", cab.cab_state, name="cab-state"),
+    # The export as the docs name it, without the router's trailing slash (same view).
+    path(
+        "api/v1/work/<int:pk>/export",
+        work_api.WorkRecordViewSet.as_view(
+            {"get": "export"},
+            renderer_classes=work_api.EXPORT_RENDERERS,
+            schema=None,
+        ),
+    ),
+    path("farms/<slug:slug>/work/", work_pages.work_log, name="work-log"),
+    path(
+        "farms/<slug:slug>/fields/<int:field_id>/work/",
+        work_pages.field_work,
+        name="field-work",
+    ),
     path("api/v1/", include(router.urls)),
     path("api/schema/", SpectacularAPIView.as_view(), name="schema"),
     path("api/docs/", SpectacularSwaggerView.as_view(url_name="schema"), name="docs"),

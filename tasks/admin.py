@@ -1,6 +1,7 @@
 from django.contrib import admin
 
 from tasks.models import Route, Task, TaskEvent
+from tasks.work.models import WorkRecord
 
 
 @admin.register(Route)
@@ -48,6 +49,32 @@ class TaskAdmin(admin.ModelAdmin):
     list_filter = ["state", "kind", "vehicle__farm"]
     search_fields = ["vehicle__name", "message"]
     inlines = [TaskEventInline]
+
+    def has_add_permission(self, request) -> bool:
+        return False
+
+    def has_change_permission(self, request, obj=None) -> bool:
+        return False
+
+
+@admin.register(WorkRecord)
+class WorkRecordAdmin(admin.ModelAdmin):
+    """The work log, read-only: the records are the tracker's (tasks.work.tracker)."""
+
+    list_display = [
+        "day",
+        "field",
+        "vehicle",
+        "kind",
+        "task",
+        "worked_area_ha",
+        "overlap_ha",
+        "distance_m",
+        "battery_used_pct",
+        "working_inferred",
+    ]
+    list_filter = ["kind", "day", "farm", "field", "vehicle"]
+    date_hierarchy = "day"
 
     def has_add_permission(self, request) -> bool:
         return False

@@ -88,6 +88,10 @@ class CoveragePlan:
     leader_offset_m: float  # the leader drives this far left of the formation's centre
     inner_area_ha: float
     warnings: list[str] = field(default_factory=list)
+    # The rows as driven, (lat, lon) ends: the implement works on these legs, not in turns.
+    working_legs: list[tuple[tuple[float, float], tuple[float, float]]] = field(
+        default_factory=list
+    )
 
 
 @dataclass
@@ -177,6 +181,7 @@ def plan_coverage(
         leader_offset_m=leader_offset,
         inner_area_ha=inner_xy.area / 10_000.0,
         warnings=route.warnings + _turn_warnings(headland_m, width, min_turn_radius_m),
+        working_legs=[(a, b) for a, b in (frame.to_latlon(list(leg)) for leg in route.rows)],
     )
     progress(1.0)
     return plan
@@ -521,6 +526,7 @@ class _Router:
         self.radius = radius_m
         self.offset = offset_m
         self.warnings: list[str] = []
+        self.rows: list[tuple[XY, XY]] = []  # the swaths' legs as driven
         # Transits keep half the headland from the field's edge (and from holes).
         margin = min(headland_m / 2, 5.0)
         self.free = field_rot.buffer(-margin, join_style="mitre") if margin else field_rot
@@ -556,6 +562,7 @@ class _Router:
             y = swath.y + direction * self.offset
             start, end = (swath.x0, swath.x1) if direction > 0 else (swath.x1, swath.x0)
             path += [(start, y), (end, y)]
+            self.rows.append(((start, y), (end, y)))
             if i + 1 < len(swaths):
                 following = swaths[i + 1]
                 next_y = following.y - direction * self.offset

@@ -271,6 +271,7 @@ def plan_field_coverage(
             field=field,
             points=[[lat, lon] for lat, lon in plan.points],
             length_m=route_length_m(plan.points),  # geodesic, as every stored length
+            working_legs=[[list(a), list(b)] for a, b in plan.working_legs],
             source_name=f"coverage of {field.name}"[:255],
             source_format="coverage",
             created_by=by,

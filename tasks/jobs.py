@@ -137,3 +137,15 @@ def render_session_analysis(task_id: int) -> str | None:
     if default_storage.exists(path):
         default_storage.delete(path)
     return default_storage.save(path, ContentFile(orjson.dumps(result)))
+
+
+# --- work records ------------------------------------------------------------------
+
+
+@shared_task(soft_time_limit=50, time_limit=60, ignore_result=True)
+def update_work() -> int:
+    """The work records, worked-area rasters and swath pieces from the samples stored
+    since the last run (tasks.work.tracker); periodic, see fleet.celery."""
+    from tasks.work.tracker import update_all
+
+    return update_all()

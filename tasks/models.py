@@ -32,6 +32,11 @@ class Route(models.Model):
     )
     points = models.JSONField(help_text="[[lat, lon], ...] in driving order")
     speeds = models.JSONField(null=True, blank=True, help_text="m/s per point, or null")
+    working_legs = models.JSONField(
+        null=True,
+        blank=True,
+        help_text="[[[lat, lon], [lat, lon]], ...]: the legs the implement works (a plan's rows)",
+    )
     length_m = models.FloatField(default=0.0)
     source_name = models.CharField(max_length=255, blank=True)
     source_format = models.CharField(max_length=20, blank=True)
@@ -217,3 +222,7 @@ class TaskEvent(models.Model):
 
     def __str__(self) -> str:
         return f"{self.from_state} -> {self.to_state}"
+
+
+# The work records are models of this app; they live in tasks.work.
+from tasks.work.models import WorkArea, WorkCursor, WorkRecord, WorkSwath  # noqa: E402, F401

@@ -17,7 +17,7 @@ from tasks import jobs, plans
 from tasks.models import OPEN_STATES, Route, State, Task
 from vehicles import doorbell, rules
 from vehicles.commands import Command, Kind, accepts
-from vehicles.models import EventKind, Vehicle
+from vehicles.models import MAX_IMPLEMENT_WIDTH_M, EventKind, Vehicle
 
 FOLLOW_MODES = {"back", "left", "right"}
 CONTROLLERS = {"default", "paper"}
@@ -201,7 +201,19 @@ def _end(task: Task, state: str, *, by, reason: str) -> None:
 
 def _build(vehicle: Vehicle, kind: str, params: dict) -> Task:
     builder = BUILDERS[kind]
-    return builder(vehicle, params)
+    task = builder(vehicle, params)
+    # A task may name another implement width than the vehicle's (the work records use it).
+    width = params.get("implement_width_m")
+    if width is not None:
+        if isinstance(width, bool) or not isinstance(width, int | float):
+            raise Refused("implement_width_m must be a number", field="implement_width_m")
+        if not 0 < width <= MAX_IMPLEMENT_WIDTH_M:
+            raise Refused(
+                f"implement_width_m must be over 0 and at most {MAX_IMPLEMENT_WIDTH_M:g} m",
+                field="implement_width_m",
+            )
+        task.params = {**task.params, "implement_width_m": float(width)}
+    return task
 
 
 def _farm_object(model, farm_id: int, value, field: str, what: str, **filters):
@@ -260,6 +272,8 @@ def _follow_waypoints(vehicle: Vehicle, params: dict) -> Task:
     directive = {"route_id": route.id, "route_name": route.name, "waypoints": route.points}
     if route.speeds:
         directive["speeds"] = route.speeds
+    if route.working_legs:
+        directive["working_legs"] = route.working_legs
     return Task(vehicle=vehicle, kind=Command.FOLLOW_WAYPOINTS, route=route, params=directive)
 
 

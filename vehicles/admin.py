@@ -20,6 +20,7 @@ class VehicleAdmin(admin.ModelAdmin):
         "name",
         "kind",
         "farm",
+        "implement_width_m",
         "state",
         "battery",
         "online",

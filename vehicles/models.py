@@ -12,6 +12,8 @@ from django.utils import timezone
 from fleet.models import Farm
 from vehicles.commands import COMMANDS_BY_KIND, Kind
 
+MAX_IMPLEMENT_WIDTH_M = 60.0
+
 
 class Vehicle(models.Model):
     farm = models.ForeignKey(Farm, on_delete=models.CASCADE, related_name="vehicles")
@@ -19,6 +21,17 @@ class Vehicle(models.Model):
     kind = models.CharField(max_length=20, choices=Kind.choices)
     model = models.CharField(max_length=100, blank=True)
     max_speed_mps = models.FloatField(default=1.8, help_text="Upper speed limit, m/s")
+    # The implement it carries: the work records' swath (tasks.work) is this wide.
+    implement_name = models.CharField(max_length=100, blank=True)
+    implement_width_m = models.FloatField(
+        default=3.0, help_text="Working width of the implement, m (over 0, at most 60)"
+    )
+    implement_offset_m = models.FloatField(
+        default=0.0, help_text="How far right of the vehicle the implement's centre runs, m"
+    )
+    battery_capacity_kwh = models.FloatField(
+        null=True, blank=True, help_text="Usable battery capacity, kWh (for energy used)"
+    )
     # Last known state, updated by every report.
     lat = models.FloatField(null=True, blank=True)
     lon = models.FloatField(null=True, blank=True)
@@ -50,6 +63,10 @@ class Vehicle(models.Model):
             models.UniqueConstraint(fields=["farm", "name"], name="vehicle_name_unique_per_farm"),
             models.CheckConstraint(condition=Q(kind__in=Kind.values), name="vehicle_kind_known"),
             models.CheckConstraint(condition=Q(max_speed_mps__gt=0), name="vehicle_speed_positive"),
+            models.CheckConstraint(
+                condition=Q(implement_width_m__gt=0) & Q(implement_width_m__lte=60),
+                name="vehicle_implement_width_0_60",
+            ),
         ]
 
     def __str__(self) -> str:

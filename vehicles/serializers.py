@@ -3,7 +3,7 @@
 from rest_framework import serializers
 
 from fleet.serializers import MemberFarm
-from vehicles.models import Event, TelemetrySample, Vehicle, VehicleKey
+from vehicles.models import MAX_IMPLEMENT_WIDTH_M, Event, TelemetrySample, Vehicle, VehicleKey
 
 
 class StopNoteSerializer(serializers.Serializer):
@@ -31,6 +31,10 @@ class VehicleSerializer(serializers.ModelSerializer):
             "kind",
             "model",
             "max_speed_mps",
+            "implement_name",
+            "implement_width_m",
+            "implement_offset_m",
+            "battery_capacity_kwh",
             "lat",
             "lon",
             "heading",
@@ -62,6 +66,28 @@ class VehicleSerializer(serializers.ModelSerializer):
         if not 0 < value <= 15:
             raise serializers.ValidationError("must be between 0 and 15 m/s")
         return value
+
+    def validate_implement_width_m(self, value: float) -> float:
+        return implement_width(value)
+
+    def validate_implement_offset_m(self, value: float) -> float:
+        if not -MAX_IMPLEMENT_WIDTH_M <= value <= MAX_IMPLEMENT_WIDTH_M:
+            raise serializers.ValidationError(
+                f"must be between -{MAX_IMPLEMENT_WIDTH_M} and {MAX_IMPLEMENT_WIDTH_M} m"
+            )
+        return value
+
+    def validate_battery_capacity_kwh(self, value: float | None) -> float | None:
+        if value is not None and not 0 < value <= 10_000:
+            raise serializers.ValidationError("must be over 0 and at most 10000 kWh")
+        return value
+
+
+def implement_width(value: float) -> float:
+    """A working width the work records can draw: over 0 and at most 60 m."""
+    if not 0 < value <= MAX_IMPLEMENT_WIDTH_M:
+        raise serializers.ValidationError(f"must be over 0 and at most {MAX_IMPLEMENT_WIDTH_M:g} m")
+    return value
 
 
 class VehicleKeySerializer(serializers.ModelSerializer):

@@ -87,6 +87,9 @@ class RobotTask:
     leader: LeaderLink | None = None
     follow: FollowLeader | None = None  # the driving of a follow_leader task
     done_before: float = 0.0  # progress already made before a charging break
+    # The legs the implement works (a coverage plan's rows), by their ends; None when
+    # the task does not say (the server then infers it).
+    working_legs: list[tuple[XY, XY]] | None = None
     said: str = ""  # the message of the last status sent, so a new one goes at once
 
     @property
@@ -299,6 +302,10 @@ class RobotBehaviour(StateMachine):
                 raise ValueError("station_lat and station_lon are needed")
             self.station = station
         task.path_xy = route_xy(self.frame, params.get("waypoints") or [])
+        legs = params.get("working_legs")
+        if target == FOLLOWING_WAYPOINTS and isinstance(legs, list):
+            ends = [route_xy(self.frame, leg) for leg in legs if len(leg) == 2]
+            task.working_legs = [(a, b) for a, b in ends]
         speeds = params.get("speeds")
         task.speeds = list(speeds) if speeds else None
         if not task.path_xy and target != GOING_TO_CHARGING_STATION:
@@ -701,6 +708,18 @@ class RobotBehaviour(StateMachine):
     def moving(self) -> bool:
         return self.state in MOTION or abs(self.fix.speed_mps or 0.0) > 0.05
 
+    def working(self) -> bool | None:
+        """Whether the implement works now: on a row of a coverage plan, not on the
+        road nor in a headland turn. None when the task does not say which legs are rows
+        (a follower's work is inferred by the server)."""
+        if self.state == FOLLOWING_LEADER:
+            return None
+        task = self.task
+        if self.state != FOLLOWING_WAYPOINTS or task is None or task.working_legs is None:
+            return False
+        segment = task.pursuit.current_segment if task.pursuit is not None else None
+        return segment is not None and any(_same_leg(segment, leg) for leg in task.working_legs)
+
     def sample(self) -> dict[str, Any]:
         extras: dict[str, Any] = {"fix": self.fix.quality}
         if self.reason:
@@ -724,12 +743,19 @@ class RobotBehaviour(StateMachine):
         if waiting:
             extras["waiting"] = waiting
         extras["u_cmd"] = round(self.u_cmd, 3)
+        working = self.working()
+        if working is not None:
+            extras["working"] = working
         return {
             **fix_fields(self.fix),
             "battery": round(self.hw.battery.level_pct(), 2),
             "state": self.state,
             "extras": extras,
         }
+
+
+def _same_leg(segment: tuple[XY, XY], leg: tuple[XY, XY], tolerance_m: float = 0.05) -> bool:
+    return all(math.dist(p, q) <= tolerance_m for p, q in zip(segment, leg, strict=True))
 
 
 def _gist(message: str) -> str:

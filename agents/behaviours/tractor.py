@@ -22,7 +22,7 @@ from agents.behaviours.common import XY
 from agents.control.drive_script import FieldLayout, drive_path, field_drive
 from agents.control.kinematics import Pose
 from agents.control.pure_pursuit import PurePursuit
-from agents.geo import UtmFrame
+from agents.geo import UtmFrame, wrap_angle
 from agents.hardware.interface import NO_FIX, Fix
 from agents.m2m import M2MSocket, Message, PoseStreamer
 
@@ -33,6 +33,7 @@ ROAD_SPEED_MPS = 2.5
 ROW_SPACING_M = 14.0
 MOVING_MPS = 0.3  # a real tractor slower than this counts as standing
 NEAR_DEMO_FARM_M = 2000.0
+ROW_ALIGNED_RAD = math.radians(10.0)  # nearer the rows' heading than this: on a row
 
 
 class TractorDrive:
@@ -73,6 +74,16 @@ class TractorDrive:
         return PurePursuit(
             path, max_speed_mps=3.0, speeds=speeds, lookahead_m=4.0, arrival_tolerance_m=1.0
         )
+
+    def working(self, pose: Pose, on_rows: bool) -> bool:
+        """The driver lowers the implement on a row (lined up with the rows, between
+        their ends) and lifts it on the road and in the headland turns."""
+        layout = self.layout
+        dx, dy = pose.x - layout.origin_x, pose.y - layout.origin_y
+        along = dx * math.cos(layout.row_heading_rad) + dy * math.sin(layout.row_heading_rad)
+        skew = abs(wrap_angle(pose.theta - layout.row_heading_rad))
+        lined_up = min(skew, math.pi - skew) < ROW_ALIGNED_RAD
+        return on_rows and lined_up and 0.0 <= along <= layout.row_length_m
 
     def in_field(self, x: float, y: float, on_rows: bool) -> bool:
         if self.field is not None:
@@ -180,6 +191,10 @@ class TractorBehaviour(StateMachine):
             extras["progress"] = round(self.pursuit.progress, 4)
         if self.stop_flag:
             extras["stopped"] = True
+        pose = self._pose()
+        if self.scripted and self.drive is not None and pose is not None:
+            on_rows = self.pursuit is not None and self.pursuit.progress > 0.02
+            extras["working"] = self.state == DRIVING and self.drive.working(pose, on_rows)
         return {
             **fix_fields(self.fix),
             "battery": None if battery is None else round(battery, 2),

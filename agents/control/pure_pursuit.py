@@ -214,6 +214,15 @@ class PurePursuit:
         return clamp(self._s_proj_m / self.length_m, 0.0, 1.0)
 
     @property
+    def current_segment(self) -> tuple[tuple[float, float], tuple[float, float]] | None:
+        """The ends of the path segment the robot is on (by its projection), or None."""
+        if len(self._points) < 2 or self._done:
+            return None
+        i = bisect.bisect_right(self._s_m, self._s_proj_m) - 1
+        i = min(max(i, 0), len(self._points) - 2)
+        return self._points[i], self._points[i + 1]
+
+    @property
     def cross_track_error_m(self) -> float:
         """Signed distance to the path at the robot's projection, left of the path positive."""
         return self._cross_track_m

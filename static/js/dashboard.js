@@ -11,6 +11,7 @@ import { VehicleMenu } from "./menu.js";
 import { EventPanel, TaskPanel } from "./panels.js";
 import { ReleaseAll } from "./release_all.js";
 import { Spreader } from "./spread.js";
+import { SwathLayer } from "./swaths.js";
 import { clock, escapeHtml, STATUS_WORDS, statusOf, words } from "./status.js";
 import { isOpen } from "./tasks.js";
 import { VehicleLayer } from "./vehicles.js";
@@ -53,6 +54,8 @@ const map = createMap($("map"), config);
 drawFence(map, config.farm.boundary);
 const spreader = new Spreader(map);
 const farmLayer = new FarmLayer(map, uncoveredPadding, spreader);
+// What the implements worked today, growing as they work (tasks/work).
+new SwathLayer(map, { farm: config.farm.slug, day: config.today }).start();
 const vehicles = new VehicleLayer(map, config.offline_after, (id) => selectVehicle(id), spreader);
 const menu = new VehicleMenu({ sheet: $("vehicle-sheet"), store, farmLayer, config,
   onClose: () => {

@@ -76,6 +76,9 @@ function editVehicle(vehicle) {
     form.elements.kind.value = vehicle.kind;
     form.elements.max_speed_mps.value = vehicle.max_speed_mps;
     form.elements.model.value = vehicle.model || "";
+    form.elements.implement_name.value = vehicle.implement_name || "";
+    form.elements.implement_width_m.value = vehicle.implement_width_m;
+    form.elements.implement_offset_m.value = vehicle.implement_offset_m;
   }
   // A vehicle's kind decides its agent and its commands: it is chosen once.
   form.elements.kind.disabled = Boolean(vehicle);
@@ -86,7 +89,10 @@ function editVehicle(vehicle) {
 async function saveVehicle(form) {
   const id = form.dataset.vehicle;
   const body = { name: form.elements.name.value.trim(), model: form.elements.model.value.trim(),
-    max_speed_mps: Number(form.elements.max_speed_mps.value) };
+    max_speed_mps: Number(form.elements.max_speed_mps.value),
+    implement_name: form.elements.implement_name.value.trim(),
+    implement_width_m: Number(form.elements.implement_width_m.value),
+    implement_offset_m: Number(form.elements.implement_offset_m.value) };
   if (!id) Object.assign(body, { farm: config.farm.slug, kind: form.elements.kind.value });
   try {
     const saved = await api(id ? `/api/v1/vehicles/${id}/` : "/api/v1/vehicles/",

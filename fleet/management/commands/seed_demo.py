@@ -90,7 +90,13 @@ class Command(BaseCommand):
             vehicles[name], _ = Vehicle.objects.get_or_create(
                 farm=farm,
                 name=name,
-                defaults={"kind": kind, "max_speed_mps": speed, "model": "demo (simulated)"},
+                defaults={
+                    "kind": kind,
+                    "max_speed_mps": speed,
+                    "model": "demo (simulated)",
+                    # The tractor's rows are two 7 m strips apart: its own and a follower's.
+                    "implement_width_m": 7.0,
+                },
             )
         return vehicles
 
