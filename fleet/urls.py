@@ -63,6 +63,7 @@ urlpatterns = [
             renderer_classes=work_api.EXPORT_RENDERERS,
             schema=None,
         ),
+        name="work-export-file",
     ),
     path("farms/<slug:slug>/work/", work_pages.work_log, name="work-log"),
     path(

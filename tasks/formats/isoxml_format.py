@@ -169,18 +169,24 @@ def read_route(upload: Upload) -> RouteFile:
     return RouteFile(routes, warnings)
 
 
-def read_field(upload: Upload) -> FieldFile:
+def read_field(upload: Upload, polygon_type: str = BOUNDARY) -> FieldFile:
+    """Every partfield's boundary; with another `polygon_type` its polygons of that type
+    (the work records' export writes the worked area as type 8, "other")."""
     root = taskdata(upload)
     fields = []
     for f, pfd in enumerate(_all(root, "PFD"), start=1):
         name = _name(pfd, "C")
         where = _label("partfield", f, name)
         # Only the partfield's own PLNs: a guidance group (GGP) has boundaries of its own.
-        plns = [pln for pln in _direct(pfd, "PLN") if pln.get("A") == BOUNDARY]
+        plns = [pln for pln in _direct(pfd, "PLN") if pln.get("A") == polygon_type]
         if plns:
             fields.append(RawField(_polygons(plns, where), where, name))
     if not fields:
-        raise FileProblem("the TASKDATA.XML has no partfield boundary (PFD with a PLN of type 1)")
+        if polygon_type == BOUNDARY:
+            raise FileProblem(
+                "the TASKDATA.XML has no partfield boundary (PFD with a PLN of type 1)"
+            )
+        raise FileProblem(f"the TASKDATA.XML has no partfield polygon of type {polygon_type}")
     return FieldFile(fields)
 
 

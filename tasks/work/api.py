@@ -159,9 +159,9 @@ class WorkRecordViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewse
         return response
 
     def finalize_response(self, request, response, *args, **kwargs):
-        # An error of a download (400, 404) is JSON, as everywhere in the API.
+        # An error of a download (400, 404, an unknown format) is JSON, as everywhere.
         if isinstance(response, Response) and isinstance(
-            getattr(request, "accepted_renderer", None), _Download
+            getattr(request, "accepted_renderer", _Download()), _Download
         ):
             request.accepted_renderer = JSONRenderer()
             request.accepted_media_type = JSONRenderer.media_type

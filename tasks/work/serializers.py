@@ -55,7 +55,7 @@ class WorkRecordSerializer(serializers.ModelSerializer):
         {"type": "object", "properties": {f: {"type": "string"} for f in EXPORT_FORMATS}}
     )
     def get_exports(self, record: WorkRecord) -> dict:
-        url = reverse("work-export", args=[record.id])
+        url = reverse("work-export-file", args=[record.id])
         return {f: f"{url}?format={f}" for f in EXPORT_FORMATS}
 
 
