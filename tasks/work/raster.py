@@ -69,9 +69,15 @@ class Raster:
         width_m: float,
         pass_id: int,
         s_m: float,
+        joint: bool = False,
     ) -> Stamp:
         """Stamp the swath from a to b (its centre line, metres), `s_m` along pass
-        `pass_id` at a. Returns the areas it worked."""
+        `pass_id` at a. Returns the areas it worked.
+
+        `joint`: the pass came into a along another segment. Where the path bends the
+        two flat-ended rectangles leave a wedge open on the outside of the bend (with
+        GNSS noise, at every sample), so the segment is stamped with a round start
+        there: the union is the swath of the whole path, as a sprayer's would be."""
         ax, ay = a
         dx, dy = b[0] - ax, b[1] - ay
         length = math.hypot(dx, dy)
@@ -82,7 +88,7 @@ class Raster:
         # The rectangle's bounding box, in cells.
         xs = (ax, b[0])
         ys = (ay, b[1])
-        reach_x, reach_y = abs(uy) * half, abs(ux) * half
+        reach_x, reach_y = (half, half) if joint else (abs(uy) * half, abs(ux) * half)
         i0 = max(0, int((min(xs) - reach_x - self.x0) / self.cell_m))
         i1 = min(self.nx, int((max(xs) + reach_x - self.x0) / self.cell_m) + 1)
         j0 = max(0, int((min(ys) - reach_y - self.y0) / self.cell_m))
@@ -94,6 +100,8 @@ class Raster:
         along = cx[None, :] * ux + cy[:, None] * uy
         across = cy[:, None] * ux - cx[None, :] * uy
         hit = (along >= 0) & (along < length) & (np.abs(across) <= half)
+        if joint:
+            hit |= (along < 0) & (along * along + across * across <= half * half)
         window = (slice(j0, j1), slice(i0, i1))
         hit &= self.inside[window]
         if not hit.any():

@@ -104,9 +104,7 @@ class Run:
 
     vehicle: Vehicle
     deltas: dict[tuple, Delta] = field(default_factory=lambda: defaultdict(Delta))
-    lines: dict[tuple, list[tuple[LineString, float]]] = field(
-        default_factory=lambda: defaultdict(list)
-    )
+    lines: dict[tuple, list[tuple[list, float]]] = field(default_factory=lambda: defaultdict(list))
     touched: set[tuple[int, date]] = field(default_factory=set)
     rasters: dict[tuple[int, date], Raster] = field(default_factory=dict)
 
@@ -247,9 +245,9 @@ def _step(
     if working and where is not None:
         a_off, b_off = _offset((ax, ay), (bx, by), vehicle.implement_offset_m)
         raster = _raster(run, where, day, width)
-        stamp = raster.stamp(a_off, b_off, width, pass_id, pass_s)
+        stamp = raster.stamp(a_off, b_off, width, pass_id, pass_s, joint=pass_s > 0)
         run.touched.add((where.field.id, day))
-        run.lines[(where.field.id, day, task_id)].append((LineString([a_off, b_off]), width))
+        _extend(run.lines[(where.field.id, day, task_id)], a_off, b_off, width)
         pass_s += step_m
     elif not working:
         pass_id, pass_s = pass_id + 1, 0.0
@@ -267,6 +265,14 @@ def _step(
             delta.worked_m2 += stamp.worked_m2
             delta.overlap_m2 += stamp.again_m2
     return pass_id, pass_s
+
+
+def _extend(paths: list[tuple[list, float]], a: tuple, b: tuple, width_m: float) -> None:
+    """Add the segment a-b to the last path if it goes on from its end, else start one."""
+    if paths and paths[-1][1] == width_m and paths[-1][0][-1] == a:
+        paths[-1][0].append(b)
+    else:
+        paths.append(([a, b], width_m))
 
 
 def _offset(a: tuple, b: tuple, offset_m: float) -> tuple[tuple, tuple]:
@@ -353,7 +359,10 @@ def _save_swaths(run: Run, by_id: dict[int, FieldFrame]) -> None:
     vehicle = run.vehicle
     for (field_id, day, task_id), lines in run.lines.items():
         where = by_id[field_id]
-        pieces = [line.buffer(width / 2, cap_style="flat") for line, width in lines]
+        pieces = [
+            LineString(points).buffer(width / 2, cap_style="flat", join_style="round")
+            for points, width in lines
+        ]
         swath = unary_union(pieces).intersection(where.shape_xy)
         if swath.is_empty:
             continue

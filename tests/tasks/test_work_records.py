@@ -33,7 +33,8 @@ def day_record(vehicle) -> WorkRecord:
 def test_a_robot_on_rows_covers_the_field_once(world):
     world.robot.implement_width_m = 6.0
     world.robot.save()
-    store(world.robot, rows_drive(world.field, 6.0), START)
+    # With a receiver's noise (2 cm) the path bends at every sample: no wedge is left out.
+    store(world.robot, rows_drive(world.field, 6.0, step_m=0.5, noise_m=0.02), START)
     run()
     record = day_record(world.robot)
     area = WorkArea.objects.get(field=world.field)
@@ -46,7 +47,7 @@ def test_a_robot_on_rows_covers_the_field_once(world):
     # The day's record is of the field: the turns outside it are no part of it.
     assert record.worked_distance_m == pytest.approx(record.distance_m)
     assert record.driver == "autonomous" and not record.working_inferred
-    assert record.average_working_speed_mps == pytest.approx(5.0, rel=0.05)
+    assert record.average_working_speed_mps == pytest.approx(2.5, rel=0.05)
     assert record.battery_used_pct > 0
     assert WorkSwath.objects.filter(vehicle=world.robot).exists()
 

@@ -2,6 +2,7 @@
 field, as a robot on a coverage plan reports them."""
 
 import math
+import random
 from datetime import datetime, timedelta
 
 from shapely.geometry import shape
@@ -26,10 +27,12 @@ def rows_drive(
     rows: int | None = None,
     shift_m: float = 0.0,
     report_working: bool = True,
+    noise_m: float = 0.0,
 ) -> list[dict]:
     """Points (lat, lon, heading, working) along north-south rows `width_m` apart,
     the first one `width_m / 2 + shift_m` in from the west edge."""
     frame, (x0, y0, x1, y1) = field_frame(field)
+    jitter = random.Random(7)
     count = rows if rows is not None else int((x1 - x0) // width_m)
     points = []
     for row in range(first_row, first_row + count):
@@ -38,7 +41,10 @@ def rows_drive(
         n = max(1, math.ceil((y1 - y0) / step_m))
         for k in range(n + 1):
             y = y0 + (y1 - y0) * (k / n if up else 1 - k / n)
-            points.append(_point(frame, x, y, 0.0 if up else 180.0, True, report_working))
+            dx, dy = jitter.gauss(0, noise_m), jitter.gauss(0, noise_m)
+            points.append(
+                _point(frame, x + dx, y + dy, 0.0 if up else 180.0, True, report_working)
+            )
         # A turn outside the field, implement up: half a circle to the next row.
         edge = y1 if up else y0
         for k in range(1, 8):
