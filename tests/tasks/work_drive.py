@@ -42,9 +42,7 @@ def rows_drive(
         for k in range(n + 1):
             y = y0 + (y1 - y0) * (k / n if up else 1 - k / n)
             dx, dy = jitter.gauss(0, noise_m), jitter.gauss(0, noise_m)
-            points.append(
-                _point(frame, x + dx, y + dy, 0.0 if up else 180.0, True, report_working)
-            )
+            points.append(_point(frame, x + dx, y + dy, 0.0 if up else 180.0, True, report_working))
         # A turn outside the field, implement up: half a circle to the next row.
         edge = y1 if up else y0
         for k in range(1, 8):
