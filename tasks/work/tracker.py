@@ -32,7 +32,10 @@ from vehicles.models import TelemetrySample, Vehicle
 
 SETTLE_S = 1.0
 GAP_S = 5.0  # a longer silence is a gap: no distance or area is guessed across it
-TURNING_DEG_S = 12.0  # inferred working: slower heading change than this, and moving
+# Inferred working: moving, and bending less than this per metre (a turn of 15 m radius).
+# Per metre, not per second: a receiver's heading jitters by a fraction of a degree
+# from sample to sample, which at 10 Hz is many degrees a second on a straight row.
+TURNING_DEG_M = math.degrees(1 / 15)
 MOVING_MPS = 0.2
 BATCH = 20_000  # samples per vehicle per run
 PASS_SPAN = 10**9  # pass ids: vehicle id * PASS_SPAN + the vehicle's pass number
@@ -195,7 +198,7 @@ def _field_of(fields: list[FieldFrame], lat: float, lon: float) -> FieldFrame | 
     return next((f for f in fields if f.shape_lonlat.covers(point)), None)
 
 
-def _working(a: dict, b: dict, dt_s: float, in_field: bool) -> tuple[bool, bool]:
+def _working(a: dict, b: dict, step_m: float, in_field: bool) -> tuple[bool, bool]:
     """(working, inferred) for the step from a to b: what a said (the implement keeps
     its state until the next sample), else inside a field, moving and not turning."""
     if isinstance(a.get("working"), bool):
@@ -205,7 +208,7 @@ def _working(a: dict, b: dict, dt_s: float, in_field: bool) -> tuple[bool, bool]
     if a.get("heading") is None or b.get("heading") is None:
         return True, True
     turn = abs((b["heading"] - a["heading"] + 180.0) % 360.0 - 180.0)
-    return turn / dt_s < TURNING_DEG_S, True
+    return turn < TURNING_DEG_M * max(step_m, 0.1), True
 
 
 def _step(
@@ -222,7 +225,6 @@ def _step(
         return pass_id + 1, 0.0
     vehicle = run.vehicle
     where = _field_of(fields, a["lat"], a["lon"])
-    working, inferred = _working(a, b, dt_s, where is not None)
     task_id = a["task_id"]
     width = widths.get(task_id, vehicle.implement_width_m) if task_id else vehicle.implement_width_m
     frame = where or (fields[0] if fields else None)
@@ -232,6 +234,7 @@ def _step(
         ax, ay = frame.xy(a["lat"], a["lon"])
         bx, by = frame.xy(b["lat"], b["lon"])
     step_m = math.hypot(bx - ax, by - ay)
+    working, inferred = _working(a, b, step_m, where is not None)
     used = max((a.get("battery") or 0.0) - (b.get("battery") or 0.0), 0.0)
     if a.get("battery") is None or b.get("battery") is None:
         used = 0.0
