@@ -37,6 +37,7 @@ GAP_S = 5.0  # a longer silence is a gap: no distance or area is guessed across 
 # from sample to sample, which at 10 Hz is many degrees a second on a straight row.
 TURNING_DEG_M = math.degrees(1 / 15)
 MOVING_MPS = 0.2
+STANDING_M = 0.01  # a step shorter than this is a vehicle standing still
 BATCH = 20_000  # samples per vehicle per run
 PASS_SPAN = 10**9  # pass ids: vehicle id * PASS_SPAN + the vehicle's pass number
 MIN_CELL_M, MAX_CELL_M = 0.1, 2.0
@@ -234,6 +235,8 @@ def _step(
         ax, ay = frame.xy(a["lat"], a["lon"])
         bx, by = frame.xy(b["lat"], b["lon"])
     step_m = math.hypot(bx - ax, by - ay)
+    if step_m < STANDING_M:
+        return pass_id, pass_s  # standing: nothing done (no record for a parked tractor)
     working, inferred = _working(a, b, step_m, where is not None)
     used = max((a.get("battery") or 0.0) - (b.get("battery") or 0.0), 0.0)
     if a.get("battery") is None or b.get("battery") is None:
