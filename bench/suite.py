@@ -18,7 +18,7 @@ import django
 
 from bench.common import load_average, write_result
 
-BENCHMARKS = ["ingest", "live", "track", "stop", "agent"]
+BENCHMARKS = ["ingest", "live", "track", "stop", "agent", "work"]
 
 
 @dataclass

@@ -11,7 +11,6 @@ stamped it and how far along that pass it was; the same pass within a swath's le
 of that point is the same stamp, not a second pass.
 """
 
-import io
 import math
 import zlib
 from dataclasses import dataclass
@@ -53,7 +52,9 @@ class Raster:
         grid_x, grid_y = np.meshgrid(xs, ys)
         self.inside = contains_xy(field_xy, grid_x, grid_y)
         self.count = np.zeros((self.ny, self.nx), dtype=np.uint8)
-        self.last_pass = np.zeros((self.ny, self.nx), dtype=np.int64)
+        # Pass ids to 32 bits: two passes alike there must also meet within a swath's
+        # length of each other's point to be taken for one (tasks.work.tracker's ids).
+        self.last_pass = np.zeros((self.ny, self.nx), dtype=np.uint32)
         self.last_s = np.zeros((self.ny, self.nx), dtype=np.float32)
         self.covered_m2 = 0.0
         self.twice_m2 = 0.0
@@ -107,6 +108,7 @@ class Raster:
         if not hit.any():
             return Stamp()
         s_here = (s_m + along).astype(np.float32)
+        pass_id = pass_id % 2**32
         passes, last_s, count = self.last_pass[window], self.last_s[window], self.count[window]
         # The same pass, come back within a swath's length: the joint of two segments.
         same = (passes == pass_id) & (np.abs(s_here - last_s) <= max(width_m, 2 * self.cell_m))
@@ -129,27 +131,29 @@ class Raster:
     # --- stored as one compressed blob -------------------------------------------
 
     def dumps(self) -> bytes:
-        buffer = io.BytesIO()
-        np.savez(
-            buffer,
-            head=np.array([self.x0, self.y0, self.cell_m, self.covered_m2, self.twice_m2]),
-            inside=self.inside,
-            count=self.count,
-            last_pass=self.last_pass,
-            last_s=self.last_s,
+        head = np.array(
+            [self.x0, self.y0, self.cell_m, self.covered_m2, self.twice_m2, self.ny, self.nx]
         )
-        return zlib.compress(buffer.getvalue(), 1)
+        parts = [head, self.inside, self.count, self.last_pass, self.last_s]
+        return zlib.compress(b"".join(part.tobytes() for part in parts), 1)
 
     @classmethod
     def loads(cls, blob: bytes) -> "Raster":
-        arrays = np.load(io.BytesIO(zlib.decompress(blob)))
+        data = zlib.decompress(blob)
+        head = np.frombuffer(data, np.float64, 7)
         raster = cls.__new__(cls)
-        raster.x0, raster.y0, raster.cell_m, raster.covered_m2, raster.twice_m2 = (
-            float(v) for v in arrays["head"]
+        raster.x0, raster.y0, raster.cell_m, raster.covered_m2, raster.twice_m2 = map(
+            float, head[:5]
         )
-        raster.inside = arrays["inside"]
-        raster.count = arrays["count"]
-        raster.last_pass = arrays["last_pass"]
-        raster.last_s = arrays["last_s"]
-        raster.ny, raster.nx = raster.count.shape
+        raster.ny, raster.nx = int(head[5]), int(head[6])
+        at, cells = head.nbytes, raster.ny * raster.nx
+
+        def take(dtype) -> np.ndarray:
+            nonlocal at
+            array = np.frombuffer(data, dtype, cells, at).reshape(raster.ny, raster.nx).copy()
+            at += array.nbytes
+            return array
+
+        raster.inside, raster.count = take(np.bool_), take(np.uint8)
+        raster.last_pass, raster.last_s = take(np.uint32), take(np.float32)
         return raster

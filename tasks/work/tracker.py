@@ -109,46 +109,59 @@ class Run:
     vehicle: Vehicle
     deltas: dict[tuple, Delta] = field(default_factory=lambda: defaultdict(Delta))
     lines: dict[tuple, list[tuple[list, float]]] = field(default_factory=lambda: defaultdict(list))
-    touched: set[tuple[int, date]] = field(default_factory=set)
-    rasters: dict[tuple[int, date], Raster] = field(default_factory=dict)
+    rasters: dict[tuple[int, date], Raster] = field(default_factory=dict)  # the run's, shared
 
 
 def update_all(now: datetime | None = None) -> int:
-    """One run over every vehicle with new samples; the number of samples read."""
+    """One run over every vehicle with new samples; the number of samples read.
+
+    One transaction: the cursors are locked first (a second worker waits, then reads
+    on from where this one stopped), and each raster touched is saved once at the end
+    (five machines on a field: one save, not five)."""
     now = now or timezone.now()
     until = now - timedelta(seconds=SETTLE_S)
     read = 0
-    for vehicle in Vehicle.objects.select_related("farm").order_by("id"):
-        read += update_vehicle(vehicle, until)
+    with transaction.atomic():
+        cursors = {c.vehicle_id: c for c in WorkCursor.objects.select_for_update()}
+        rasters: dict[tuple[int, date], Raster] = {}
+        fields: dict[int, list[FieldFrame]] = {}
+        for vehicle in Vehicle.objects.select_related("farm").order_by("id"):
+            read += _update_vehicle(vehicle, cursors.get(vehicle.id), until, rasters, fields)
+        _save_rasters(rasters)
     return read
 
 
-def update_vehicle(vehicle: Vehicle, until: datetime) -> int:
-    with transaction.atomic():
-        cursor = WorkCursor.objects.select_for_update().filter(vehicle=vehicle).first()
-        samples = _new_samples(vehicle, cursor, until)
-        if not samples:
-            return 0
-        fields = [field_frame(f) for f in Field.objects.filter(farm_id=vehicle.farm_id)]
-        run = Run(vehicle)
-        previous = _restored(cursor.last_sample) if cursor else None
-        pass_id = cursor.pass_id if cursor else vehicle.id * PASS_SPAN
-        pass_s = cursor.pass_s_m if cursor else 0.0
-        widths = _task_widths(vehicle, samples)
-        for sample in samples:
-            if previous is not None:
-                pass_id, pass_s = _step(run, fields, widths, previous, sample, pass_id, pass_s)
-            previous = sample
-        _save(run, fields)
-        WorkCursor.objects.update_or_create(
-            vehicle=vehicle,
-            defaults={
-                "last_t": previous["t"],
-                "last_sample": {**previous, "t": previous["t"].isoformat()},
-                "pass_id": pass_id,
-                "pass_s_m": pass_s,
-            },
-        )
+def _update_vehicle(
+    vehicle: Vehicle,
+    cursor: WorkCursor | None,
+    until: datetime,
+    rasters: dict[tuple[int, date], Raster],
+    farm_fields: dict[int, list[FieldFrame]],
+) -> int:
+    samples = _new_samples(vehicle, cursor, until)
+    if not samples:
+        return 0
+    if vehicle.farm_id not in farm_fields:
+        farm_fields[vehicle.farm_id] = [
+            field_frame(f) for f in Field.objects.filter(farm_id=vehicle.farm_id)
+        ]
+    fields = farm_fields[vehicle.farm_id]
+    run = Run(vehicle, rasters=rasters)
+    previous = _restored(cursor.last_sample) if cursor else None
+    pass_id = cursor.pass_id if cursor else vehicle.id * PASS_SPAN
+    pass_s = cursor.pass_s_m if cursor else 0.0
+    widths = _task_widths(vehicle, samples)
+    for sample in samples:
+        if previous is not None:
+            pass_id, pass_s = _step(run, fields, widths, previous, sample, pass_id, pass_s)
+        previous = sample
+    _save_records(run)
+    _save_swaths(run, {f.field.id: f for f in fields})
+    cursor = cursor or WorkCursor(vehicle=vehicle)
+    cursor.last_t = previous["t"]
+    cursor.last_sample = {**previous, "t": previous["t"].isoformat()}
+    cursor.pass_id, cursor.pass_s_m = pass_id, pass_s
+    cursor.save()
     return len(samples)
 
 
@@ -182,7 +195,9 @@ def _task_widths(vehicle: Vehicle, samples: list[dict]) -> dict[int, float]:
     from tasks.models import Task
 
     ids = {s["task_id"] for s in samples if type(s["task_id"]) is int}
-    found = Task.objects.filter(vehicle=vehicle, id__in=ids).values_list("id", "params")
+    found = (
+        Task.objects.filter(vehicle=vehicle, id__in=ids).values_list("id", "params") if ids else []
+    )
     widths = {}
     for task_id, params in found:
         width = (params or {}).get("implement_width_m")
@@ -252,7 +267,6 @@ def _step(
         a_off, b_off = _offset((ax, ay), (bx, by), vehicle.implement_offset_m)
         raster = _raster(run, where, day, width)
         stamp = raster.stamp(a_off, b_off, width, pass_id, pass_s, joint=pass_s > 0)
-        run.touched.add((where.field.id, day))
         _extend(run.lines[(where.field.id, day, task_id)], a_off, b_off, width)
         pass_s += step_m
     elif not working:
@@ -311,10 +325,8 @@ def _raster(run: Run, where: FieldFrame, day: date, width_m: float) -> Raster:
     return raster
 
 
-def _save(run: Run, fields: list[FieldFrame]) -> None:
-    by_id = {f.field.id: f for f in fields}
-    for field_id, day in run.touched:
-        raster = run.rasters[(field_id, day)]
+def _save_rasters(rasters: dict[tuple[int, date], Raster]) -> None:
+    for (field_id, day), raster in rasters.items():
         area, _ = WorkArea.objects.get_or_create(
             field_id=field_id, day=day, defaults={"raster": b""}
         )
@@ -323,8 +335,6 @@ def _save(run: Run, fields: list[FieldFrame]) -> None:
         area.version = (area.version or 0) + 1
         area.save()
         _rasters[(field_id, day)] = (area.version, raster)
-    _save_records(run)
-    _save_swaths(run, by_id)
 
 
 def _save_records(run: Run) -> None:
