@@ -40,7 +40,7 @@ AFTER = """
 from datetime import UTC, datetime
 from django.db import connection
 from vehicles import partitions, retention
-from vehicles.ingest import INSERT_SAMPLE
+from vehicles.agent.store import INSERT_SAMPLE
 from vehicles.models import TelemetrySample, Vehicle
 robot = Vehicle.objects.get(name="Robot")
 assert partitions.is_partitioned()
