@@ -15,6 +15,7 @@ from channels.generic.websocket import AsyncJsonWebsocketConsumer, AsyncWebsocke
 from django.conf import settings
 from django.utils import timezone
 
+from fleet.live import NO_CHANNEL_LAYER
 from fleet.live_feed import feeds
 from fleet.models import Farm
 from tasks.models import Task
@@ -39,7 +40,7 @@ class LiveConsumer(AsyncJsonWebsocketConsumer):
     # No channel of its own: the farm feed listens for the whole process. Channels
     # would otherwise give every browser a channel and, with Redis, a receive loop
     # of its own that is never sent anything (and logs a time-out as it closes).
-    channel_layer_alias = "none: the farm feed listens"
+    channel_layer_alias = NO_CHANNEL_LAYER
 
     async def connect(self):
         user = self.scope.get("user")

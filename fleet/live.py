@@ -30,6 +30,11 @@ def send_to_farm(farm_id: int, kind: str, payload: dict) -> None:
 
 
 DOORBELL_GROUP = "doorbell"
+# The alias of no channel layer, for a consumer that needs no channel of its own:
+# Channels gives a consumer none for an alias CHANNEL_LAYERS does not configure
+# (channels.layers.get_channel_layer, "or None if it is not configured"); a test in
+# tests/fleet/test_live_consumer.py holds it to that.
+NO_CHANNEL_LAYER = "no channel layer"
 
 
 def ring_doorbell(vehicle_id: int) -> None:

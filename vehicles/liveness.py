@@ -6,9 +6,6 @@ It races with reports by design and wins only when the vehicle is still silent:
 see mark_offline.
 """
 
-from datetime import timedelta
-
-from django.conf import settings
 from django.db import transaction
 from django.utils import timezone
 
@@ -21,24 +18,21 @@ from vehicles.models import Vehicle
 def sweep(now=None) -> list[int]:
     """Mark every silent vehicle offline and settle cleared conditions; the ids marked."""
     now = now or timezone.now()
-    cutoff = now - timedelta(seconds=settings.OFFLINE_AFTER)
-    silent = Vehicle.objects.filter(online=True, last_seen__lt=cutoff).values_list("id", flat=True)
-    marked = [vehicle_id for vehicle_id in silent if mark_offline(vehicle_id, cutoff, now)]
+    silent = Vehicle.objects.gone_silent(now).values_list("id", flat=True)
+    marked = [vehicle_id for vehicle_id in silent if mark_offline(vehicle_id, now)]
     rules.settle(now)
     expire_waiting(now)
     return marked
 
 
-def mark_offline(vehicle_id: int, cutoff, now) -> bool:
+def mark_offline(vehicle_id: int, now) -> bool:
     """Flip one vehicle offline if it is still silent; True if this sweep did it."""
     with transaction.atomic():
         # A conditional UPDATE, not read-then-write: a report that arrives meanwhile holds
         # the row lock and sets last_seen, so this matches nothing and the vehicle stays
         # online. When it matches, the row stays locked until commit, so the next report
         # waits and then sees online=False (and counts as "back").
-        flipped = Vehicle.objects.filter(pk=vehicle_id, online=True, last_seen__lt=cutoff).update(
-            online=False
-        )
+        flipped = Vehicle.objects.gone_silent(now).filter(pk=vehicle_id).update(online=False)
         if not flipped:
             return False
         vehicle = Vehicle.objects.select_related("farm").get(pk=vehicle_id)

@@ -2,7 +2,7 @@
 
 import hashlib
 import secrets
-from datetime import timedelta
+from datetime import datetime, timedelta
 
 from django.conf import settings
 from django.db import models
@@ -12,6 +12,17 @@ from django.utils import timezone
 from agents.protocol import wire_time
 from fleet.models import Farm
 from vehicles.commands import COMMANDS_BY_KIND, Kind
+
+
+def offline_cutoff(now: datetime | None = None) -> datetime:
+    """A vehicle whose last report is older than this is offline (OFFLINE_AFTER)."""
+    return (now or timezone.now()) - timedelta(seconds=settings.OFFLINE_AFTER)
+
+
+class VehicleQuerySet(models.QuerySet):
+    def gone_silent(self, now: datetime | None = None) -> "VehicleQuerySet":
+        """Vehicles still marked online that are offline by the rule (is_online)."""
+        return self.filter(online=True, last_seen__lt=offline_cutoff(now))
 
 
 class Vehicle(models.Model):
@@ -30,6 +41,9 @@ class Vehicle(models.Model):
     extras = models.JSONField(default=dict, blank=True)
     last_seen = models.DateTimeField(null=True, blank=True, help_text="Last report received")
     sample_time = models.DateTimeField(null=True, blank=True, help_text="Newest sample's time")
+    # Online is one rule, is_online(); this flag is what the farmer was last told: the
+    # liveness sweep flips it when the rule says offline and records the Event, and the
+    # next report flips it back ("back online").
     online = models.BooleanField(default=False)
     boot_id = models.CharField(max_length=64, blank=True)
     acked_seq = models.BigIntegerField(null=True, blank=True)
@@ -45,6 +59,8 @@ class Vehicle(models.Model):
     revision = models.PositiveIntegerField(default=0)
     created_at = models.DateTimeField(auto_now_add=True)
 
+    objects = VehicleQuerySet.as_manager()
+
     class Meta:
         ordering = ["farm", "name"]
         constraints = [
@@ -59,11 +75,9 @@ class Vehicle(models.Model):
     def commands(self) -> list[str]:
         return list(COMMANDS_BY_KIND[self.kind])
 
-    def is_online(self, now=None) -> bool:
-        if self.last_seen is None:
-            return False
-        now = now or timezone.now()
-        return now - self.last_seen <= timedelta(seconds=settings.OFFLINE_AFTER)
+    def is_online(self, now: datetime | None = None) -> bool:
+        """It reported within OFFLINE_AFTER seconds: the one definition of online."""
+        return self.last_seen is not None and self.last_seen >= offline_cutoff(now)
 
     def m2m(self) -> dict | None:
         if not self.m2m_host or not self.m2m_port:
@@ -82,7 +96,7 @@ class Vehicle(models.Model):
             "speed": self.speed,
             "battery": self.battery,
             "state": self.state,
-            "online": self.online,
+            "online": self.is_online(),
             "stop": self.stop_requested,
             "stopped": self.stop_note(),
             "waiting": (self.extras or {}).get("waiting") or None,

@@ -16,7 +16,8 @@ from channels.testing import HttpCommunicator, WebsocketCommunicator
 from django.test import Client
 
 from fleet.asgi import application
-from fleet.live import farm_group, send_soon
+from fleet.consumers import LiveConsumer
+from fleet.live import NO_CHANNEL_LAYER, farm_group, send_soon
 from tests.conftest import FARM_A_LAT, FARM_A_LON, now_iso
 
 pytestmark = pytest.mark.django_db(transaction=True)
@@ -372,3 +373,11 @@ async def test_an_oversized_frame_closes_the_socket_with_a_4xxx_code(world, cook
     await socket.send_to(text_data='{"type": "ping", "pad": "' + "x" * 70_000 + '"}')
     closed = await socket.receive_output(timeout=2)
     assert closed == {"type": "websocket.close", "code": 4413}
+
+
+def test_a_live_map_has_no_channel_of_its_own_the_farm_feed_listens(settings):
+    # With a channel per browser, Redis would run a receive loop for each that is
+    # never sent anything; the consumer asks for no channel layer, by name.
+    assert LiveConsumer.channel_layer_alias == NO_CHANNEL_LAYER
+    assert NO_CHANNEL_LAYER not in settings.CHANNEL_LAYERS
+    assert get_channel_layer(NO_CHANNEL_LAYER) is None

@@ -46,10 +46,9 @@ def test_a_vehicle_heard_recently_stays_online(world, clock):
 
 def test_a_report_that_lands_during_the_sweep_wins(world, clock):
     seen(world.robot, 6)
-    cutoff = START - timedelta(seconds=5)
     # The sweep picked the vehicle, then a report arrived before it got to it.
     Vehicle.objects.filter(pk=world.robot.pk).update(last_seen=START)
-    assert liveness.mark_offline(world.robot.id, cutoff, START) is False
+    assert liveness.mark_offline(world.robot.id, START) is False
     world.robot.refresh_from_db()
     assert world.robot.online
     assert not Event.objects.exists()
