@@ -6,8 +6,6 @@ the same rules. Every page needs a login and is scoped to the caller's farms
 (another farm's page is a 404, not a 403 that would tell it exists).
 """
 
-from typing import Any
-
 from django.conf import settings
 from django.contrib.auth.decorators import login_required
 from django.shortcuts import get_object_or_404, redirect, render
@@ -49,7 +47,7 @@ def _context(request, farm) -> dict:
 
 def page_config(farm, role: str | None) -> dict:
     """What the page's scripts need to start, handed over as JSON in the page."""
-    leaflet: dict[str, Any] = settings.LEAFLET_CONFIG
+    leaflet = settings.LEAFLET_CONFIG
     return {
         "farm": {
             "slug": farm.slug,

@@ -8,6 +8,7 @@ setting DATABASE_URL and REDIS_URL.
 
 import sys
 from pathlib import Path
+from typing import Any
 
 import dj_database_url
 import leaflet
@@ -267,7 +268,7 @@ SPECTACULAR_SETTINGS = {
 }
 
 # Map: base layers the farmer can pick; the page works with no tiles at all.
-LEAFLET_CONFIG = {
+LEAFLET_CONFIG: dict[str, Any] = {
     "DEFAULT_CENTER": (60.8707, 10.6108),
     "DEFAULT_ZOOM": 15,
     "TILES": [

@@ -6,7 +6,6 @@ from django.urls import include, path, re_path
 from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerView
 from rest_framework.routers import DefaultRouter
 
-from agents.protocol import CAMERA_PATH, REPORT_PATH
 from fleet import api as fleet_api
 from fleet import cab, notification_api, pages
 from tasks import api as tasks_api
@@ -30,8 +29,8 @@ urlpatterns = [
     path("login/", auth_views.LoginView.as_view(), name="login"),
     path("logout/", auth_views.LogoutView.as_view(), name="logout"),
     path("admin/", admin.site.urls),
-    path(REPORT_PATH.lstrip("/"), agent_api.report, name="agent-report"),
-    path(CAMERA_PATH.lstrip("/"), agent_api.camera, name="agent-camera"),
+    path("api/agent/v1/report", agent_api.report, name="agent-report"),
+    path("api/agent/v1/camera", agent_api.camera, name="agent-camera"),
     path("api/v1/farms/<slug:slug>/stop-all", tasks_api.stop_all, name="stop-all"),
     path("api/v1/farms/<slug:slug>/release-all", tasks_api.release_all, name="release-all"),
     path(

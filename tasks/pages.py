@@ -1,7 +1,5 @@
 """The upload page: pick a file, watch it upload, see it on the map, then save."""
 
-from typing import Any
-
 from django.conf import settings
 from django.contrib.auth.decorators import login_required
 from django.shortcuts import get_object_or_404, render
@@ -15,7 +13,7 @@ from tasks.models import Purpose
 def upload(request, slug: str):
     farm = get_object_or_404(farms_of(request.user), slug=slug)
     role = farm.role_of(request.user)
-    leaflet: dict[str, Any] = settings.LEAFLET_CONFIG
+    leaflet = settings.LEAFLET_CONFIG
     config = {
         "farm": {
             "slug": farm.slug,

@@ -5,6 +5,7 @@ two farmers clicking at once cannot leave a vehicle with two running tasks. The
 farmer's commands take the report writers' turn first (fleet/write_turn.py).
 """
 
+from collections.abc import Callable
 from datetime import timedelta
 
 from django.conf import settings
@@ -199,7 +200,7 @@ def _end(task: Task, state: str, *, by, reason: str) -> None:
 
 
 def _build(vehicle: Vehicle, kind: str, params: dict) -> Task:
-    builder = BUILDERS[Command(kind)]
+    builder = BUILDERS[kind]
     return builder(vehicle, params)
 
 
@@ -331,7 +332,7 @@ def _number(value, field: str, low: float, high: float) -> float:
     return number
 
 
-BUILDERS = {
+BUILDERS: dict[str, Callable[[Vehicle, dict], Task]] = {
     Command.GO_TO_FIELD: _go_to_field,
     Command.FOLLOW_LEADER: _follow_leader,
     Command.FOLLOW_WAYPOINTS: _follow_waypoints,
