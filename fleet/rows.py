@@ -7,8 +7,9 @@ ordinary instances with the ORM's own converters, so the code that follows
 (rules, directives, live state) sees the same objects as everywhere else.
 """
 
+import contextlib
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any, Generic, TypeVar
 
 from django.db import DEFAULT_DB_ALIAS, connection, connections
@@ -76,6 +77,18 @@ def default_db() -> BaseDatabaseWrapper:
     if db is None:
         db = _thread.db = connections[DEFAULT_DB_ALIAS]
     return db
+
+
+@contextlib.contextmanager
+def lent(db: BaseDatabaseWrapper) -> Iterator[None]:
+    """`db` is this thread's default connection for a while (a test's, lent to a writer
+    thread the way Django's live server thread borrows it)."""
+    before = getattr(_thread, "db", None)
+    _thread.db = db
+    try:
+        yield
+    finally:
+        _thread.db = before
 
 
 _DRIVER_SQL: dict[tuple[str, str], str] = {}

@@ -22,13 +22,19 @@ REPO = Path(__file__).resolve().parents[2]
 pytestmark = [pytest.mark.integration]
 
 # Samples of a vehicle in three months (August, October, December 2026), written
-# before the migration, through the ORM on the unpartitioned table.
+# before the migration, through the ORM's models as they were then (later migrations
+# add columns the current models would write).
 BEFORE = """
 from datetime import UTC, datetime
-from fleet.models import Farm
-from vehicles.models import TelemetrySample, Vehicle
+from django.db import connection
+from django.db.migrations.loader import MigrationLoader
+apps = MigrationLoader(connection).project_state(
+    ("vehicles", "0005_event_kind_samples_set_aside")).apps
+from fleet.models import Farm  # its save() fills in the UTM zone; its columns are the same
+Vehicle = apps.get_model("vehicles", "Vehicle")
+TelemetrySample = apps.get_model("vehicles", "TelemetrySample")
 farm = Farm.objects.create(name="Test farm", slug="test", lat=60.87, lon=10.61)
-robot = Vehicle.objects.create(farm=farm, name="Robot", kind="robot_tractor")
+robot = Vehicle.objects.create(farm_id=farm.id, name="Robot", kind="robot_tractor")
 for n, month in enumerate([8, 10, 12]):
     for k in range(5):
         TelemetrySample.objects.create(vehicle=robot, boot_id="boot-before", seq=10 * n + k,

@@ -30,6 +30,7 @@ from typing import Any
 from django.db import DEFAULT_DB_ALIAS, DatabaseError, connection, connections, transaction
 from django.db.backends.base.base import BaseDatabaseWrapper
 
+from fleet import rows
 from fleet.live import held_messages, send_soon
 from fleet.write_turn import NoTurn, SqliteTurn
 
@@ -138,7 +139,7 @@ class ReportWriter:
         if borrowed is None:
             yield True
             return
-        with self.borrowed_lock:
+        with self.borrowed_lock, rows.lent(borrowed):
             connections[DEFAULT_DB_ALIAS] = borrowed
             try:
                 yield False
