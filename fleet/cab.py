@@ -10,9 +10,11 @@ from django.contrib.auth.decorators import login_required
 from django.http import JsonResponse
 from django.shortcuts import get_object_or_404, render
 from django.utils import timezone
+from django.utils.translation import gettext as _
 
 from agents.control.advice import TROUBLE_SLOT_ERROR_M, FollowerReport, driver_advice
 from fleet.permissions import farms_of
+from fleet.units import number
 from tasks.models import Task
 from vehicles.commands import Command
 from vehicles.models import Vehicle, iso_ms
@@ -72,11 +74,18 @@ def cab_snapshot(tractor: Vehicle) -> dict:
         if advice is None
         else {
             "message": advice.message,
+            # The same advice in the driver's language: the words, then the speed.
+            "words": _("Slow down to"),
+            "target": _speed_kmh(advice.target_speed_kmh),
             "target_speed_kmh": advice.target_speed_kmh,
             "followers": advice.followers,
         },
         "server_time": iso_ms(now),
     }
+
+
+def _speed_kmh(kmh: float) -> str:
+    return f"{number(kmh, 0 if float(kmh).is_integer() else 1)} km/h"
 
 
 def _follower(task: Task, now, leader_speed_mps: float) -> dict:

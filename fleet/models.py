@@ -7,6 +7,7 @@ from django.conf import settings
 from django.core.exceptions import ValidationError
 from django.db import models
 from django.db.models import Q
+from django.utils.translation import gettext_lazy as _
 
 from fleet import geo
 from fleet.shapes import geodesic_area_m2, polygon_from_geojson
@@ -61,9 +62,9 @@ class Farm(models.Model):
 
 
 class Role(models.TextChoices):
-    OWNER = "owner", "Owner"
-    OPERATOR = "operator", "Operator"
-    VIEWER = "viewer", "Viewer"
+    OWNER = "owner", _("Owner")
+    OPERATOR = "operator", _("Operator")
+    VIEWER = "viewer", _("Viewer")
 
 
 # Who may do what: viewers read, operators also command, owners also manage.
@@ -134,10 +135,10 @@ def area_ha(shape) -> float:
 
 
 class PlaceKind(models.TextChoices):
-    CHARGING_STATION = "charging_station", "Charging station"
-    PARKING = "parking", "Parking"
-    FIELD_EXIT = "field_exit", "Field exit"
-    DEPOT = "depot", "Depot"
+    CHARGING_STATION = "charging_station", _("Charging station")
+    PARKING = "parking", _("Parking")
+    FIELD_EXIT = "field_exit", _("Field exit")
+    DEPOT = "depot", _("Depot")
 
 
 class Place(models.Model):

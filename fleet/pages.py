@@ -9,8 +9,9 @@ the same rules. Every page needs a login and is scoped to the caller's farms
 from django.conf import settings
 from django.contrib.auth.decorators import login_required
 from django.shortcuts import get_object_or_404, redirect, render
+from django.utils.translation import gettext
 
-from fleet.models import CAN_COMMAND, CAN_MANAGE
+from fleet.models import CAN_COMMAND, CAN_MANAGE, Role
 from fleet.permissions import farms_of
 from vehicles.commands import MOTION_COMMANDS, Kind
 
@@ -26,22 +27,24 @@ def home(request):
 @login_required
 def dashboard(request, slug: str):
     farm = get_object_or_404(farms_of(request.user), slug=slug)
-    return render(request, "fleet/dashboard.html", _context(request, farm))
+    return render(request, "fleet/dashboard.html", farm_context(request, farm))
 
 
 @login_required
 def fleet(request, slug: str):
     farm = get_object_or_404(farms_of(request.user), slug=slug)
-    return render(request, "fleet/fleet.html", _context(request, farm))
+    return render(request, "fleet/fleet.html", farm_context(request, farm))
 
 
-def _context(request, farm) -> dict:
+def farm_context(request, farm, **config) -> dict:
+    """What every page of a farm needs: its top bar (with Stop all) and the scripts' config."""
     role = farm.role_of(request.user)
     return {
         "farm": farm,
         "role": role,
+        "role_label": Role(role).label if role else "",
         "farms": farms_of(request.user).order_by("name"),
-        "config": page_config(farm, role),
+        "config": page_config(farm, role) | config,
     }
 
 
@@ -57,10 +60,11 @@ def page_config(farm, role: str | None) -> dict:
             "boundary": farm.boundary,
         },
         "role": role,
+        "role_label": Role(role).label if role else "",
         "can_command": role in CAN_COMMAND,
         "can_manage": role in CAN_MANAGE,
         "tiles": [
-            {"name": name, "url": url, "options": options}
+            {"name": gettext(name), "url": url, "options": options}
             for name, url, options in leaflet.get("TILES", [])
         ],
         "zoom": leaflet.get("DEFAULT_ZOOM", 15),

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import dj_database_url
 import leaflet
+from django.utils.translation import gettext_noop
 
 from fleet.env import (
     BadSetting,
@@ -82,6 +83,8 @@ MIDDLEWARE = [
     # deployment (compressed, and cached for a year under their hashed names).
     "whitenoise.middleware.WhiteNoiseMiddleware",
     "django.contrib.sessions.middleware.SessionMiddleware",
+    # The farmer's language: the picker's cookie, else what the browser asks for.
+    "django.middleware.locale.LocaleMiddleware",
     "django.middleware.common.CommonMiddleware",
     "django.middleware.csrf.CsrfViewMiddleware",
     "django.contrib.auth.middleware.AuthenticationMiddleware",
@@ -103,6 +106,7 @@ TEMPLATES = [
             "context_processors": [
                 "django.template.context_processors.request",
                 "django.contrib.auth.context_processors.auth",
+                "django.template.context_processors.i18n",
                 "django.contrib.messages.context_processors.messages",
             ],
         },
@@ -207,8 +211,14 @@ LOGIN_URL = "login"
 LOGIN_REDIRECT_URL = "home"
 LOGOUT_REDIRECT_URL = "login"
 
+# English and Norwegian Bokmål, complete (tests/test_translations.py checks it); a
+# browser that asks for Norwegian ("no", "nn") gets Bokmål, the only Norwegian here.
 LANGUAGE_CODE = "en"
-TIME_ZONE = "UTC"
+LANGUAGES = [("en", "English"), ("nb", "Norsk bokmål")]
+LOCALE_PATHS = [BASE_DIR / "locale"]
+LANGUAGE_COOKIE_NAME = "fleet_language"
+LANGUAGE_COOKIE_AGE = 365 * 24 * 3600
+TIME_ZONE = env_str("TIME_ZONE", "Europe/Oslo") or "Europe/Oslo"
 USE_I18N = True
 USE_TZ = True
 
@@ -270,12 +280,12 @@ LEAFLET_CONFIG = {
     "DEFAULT_ZOOM": 15,
     "TILES": [
         (
-            "Street map",
+            gettext_noop("Street map"),
             env_str("MAP_STREET_TILES", "https://tile.openstreetmap.org/{z}/{x}/{y}.png"),
             {"attribution": "© OpenStreetMap contributors", "maxZoom": 19},
         ),
         (
-            "Aerial",
+            gettext_noop("Aerial"),
             env_str(
                 "MAP_AERIAL_TILES",
                 "https://server.arcgisonline.com/ArcGIS/rest/services/"

@@ -3,6 +3,7 @@
 from django.contrib import admin
 from django.contrib.auth import views as auth_views
 from django.urls import include, path, re_path
+from django.views.i18n import JavaScriptCatalog
 from drf_spectacular.views import SpectacularAPIView, SpectacularSwaggerView
 from rest_framework.routers import DefaultRouter
 
@@ -29,10 +30,20 @@ urlpatterns = [
     path("login/", auth_views.LoginView.as_view(), name="login"),
     path("logout/", auth_views.LogoutView.as_view(), name="logout"),
     path("admin/", admin.site.urls),
+    # The language picker posts to i18n/setlang/ (it remembers the choice in a cookie);
+    # the pages' scripts take their words from the catalog.
+    path("i18n/", include("django.conf.urls.i18n")),
+    # Only the fleet's own words (LOCALE_PATHS): every app's catalogue took seconds to load.
+    path("jsi18n/", JavaScriptCatalog.as_view(packages=["fleet"]), name="javascript-catalog"),
     path("api/agent/v1/report", agent_api.report, name="agent-report"),
     path("api/agent/v1/camera", agent_api.camera, name="agent-camera"),
     path("api/v1/farms/<slug:slug>/stop-all", tasks_api.stop_all, name="stop-all"),
     path("api/v1/farms/<slug:slug>/release-all", tasks_api.release_all, name="release-all"),
+    path(
+        "api/v1/farms/<slug:slug>/events/acknowledge-all",
+        vehicles_api.acknowledge_all,
+        name="acknowledge-all",
+    ),
     path(
         "api/v1/farms/<slug:slug>/notifications",
         notification_api.my_notifications,

@@ -6,34 +6,50 @@ Members of the farm (viewers too) may read them; another farm's task is a 404.
 from django.contrib.auth.decorators import login_required
 from django.http import Http404, HttpResponse
 from django.shortcuts import get_object_or_404, render
+from django.utils.translation import gettext as _
+from django.utils.translation import gettext_lazy
 
+from fleet.pages import farm_context
 from fleet.permissions import farms_of
+from fleet.units import number
 from tasks import analysis
 from tasks.models import FINISHED_STATES, Task
 from vehicles.commands import Command
 
 # What each figure-of-merit means to the farmer, in the order the page lists them.
 METRICS = [
-    ("rms_slot_error_straight_m", "Slot error in the rows, rms", "m"),
-    ("max_slot_error_straight_m", "Slot error in the rows, worst", "m"),
-    ("max_slot_error_turn_m", "Slot error in the headland turns, worst", "m"),
-    ("reconverge_s", "Back in the slot after a turn (under 0.2 m for 2 s), worst", "s"),
-    ("mean_leader_distance_m", "Distance to the tractor, mean", "m"),
-    ("rms_heading_error_deg", "Heading against the tractor's, rms", "°"),
-    ("min_separation_m", "Closest to the tractor", "m"),
-    ("saturated_fraction", "Share of the time at the speed or steering limit", ""),
+    ("rms_slot_error_straight_m", gettext_lazy("Slot error in the rows, rms"), "m"),
+    ("max_slot_error_straight_m", gettext_lazy("Slot error in the rows, worst"), "m"),
+    ("max_slot_error_turn_m", gettext_lazy("Slot error in the headland turns, worst"), "m"),
+    (
+        "reconverge_s",
+        gettext_lazy("Back in the slot after a turn (under 0.2 m for 2 s), worst"),
+        "s",
+    ),
+    ("mean_leader_distance_m", gettext_lazy("Distance to the tractor, mean"), "m"),
+    ("rms_heading_error_deg", gettext_lazy("Heading against the tractor's, rms"), "°"),
+    ("min_separation_m", gettext_lazy("Closest to the tractor"), "m"),
+    ("saturated_fraction", gettext_lazy("Share of the time at the speed or steering limit"), ""),
     (
         "rms_reported_slot_error_straight_m",
-        "Slot error in the rows as the robot measured it, rms",
+        gettext_lazy("Slot error in the rows as the robot measured it, rms"),
         "m",
     ),
-    ("joined_after_s", "In its slot (under 0.2 m for 2 s) from", "s"),
-    ("rms_cross_track_straight_m", "Beside the line in the rows after that, rms", "m"),
-    ("rms_along_track_straight_m", "Ahead or behind in the rows after that, rms", "m"),
-    ("reconverge_per_turn_s", "Back in the slot, turn by turn", "s"),
-    ("turns", "Turns followed by a row long enough to judge reconvergence", ""),
-    ("duration_s", "Duration analysed", "s"),
-    ("samples", "Robot samples analysed", ""),
+    ("joined_after_s", gettext_lazy("In its slot (under 0.2 m for 2 s) from"), "s"),
+    (
+        "rms_cross_track_straight_m",
+        gettext_lazy("Beside the line in the rows after that, rms"),
+        "m",
+    ),
+    (
+        "rms_along_track_straight_m",
+        gettext_lazy("Ahead or behind in the rows after that, rms"),
+        "m",
+    ),
+    ("reconverge_per_turn_s", gettext_lazy("Back in the slot, turn by turn"), "s"),
+    ("turns", gettext_lazy("Turns followed by a row long enough to judge reconvergence"), ""),
+    ("duration_s", gettext_lazy("Duration analysed"), "s"),
+    ("samples", gettext_lazy("Robot samples analysed"), ""),
 ]
 
 
@@ -49,13 +65,32 @@ def shown(key: str, merit: dict, unit: str) -> str:
     """One figure-of-merit as the farmer reads it."""
     value = merit.get(key)
     if key == "reconverge_per_turn_s":
-        words = ["never" if v is None else f"{v:.3g} {unit}" for v in value or []]
-        return ", ".join(words) or "no turn to judge"
+        words = [_("never") if v is None else _figure(v, unit) for v in value or []]
+        return ", ".join(words) or _("no turn to judge")
     if value is None:
-        return "never" if key == "reconverge_s" and merit.get("turns") else "—"
+        return _("never") if key == "reconverge_s" and merit.get("turns") else "—"
+    if key == "saturated_fraction" and isinstance(value, int | float):
+        return f"{number(value * 100, 0)} %"
+    return _figure(value, unit)
+
+
+def _figure(value, unit: str) -> str:
     # Three significant digits: centimetres in the slot, tenths of a metre when far off.
-    number = f"{value:.3g}" if isinstance(value, float) and abs(value) < 1000 else f"{value:g}"
-    return f"{number} {unit}".strip()
+    plain = f"{value:.3g}" if isinstance(value, float) and abs(value) < 1000 else f"{value:.0f}"
+    digits = len(plain.split(".")[1]) if "." in plain and "e" not in plain else 0
+    return f"{number(value, digits)} {unit}".strip()
+
+
+MODES = {
+    "back": gettext_lazy("behind"),
+    "left": gettext_lazy("left"),
+    "right": gettext_lazy("right"),
+}
+
+
+def mode_label(params: dict | None) -> str:
+    mode = (params or {}).get("mode")
+    return str(MODES.get(mode, mode or "—"))
 
 
 @login_required
@@ -71,13 +106,20 @@ def session_list(request, slug: str):
         .select_related("vehicle", "leader")
         .order_by("-finished_at")[:200]
     )
-    return render(request, "tasks/analysis.html", {"farm": farm, "tasks": tasks, "task": None})
+    for task in tasks:
+        task.mode_label = mode_label(task.params)
+    context = farm_context(request, farm) | {"tasks": tasks, "task": None}
+    return render(request, "tasks/analysis.html", context)
 
 
 @login_required
 def session_detail(request, slug: str, task_id: int):
     farm, task = _farm_task(request, slug, task_id)
-    context = {"farm": farm, "task": task, "params": task.params or {}}
+    context = farm_context(request, farm) | {
+        "task": task,
+        "params": task.params or {},
+        "mode_label": mode_label(task.params),
+    }
     try:
         merit = analysis.cached_metrics(task)
     except analysis.NotAnalysable as problem:

@@ -6,6 +6,7 @@ from django.conf import settings
 from django.db import models
 from django.db.models import Q
 from django.utils import timezone
+from django.utils.translation import gettext_lazy as _
 
 from fleet.models import Farm, Field
 from vehicles.commands import Command
@@ -13,9 +14,9 @@ from vehicles.models import Vehicle, iso_ms
 
 
 class Purpose(models.TextChoices):
-    WORK = "work", "Work"
-    TO_FIELD = "to_field", "To field"
-    TO_CHARGING_STATION = "to_charging_station", "To charging station"
+    WORK = "work", _("Work")
+    TO_FIELD = "to_field", _("To field")
+    TO_CHARGING_STATION = "to_charging_station", _("To charging station")
 
 
 class Route(models.Model):
@@ -58,14 +59,14 @@ class Route(models.Model):
 
 
 class State(models.TextChoices):
-    QUEUED = "queued", "Queued"
-    SENT = "sent", "Sent"
-    RUNNING = "running", "Running"
-    SUCCEEDED = "succeeded", "Succeeded"
-    FAILED = "failed", "Failed"
-    CANCELLED = "cancelled", "Cancelled"
-    SUPERSEDED = "superseded", "Superseded"
-    EXPIRED = "expired", "Expired"
+    QUEUED = "queued", _("Queued")
+    SENT = "sent", _("Sent")
+    RUNNING = "running", _("Running")
+    SUCCEEDED = "succeeded", _("Succeeded")
+    FAILED = "failed", _("Failed")
+    CANCELLED = "cancelled", _("Cancelled")
+    SUPERSEDED = "superseded", _("Superseded")
+    EXPIRED = "expired", _("Expired")
 
 
 OPEN_STATES = [State.QUEUED, State.SENT, State.RUNNING]

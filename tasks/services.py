@@ -9,6 +9,7 @@ from datetime import timedelta
 from django.conf import settings
 from django.db import transaction
 from django.utils import timezone
+from django.utils.translation import gettext as _
 
 from fleet.live import send_to_farm
 from fleet.models import Field
@@ -50,7 +51,10 @@ def dispatch(
     is "wait": then it waits OFFLINE_COMMAND_WAIT seconds for the vehicle, and expires."""
     params = params or {}
     if not accepts(vehicle.kind, kind):
-        raise Refused(f"a {vehicle.get_kind_display().lower()} cannot {kind.replace('_', ' ')}")
+        raise Refused(
+            _("a %(kind)s cannot %(command)s")
+            % {"kind": vehicle.get_kind_display().lower(), "command": _command_words(kind)}
+        )
     if kind == Command.STOP:
         stop(vehicle=vehicle, by=by)
         return None
@@ -86,9 +90,11 @@ def _expiry(vehicle: Vehicle, when_offline: str | None):
     if when_offline != WAIT:
         wait_s = settings.OFFLINE_COMMAND_WAIT
         raise Refused(
-            f"{vehicle.name} is offline ({_silence(vehicle, now)}), so it was not sent."
-            f' Send it with when_offline "wait" to let it wait {wait_s:g} s'
-            f" for {vehicle.name} to come back.",
+            _(
+                "%(name)s is offline (%(silence)s), so it was not sent. Send it with"
+                ' when_offline "wait" to let it wait %(wait)s s for %(name)s to come back.'
+            )
+            % {"name": vehicle.name, "silence": _silence(vehicle, now), "wait": f"{wait_s:g}"},
             field="when_offline",
         )
     return now + timedelta(seconds=settings.OFFLINE_COMMAND_WAIT)
@@ -96,13 +102,13 @@ def _expiry(vehicle: Vehicle, when_offline: str | None):
 
 def _silence(vehicle: Vehicle, now) -> str:
     if vehicle.last_seen is None:
-        return "it has never reported"
+        return _("it has never reported")
     seconds = (now - vehicle.last_seen).total_seconds()
     if seconds < 120:
-        return f"no report for {seconds:.0f} s"
+        return _("no report for %(n)s s") % {"n": f"{seconds:.0f}"}
     if seconds < 7200:
-        return f"no report for {seconds / 60:.0f} min"
-    return f"no report for {seconds / 3600:.0f} h"
+        return _("no report for %(n)s min") % {"n": f"{seconds / 60:.0f}"}
+    return _("no report for %(n)s h") % {"n": f"{seconds / 3600:.0f}"}
 
 
 STOP_FIELDS = ["stop_requested", "stopped_at", "stopped_by", "stop_reason"]
@@ -134,7 +140,9 @@ def release(*, vehicle: Vehicle, by=None) -> None:
     with transaction.atomic():
         vehicle = Vehicle.objects.select_for_update().get(pk=vehicle.pk)
         if not vehicle.stop_requested:
-            raise Refused(f"{vehicle.name} is not stopped: there is no Stop to release")
+            raise Refused(
+                _("%(name)s is not stopped: there is no Stop to release") % {"name": vehicle.name}
+            )
         vehicle.revision += 1
         _lift_stop(vehicle)
         vehicle.save(update_fields=["revision", *STOP_FIELDS])
@@ -150,7 +158,7 @@ def release_all(*, farm, by=None) -> int:
     """Release every stopped vehicle of the farm, each in its own transaction (as Stop all)."""
     stopped = list(Vehicle.objects.filter(farm=farm, stop_requested=True).order_by("id"))
     if not stopped:
-        raise Refused("no vehicle of this farm is stopped", field="farm")
+        raise Refused(_("no vehicle of this farm is stopped"), field="farm")
     released = 0
     for vehicle in stopped:
         try:
@@ -175,7 +183,10 @@ def stop_all(*, farm, by=None) -> int:
 
 def cancel(*, task: Task, by=None) -> Task:
     if not task.is_open():
-        raise Refused(f"the task is already {task.state}", field="state")
+        raise Refused(
+            _("the task is already %(state)s") % {"state": task.get_state_display().lower()},
+            field="state",
+        )
     with transaction.atomic():
         vehicle = Vehicle.objects.select_for_update().get(pk=task.vehicle_id)
         task.refresh_from_db()
@@ -199,6 +210,13 @@ def _end(task: Task, state: str, *, by, reason: str) -> None:
     jobs.after_task_finished(task)
 
 
+def _command_words(kind: str) -> str:
+    try:
+        return str(Command(kind).label).lower()
+    except ValueError:
+        return kind.replace("_", " ")
+
+
 def _build(vehicle: Vehicle, kind: str, params: dict) -> Task:
     builder = BUILDERS[kind]
     return builder(vehicle, params)
@@ -206,15 +224,15 @@ def _build(vehicle: Vehicle, kind: str, params: dict) -> Task:
 
 def _farm_object(model, farm_id: int, value, field: str, what: str, **filters):
     if value is None:
-        raise Refused(f"pick a {what}", field=field)
+        raise Refused(_("pick a %(what)s") % {"what": what}, field=field)
     try:
         return model.objects.get(pk=int(value), farm_id=farm_id, **filters)
     except (TypeError, ValueError, model.DoesNotExist):
-        raise Refused(f"no such {what} on this farm", field=field) from None
+        raise Refused(_("no such %(what)s on this farm") % {"what": what}, field=field) from None
 
 
 def _go_to_field(vehicle: Vehicle, params: dict) -> Task:
-    field = _farm_object(Field, vehicle.farm_id, params.get("field_id"), "field_id", "field")
+    field = _farm_object(Field, vehicle.farm_id, params.get("field_id"), "field_id", _("field"))
     waypoints = plans.route_to_field(vehicle, field)
     return Task(
         vehicle=vehicle,
@@ -230,16 +248,16 @@ def _follow_leader(vehicle: Vehicle, params: dict) -> Task:
         vehicle.farm_id,
         params.get("leader_id"),
         "leader_id",
-        "leader tractor",
+        _("leader tractor"),
         kind=Kind.MANNED_TRACTOR,
     )
     mode = params.get("mode", "right")
     if mode not in FOLLOW_MODES:
-        raise Refused("mode must be back, left or right", field="mode")
+        raise Refused(_("mode must be back, left or right"), field="mode")
     lambda_m = _number(params.get("lambda_m", 7.0), "lambda_m", 2.0, 50.0)
     controller = params.get("controller", "default")
     if controller not in CONTROLLERS:
-        raise Refused("controller must be default or paper", field="controller")
+        raise Refused(_("controller must be default or paper"), field="controller")
     return Task(
         vehicle=vehicle,
         kind=Command.FOLLOW_LEADER,
@@ -256,7 +274,7 @@ def _follow_leader(vehicle: Vehicle, params: dict) -> Task:
 
 
 def _follow_waypoints(vehicle: Vehicle, params: dict) -> Task:
-    route = _farm_object(Route, vehicle.farm_id, params.get("route_id"), "route_id", "route")
+    route = _farm_object(Route, vehicle.farm_id, params.get("route_id"), "route_id", _("route"))
     directive = {"route_id": route.id, "route_name": route.name, "waypoints": route.points}
     if route.speeds:
         directive["speeds"] = route.speeds
@@ -275,12 +293,12 @@ def _go_to_charging_station(vehicle: Vehicle, params: dict) -> Task:
         vehicle.farm_id,
         station_id,
         "station_id",
-        "charging station",
+        _("charging station"),
         kind=Kind.CHARGING_STATION,
     )
     at = plans.station_position(station)
     if at is None:
-        raise Refused("the charging station has not reported its position yet", "station_id")
+        raise Refused(_("the charging station has not reported its position yet"), "station_id")
     return Task(
         vehicle=vehicle,
         kind=Command.GO_TO_CHARGING_STATION,
@@ -304,7 +322,7 @@ def _plug_cable(vehicle: Vehicle, params: dict) -> Task:
             vehicle.farm_id,
             params["robot_id"],
             "robot_id",
-            "robot tractor",
+            _("robot tractor"),
             kind=Kind.ROBOT_TRACTOR,
         )
     return Task(
@@ -326,9 +344,13 @@ def _number(value, field: str, low: float, high: float) -> float:
     try:
         number = float(value)
     except (TypeError, ValueError):
-        raise Refused(f"{field} must be a number", field=field) from None
+        raise Refused(_("%(field)s must be a number") % {"field": field}, field=field) from None
     if not low <= number <= high:
-        raise Refused(f"{field} must be between {low:g} and {high:g}", field=field)
+        raise Refused(
+            _("%(field)s must be between %(low)s and %(high)s")
+            % {"field": field, "low": f"{low:g}", "high": f"{high:g}"},
+            field=field,
+        )
     return number
 
 

@@ -3,10 +3,11 @@
 from asgiref.sync import sync_to_async
 from django.core.handlers.asgi import ASGIRequest
 from django.http import Http404, HttpResponse, StreamingHttpResponse
+from django.shortcuts import get_object_or_404
 from drf_spectacular.types import OpenApiTypes
 from drf_spectacular.utils import OpenApiParameter, extend_schema, extend_schema_view
 from rest_framework import mixins, status, viewsets
-from rest_framework.decorators import action
+from rest_framework.decorators import action, api_view
 from rest_framework.exceptions import NotFound, ValidationError
 from rest_framework.negotiation import DefaultContentNegotiation
 from rest_framework.renderers import BaseRenderer, JSONRenderer
@@ -203,3 +204,15 @@ class EventViewSet(mixins.ListModelMixin, mixins.RetrieveModelMixin, viewsets.Ge
         event.acknowledge(request.user)
         send_to_farm(event.farm_id, "event", event.as_message())
         return Response(EventSerializer(event).data)
+
+
+@extend_schema(request=None, responses={200: OpenApiTypes.OBJECT})
+@api_view(["POST"])
+def acknowledge_all(request, slug: str):
+    """Acknowledge every open event of the farm in one go: {"acknowledged_ids": [...]}."""
+    farm = get_object_or_404(farms_of(request.user), slug=slug)
+    require_role(request.user, farm.pk, CAN_COMMAND, "acknowledge events")
+    ids = Event.objects.filter(farm=farm).acknowledge_all(request.user)
+    for event in Event.objects.filter(id__in=ids).select_related("vehicle"):
+        send_to_farm(farm.pk, "event", event.as_message())
+    return Response({"acknowledged_ids": ids})

@@ -1,23 +1,24 @@
 """Which commands each kind of vehicle understands: the paper's Table 1, in one place."""
 
 from django.db import models
+from django.utils.translation import gettext_lazy as _
 
 
 class Kind(models.TextChoices):
-    MANNED_TRACTOR = "manned_tractor", "Manned tractor"
-    ROBOT_TRACTOR = "robot_tractor", "Robot tractor"
-    CHARGING_STATION = "charging_station", "Charging station"
+    MANNED_TRACTOR = "manned_tractor", _("Manned tractor")
+    ROBOT_TRACTOR = "robot_tractor", _("Robot tractor")
+    CHARGING_STATION = "charging_station", _("Charging station")
 
 
 class Command(models.TextChoices):
-    GO_TO_FIELD = "go_to_field", "Go to field"
-    FOLLOW_LEADER = "follow_leader", "Follow leader"
-    FOLLOW_WAYPOINTS = "follow_waypoints", "Follow waypoints"
-    GO_TO_CHARGING_STATION = "go_to_charging_station", "Go to charging station"
-    PLUG_CABLE = "plug_cable", "Plug cable"
-    UNPLUG_CABLE = "unplug_cable", "Unplug cable"
-    STOP = "stop", "Stop"
-    RELEASE = "release", "Release"
+    GO_TO_FIELD = "go_to_field", _("Go to field")
+    FOLLOW_LEADER = "follow_leader", _("Follow leader")
+    FOLLOW_WAYPOINTS = "follow_waypoints", _("Follow waypoints")
+    GO_TO_CHARGING_STATION = "go_to_charging_station", _("Go to charging station")
+    PLUG_CABLE = "plug_cable", _("Plug cable")
+    UNPLUG_CABLE = "unplug_cable", _("Unplug cable")
+    STOP = "stop", _("Stop")
+    RELEASE = "release", _("Release")
 
 
 # Table 1 of the paper, in the order the contextual menu shows them. The manned

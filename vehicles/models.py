@@ -8,6 +8,7 @@ from django.conf import settings
 from django.db import models
 from django.db.models import Max, Q
 from django.utils import timezone
+from django.utils.translation import gettext_lazy as _
 
 from fleet.models import Farm
 from vehicles.commands import COMMANDS_BY_KIND, Kind
@@ -221,20 +222,20 @@ class CameraFrame(models.Model):
 
 
 class EventKind(models.TextChoices):
-    OFFLINE = "offline", "Vehicle offline"
-    ONLINE = "online", "Vehicle back online"
-    BATTERY_LOW = "battery_low", "Battery low"
-    LEFT_BOUNDARY = "left_boundary", "Left the field or farm boundary"
-    LEADER_LOST = "leader_lost", "Follower halted: leader link lost"
-    TASK_FAILED = "task_failed", "Task failed"
-    TASK_SUCCEEDED = "task_succeeded", "Task succeeded"
-    CHARGING_STARTED = "charging_started", "Charging started"
-    CHARGING_FINISHED = "charging_finished", "Charging finished"
-    IMPORT_FAILED = "import_failed", "File import failed"
-    STOP = "stop", "Stop"
-    RELEASE = "release", "Stop lifted"
-    UNCOVERED_STRIP = "uncovered_strip", "Strip left uncovered"
-    SAMPLES_SET_ASIDE = "samples_set_aside", "Samples set aside by the vehicle"
+    OFFLINE = "offline", _("Vehicle offline")
+    ONLINE = "online", _("Vehicle back online")
+    BATTERY_LOW = "battery_low", _("Battery low")
+    LEFT_BOUNDARY = "left_boundary", _("Left the field or farm boundary")
+    LEADER_LOST = "leader_lost", _("Follower halted: leader link lost")
+    TASK_FAILED = "task_failed", _("Task failed")
+    TASK_SUCCEEDED = "task_succeeded", _("Task succeeded")
+    CHARGING_STARTED = "charging_started", _("Charging started")
+    CHARGING_FINISHED = "charging_finished", _("Charging finished")
+    IMPORT_FAILED = "import_failed", _("File import failed")
+    STOP = "stop", _("Stop")
+    RELEASE = "release", _("Stop lifted")
+    UNCOVERED_STRIP = "uncovered_strip", _("Strip left uncovered")
+    SAMPLES_SET_ASIDE = "samples_set_aside", _("Samples set aside by the vehicle")
 
 
 class EventQuerySet(models.QuerySet):
@@ -243,6 +244,16 @@ class EventQuerySet(models.QuerySet):
 
     def unacknowledged(self):
         return self.filter(acknowledged_at__isnull=True)
+
+    def acknowledge_all(self, user) -> list[int]:
+        """Mark every open event of these as seen by `user`; the ids it marked.
+
+        One conditional UPDATE: an event a colleague acknowledged a moment ago keeps
+        his name and time."""
+        open_events = self.unacknowledged()
+        ids = list(open_events.values_list("id", flat=True))
+        open_events.filter(id__in=ids).update(acknowledged_at=timezone.now(), acknowledged_by=user)
+        return ids
 
 
 class Event(models.Model):

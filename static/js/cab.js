@@ -3,7 +3,10 @@
 // 5 Hz and the advice would otherwise flicker on and off at the edge of trouble.
 // A more urgent advice (a lower speed) replaces it at once.
 
+import { clock, distance, number } from "./format.js";
+
 const config = JSON.parse(document.getElementById("cab-config").textContent);
+const say = (text, values) => interpolate(text, values, true);
 const LOST_AFTER_FAILURES = 3;
 
 export function holdAdvice(held, incoming, nowMs, holdMs) {
@@ -44,19 +47,22 @@ function followerCard(follower, advice) {
   if (follower.slot_error_m === null || follower.slot_error_m === undefined) {
     error.textContent = "—";
   } else {
-    error.textContent = `${Number(follower.slot_error_m).toFixed(2)} `;
-    error.append(el("small", "", "m from its slot"));
+    // "0.4 m": a tenth of a metre is what a driver can act on.
+    error.textContent = `${distance(Number(follower.slot_error_m))} `;
+    error.append(el("small", "", gettext("from its slot")));
   }
   item.append(error);
   const flags = el("div", "flags");
-  if (!follower.online) flags.append(el("span", "flag", "Offline"));
-  if (follower.saturated) flags.append(el("span", "flag", "At its limit"));
-  if (follower.waiting_for_leader) flags.append(el("span", "flag", "Waiting for your position"));
+  if (!follower.online) flags.append(el("span", "flag", gettext("Offline")));
+  if (follower.saturated) flags.append(el("span", "flag", gettext("At its limit")));
+  if (follower.waiting_for_leader) flags.append(el("span", "flag", gettext("Waiting for your position")));
   if (follower.online && !follower.saturated && !troubled(follower, advice)) {
     const inSlot = (follower.slot_error_m ?? Infinity) <= config.in_slot_m;
-    flags.append(el("span", "flag plain", inSlot ? "In its slot" : "Behind its slot"));
+    flags.append(el("span", "flag plain", inSlot ? gettext("In its slot") : gettext("Behind its slot")));
   }
-  flags.append(el("span", "flag plain", `${follower.mode ?? "?"}, ${follower.lambda_m ?? "?"} m`));
+  const side = { back: gettext("behind"), left: gettext("left"), right: gettext("right") }[follower.mode] ?? "?";
+  const lambda = follower.lambda_m == null ? "?" : number(follower.lambda_m, Number.isInteger(follower.lambda_m) ? 0 : 1);
+  flags.append(el("span", "flag plain", `${side}, ${lambda} m`));
   item.append(flags);
   return item;
 }
@@ -67,30 +73,28 @@ function showAdvice(state) {
   box.replaceChildren();
   if (advice) {
     box.dataset.kind = "advice";
-    // "slow down to 6 km/h": the speed and its unit never split across lines.
-    const [words, speed] = advice.message.split(/ to /);
-    box.append(`${words[0].toUpperCase()}${words.slice(1)} to `);
-    box.append(el("span", "target", speed ?? ""));
-    box.append(el("span", "why", `for ${advice.followers.join(", ")}`));
+    // "Slow down to 6 km/h": the speed and its unit never split across lines.
+    box.append(`${advice.words} `);
+    box.append(el("span", "target", advice.target));
+    box.append(el("span", "why", say(gettext("for %(names)s"), { names: advice.followers.join(", ") })));
   } else if (state.followers.length) {
     box.dataset.kind = "calm";
     const allInSlot = state.followers.every(
       (f) => !f.saturated && (f.slot_error_m ?? Infinity) <= config.in_slot_m,
     );
-    box.textContent = allInSlot ? "Followers are in their slots" : "No need to slow down";
+    box.textContent = allInSlot ? gettext("Followers are in their slots") : gettext("No need to slow down");
   } else {
     box.dataset.kind = "calm";
-    box.textContent = "No followers";
+    box.textContent = gettext("No followers");
   }
 }
 
 // "by farmer (Stop all) at 14:05": who stopped this tractor and when.
 export function stopWords(stop) {
-  const how = stop.how && stop.how !== "Stop" ? ` (${stop.how})` : "";
-  const at = stop.at
-    ? ` at ${new Date(stop.at).toLocaleTimeString([], { hour: "2-digit", minute: "2-digit", hourCycle: "h23" })}`
-    : "";
-  return `Stopped${stop.by ? ` by ${stop.by}` : ""}${how}${at}`;
+  let text = stop.by ? say(gettext("Stopped by %(by)s"), { by: stop.by }) : gettext("Stopped");
+  if (stop.how && stop.how !== "Stop") text += ` (${stop.how === "Stop all" ? gettext("Stop all") : stop.how})`;
+  if (stop.at) text = say(gettext("%(stopped)s at %(at)s"), { stopped: text, at: clock(stop.at) });
+  return text;
 }
 
 function showStop(stop) {
@@ -99,25 +103,25 @@ function showStop(stop) {
   if (!stop) return;
   document.getElementById("cab-stop-who").textContent = stopWords(stop);
   document.getElementById("cab-stop-what").textContent =
-    "Stay stopped until the farmer releases the Stop (Release on the map).";
+    gettext("Stay stopped until the farmer releases the Stop (Release on the map).");
 }
 
 function render(state) {
   showStop(state.tractor.stop);
   held = holdAdvice(held, state.advice, Date.now(), config.hold_ms);
-  document.getElementById("cab-speed").textContent = `${state.tractor.speed_kmh.toFixed(1)} km/h`;
+  document.getElementById("cab-speed").textContent = `${number(state.tractor.speed_kmh, 1)} km/h`;
   showAdvice(state);
   const list = document.getElementById("cab-followers");
   list.replaceChildren(...state.followers.map((f) => followerCard(f, held.advice)));
   document.getElementById("cab-none").hidden = state.followers.length > 0;
   document.getElementById("cab-updated").textContent =
-    `Updated ${new Date().toLocaleTimeString()}`;
+    say(gettext("Updated %(time)s"), { time: clock(new Date(), { seconds: true }) });
 }
 
 function showLost() {
   const box = document.getElementById("cab-advice");
   box.dataset.kind = "lost";
-  box.textContent = "No contact with the farm server";
+  box.textContent = gettext("No contact with the farm server");
   held = { advice: null, until: 0 };  // an old advice must not stay up without fresh reports
 }
 

@@ -3,8 +3,11 @@
 // on the live link; the farm's fixed things (fields, places, routes) come from
 // the farmer API.
 
+import { aheadText, RouteAhead } from "./ahead.js";
 import { api, config as readConfig, listAll } from "./api.js";
 import { FieldDrawing } from "./draw.js";
+import { EVENT_WORDS, severity } from "./events.js";
+import { area } from "./format.js";
 import { LiveLink } from "./live.js";
 import { createMap, drawFence, FarmLayer } from "./map.js";
 import { VehicleMenu } from "./menu.js";
@@ -13,11 +16,10 @@ import { ReleaseAll } from "./release_all.js";
 import { Spreader } from "./spread.js";
 import { clock, escapeHtml, STATUS_WORDS, statusOf, words } from "./status.js";
 import { isOpen } from "./tasks.js";
+import { stopAllText } from "./topbar.js";
 import { VehicleLayer } from "./vehicles.js";
 
 const TRAIL_PREFILL_MS = 5 * 60_000;
-const LOUD_EVENTS = new Set(["offline", "battery_low", "task_failed", "left_boundary",
-  "leader_lost", "uncovered_strip"]);
 
 const config = readConfig();
 const $ = (id) => document.getElementById(id);
@@ -52,8 +54,16 @@ const store = new Store();
 const map = createMap($("map"), config);
 drawFence(map, config.farm.boundary);
 const spreader = new Spreader(map);
-const farmLayer = new FarmLayer(map, uncoveredPadding, spreader);
+let drawing = null;
+const farmLayer = new FarmLayer(map, uncoveredPadding, spreader, (field) => {
+  if (!drawing) return;
+  closeSheets();
+  drawing.edit(field);
+});
 const vehicles = new VehicleLayer(map, config.offline_after, (id) => selectVehicle(id), spreader);
+const routeAhead = new RouteAhead(map, store);
+// What is left of a running route, for the menu and the Tasks panel ("" when none).
+store.leftOf = (task) => aheadText(routeAhead.ahead(task));
 const menu = new VehicleMenu({ sheet: $("vehicle-sheet"), store, farmLayer, config,
   onClose: () => {
     vehicles.select(null);
@@ -121,7 +131,7 @@ function renderVehicleBar() {
     const status = statusOf(vehicle, config.offline_after);
     chip.className = `vehicle-chip status-${status}${menu.vehicleId === vehicle.id ? " selected" : ""}`;
     chip.dataset.status = status;
-    chip.setAttribute("aria-label", `${vehicle.name}: ${STATUS_WORDS[status]}${vehicle.stop ? ", stopped" : ""}`);
+    chip.setAttribute("aria-label", `${vehicle.name}: ${STATUS_WORDS[status]}${vehicle.stop ? `, ${gettext("stopped")}` : ""}`);
   }
 }
 
@@ -137,7 +147,10 @@ function closeSheets() {
 }
 
 store.listeners.push((what) => {
-  if (what === "tasks" || what === "vehicles") tasksPanel.render();
+  if (what === "tasks" || what === "vehicles") {
+    routeAhead.refresh();
+    tasksPanel.render();
+  }
   if (what === "vehicles") {
     renderVehicleBar();
     releaseAll.refresh();
@@ -198,9 +211,10 @@ const handlers = {
     store.upsertEvent(message);
     // The open menu already says what its vehicle refused: one red message, not two.
     const told = message.kind === "task_failed" && message.vehicle === menu.vehicleId;
-    if (!known && !message.acknowledged && LOUD_EVENTS.has(message.kind) && !told) {
+    // Only warnings and danger pop up, never a success.
+    if (!known && !message.acknowledged && severity(message) !== "info" && !told) {
       const vehicle = store.vehicles.get(message.vehicle);
-      toast(`${words(message.kind)}${vehicle ? `: ${vehicle.name}` : ""}. ${message.message}`, true);
+      toast(`${EVENT_WORDS[message.kind] || words(message.kind)}${vehicle ? `: ${vehicle.name}` : ""}. ${message.message}`, true);
     }
   },
   camera(message) {
@@ -232,18 +246,18 @@ async function checkStillLoggedIn() {
       $("link-dot").dataset.state = "lost";
       $("link-retry").hidden = true;
       $("link-banner").hidden = false;
-      $("link-text").innerHTML = `You are logged out. <a href="/login/?next=${encodeURIComponent(location.pathname)}" style="color:#fff">Log in again</a>`;
+      $("link-text").innerHTML = `${gettext("You are logged out.")} <a href="/login/?next=${encodeURIComponent(location.pathname)}" style="color:#fff">${gettext("Log in again")}</a>`;
     }
   }
 }
 
 function showLink() {
   $("link-dot").dataset.state = linkState.state;
-  $("link-dot").title = { live: "Live", lost: "Connection lost", connecting: "Connecting" }[linkState.state];
+  $("link-dot").title = { live: gettext("Live"), lost: gettext("Connection lost"), connecting: gettext("Connecting") }[linkState.state];
   $("link-banner").hidden = linkState.state !== "lost";
   if (linkState.state === "lost") {
     const seconds = Math.max(0, Math.ceil((linkState.retryAt - Date.now()) / 1000));
-    $("link-text").textContent = `Connection lost: the map is not live. Reconnecting in ${seconds} s…`;
+    $("link-text").textContent = interpolate(gettext("Connection lost: the map is not live. Reconnecting in %(seconds)s s…"), { seconds }, true);
   }
 }
 
@@ -265,7 +279,7 @@ async function loadFarm() {
     tasksPanel.shape = ""; // task labels name their routes: draw them again
     store.changed("tasks");
   } catch (problem) {
-    toast(`Could not load the fields and routes: ${problem.message}`, true);
+    toast(interpolate(gettext("Could not load the fields and routes: %(reason)s"), { reason: problem.message }, true), true);
   }
 }
 
@@ -322,16 +336,16 @@ $("stop-all").addEventListener("click", async () => {
   // Stop never asks for confirmation: one tap, at once.
   try {
     const answer = await api(`/api/v1/farms/${encodeURIComponent(config.farm.slug)}/stop-all`, { method: "POST" });
-    toast(`Stop all: ${answer.stopped} vehicle${answer.stopped === 1 ? "" : "s"} told to stop.`);
+    toast(stopAllText(answer.stopped));
   } catch (problem) {
     toast(problem.message, true);
   }
 });
 
 if ($("draw-field")) {
-  const drawing = new FieldDrawing({ map, sheet: $("draw-sheet"), farm: config.farm.slug,
+  drawing = new FieldDrawing({ map, sheet: $("draw-sheet"), farm: config.farm.slug,
     onSaved: (field) => {
-      toast(`Field ${field.name} saved (${field.area_ha.toFixed(1)} ha).`);
+      toast(interpolate(gettext("Field %(name)s saved (%(area)s)."), { name: field.name, area: area(field.area_ha) }, true));
       loadFarm();
     } });
   $("draw-field").addEventListener("click", () => {

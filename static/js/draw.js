@@ -1,9 +1,16 @@
-// Drawing a new field on the map: the boundary, then where vehicles enter and
-// leave it, then a name. Saved through the farmer API like any other field.
+// Drawing a new field on the map: the boundary (a corner at a time, the last one
+// undone with a tap), then where vehicles enter and leave it, then a name; or
+// moving the corners of a saved field. Before either is saved the server says
+// whether it crosses the farm's fence and which fields it overlaps, by how much:
+// a warning the farmer reads, not a refusal. Saved through the farmer API.
 
 import { api } from "./api.js";
+import { area } from "./format.js";
 import { pointIcon } from "./icons.js";
 import { escapeHtml } from "./status.js";
+
+const say = (text, values) => interpolate(text, values, true);
+const WORTH_HA = 0.01; // 100 m²: less is a corner tapped a little off, not a crossing
 
 export class FieldDrawing {
   constructor({ map, sheet, farm, onSaved }) {
@@ -13,6 +20,7 @@ export class FieldDrawing {
     this.farm = farm;
     this.onSaved = onSaved;
     this.handler = null;
+    this.checks = sheet.querySelector(".checks");
     this.layers = L.layerGroup().addTo(map);
     sheet.querySelector("[data-close]").addEventListener("click", () => this.cancel());
     map.on(L.Draw.Event.CREATED, (event) => this.created(event));
@@ -21,6 +29,7 @@ export class FieldDrawing {
   start() {
     this.cancel();
     this.sheet.hidden = false;
+    this.sheet.querySelector("h2").textContent = gettext("New field");
     this.shape = this.entry = this.exit = null;
     this.step("boundary");
   }
@@ -29,19 +38,20 @@ export class FieldDrawing {
     this.stepName = name;
     this.stopHandler();
     const texts = {
-      boundary: "Tap the corners of the field on the map, one after another. Tap the first corner again to finish.",
-      entry: "Tap where vehicles drive into the field.",
-      exit: "Tap where vehicles leave the field (towards the charging station).",
+      boundary: gettext("Tap the corners of the field on the map, one after another. Tap the first corner again to finish."),
+      entry: gettext("Tap where vehicles drive into the field."),
+      exit: gettext("Tap where vehicles leave the field (towards the charging station)."),
     };
     if (name === "details") {
       this.details();
       return;
     }
     this.body.innerHTML = `<p data-step="${name}">${texts[name]}</p>
-      <div class="form-actions">${name === "boundary" ? "" : `<button type="button" data-skip>Skip</button>`}
-      <button type="button" data-cancel>Cancel</button></div>`;
+      <div class="form-actions">${name === "boundary" ? `<button type="button" data-undo>${gettext("Undo last corner")}</button>` : `<button type="button" data-skip>${gettext("Skip")}</button>`}
+      <button type="button" data-cancel>${gettext("Cancel")}</button></div>`;
     this.body.querySelector("[data-cancel]").addEventListener("click", () => this.cancel());
     this.body.querySelector("[data-skip]")?.addEventListener("click", () => this.step(name === "entry" ? "exit" : "details"));
+    this.body.querySelector("[data-undo]")?.addEventListener("click", () => this.handler?.deleteLastVertex());
     this.handler = name === "boundary"
       ? new L.Draw.Polygon(this.map, { allowIntersection: false, showArea: true, metric: true,
         shapeOptions: { color: "#6a1b9a", weight: 3 } })
@@ -54,6 +64,7 @@ export class FieldDrawing {
     this.layers.addLayer(event.layer);
     if (this.stepName === "boundary") {
       this.shape = event.layer;
+      this.check(this.shape, null);
       this.step("entry");
     } else if (this.stepName === "entry") {
       this.entry = event.layer.getLatLng();
@@ -66,11 +77,12 @@ export class FieldDrawing {
 
   details() {
     this.body.innerHTML = `<form novalidate>
-      <label>Name of the field <input name="name" required maxlength="100" autocomplete="off"></label>
-      <label>Headland width (m) <input name="headland_m" type="number" inputmode="decimal" value="12" step="1"></label>
-      <p class="menu-note">Entry: ${this.entry ? "set" : "none"} · Exit: ${this.exit ? "set" : "none"}</p>
-      <div class="form-actions"><button type="button" data-cancel>Cancel</button>
-      <button type="submit" class="primary">Save field</button></div><div class="result"></div></form>`;
+      <label>${gettext("Name of the field")} <input name="name" required maxlength="100" autocomplete="off"></label>
+      <label>${gettext("Headland width (m)")} <input name="headland_m" type="number" inputmode="decimal" value="12" step="1"></label>
+      <p class="menu-note">${gettext("Entry")}: ${this.entry ? gettext("set") : gettext("none")} · ${gettext("Exit")}: ${this.exit ? gettext("set") : gettext("none")}</p>
+      <div class="checks"></div>
+      <div class="form-actions"><button type="button" data-cancel>${gettext("Cancel")}</button>
+      <button type="submit" class="primary">${gettext("Save field")}</button></div><div class="result"></div></form>`;
     const form = this.body.querySelector("form");
     form.querySelector("[data-cancel]").addEventListener("click", () => this.cancel());
     form.addEventListener("submit", (event) => {
@@ -106,6 +118,57 @@ export class FieldDrawing {
   cancel() {
     this.stopHandler();
     this.layers.clearLayers();
+    this.checks.replaceChildren();
     this.sheet.hidden = true;
+  }
+
+  // A saved field's corners: drag one to move it, drag a middle handle to add one,
+  // tap one to take it away; checked again after every change.
+  edit(field) {
+    this.cancel();
+    if (field.boundary.type !== "Polygon") return;
+    this.sheet.hidden = false;
+    this.sheet.querySelector("h2").textContent = say(gettext("Corners of %(name)s"), { name: field.name });
+    const rings = field.boundary.coordinates.map((ring) => ring.slice(0, -1).map(([lon, lat]) => [lat, lon]));
+    const shape = L.polygon(rings, { color: "#6a1b9a", weight: 3 }).addTo(this.layers);
+    shape.editing.enable();
+    shape.on("edit", () => this.check(shape, field.id));
+    this.map.fitBounds(shape.getBounds(), { padding: [60, 60], maxZoom: 18 });
+    this.body.innerHTML = `<p data-step="corners">${gettext("Drag a corner to move it, or a small square between two corners to add one. Tap a corner to take it away.")}</p>
+      <div class="form-actions"><button type="button" data-cancel>${gettext("Cancel")}</button>
+      <button type="button" class="primary" data-save>${gettext("Save corners")}</button></div><div class="result"></div>`;
+    this.body.querySelector("[data-cancel]").addEventListener("click", () => this.cancel());
+    this.body.querySelector("[data-save]").addEventListener("click", async () => {
+      try {
+        const saved = await api(`/api/v1/fields/${field.id}/`, { method: "PATCH",
+          body: { boundary: shape.toGeoJSON().geometry } });
+        this.cancel();
+        this.onSaved(saved);
+      } catch (problem) {
+        this.body.querySelector(".result").innerHTML = `<div class="alert" role="alert">${escapeHtml(problem.message)}</div>`;
+      }
+    });
+    this.check(shape, field.id);
+  }
+
+  // What the server says of these corners, shown above the steps until the sheet closes.
+  async check(shape, fieldId) {
+    let answer;
+    try {
+      answer = await api("/api/v1/fields/check/", { method: "POST",
+        body: { farm: this.farm, boundary: shape.toGeoJSON().geometry, field: fieldId } });
+    } catch {
+      return; // the check only warns: without it the farmer can still save
+    }
+    const warnings = [];
+    if (answer.outside_fence_ha != null && answer.outside_fence_ha >= WORTH_HA) {
+      warnings.push(say(gettext("%(area)s of it lies outside the farm's fence, where robots may not drive."),
+        { area: area(answer.outside_fence_ha) }));
+    }
+    for (const other of answer.overlaps) {
+      warnings.push(say(gettext("It overlaps %(name)s by %(area)s: a robot sent to one may drive onto the other."),
+        { name: other.name, area: area(other.area_ha) }));
+    }
+    this.checks.innerHTML = warnings.map((text) => `<p class="warning" role="alert">${escapeHtml(text)}</p>`).join("");
   }
 }

@@ -4,8 +4,12 @@
 
 import { api, config as readConfig, listAll } from "./api.js";
 import { LiveLink } from "./live.js";
+import { area, distance, number, speed } from "./format.js";
 import { ReleaseAll } from "./release_all.js";
 import { ago, batteryText, clock, escapeHtml, STATUS_WORDS, statusOf, words } from "./status.js";
+import { stopAllText } from "./topbar.js";
+
+const say = (text, values) => interpolate(text, values, true);
 
 const config = readConfig();
 const farm = encodeURIComponent(config.farm.slug);
@@ -27,15 +31,15 @@ function renderVehicles() {
   if (ids !== shownIds) {
     shownIds = ids;
     $("#vehicles tbody").innerHTML = rows.length ? rows.map(vehicleRow).join("")
-      : `<tr><td colspan="7" class="empty">No vehicles yet.</td></tr>`;
+      : `<tr><td colspan="7" class="empty">${gettext("No vehicles yet.")}</td></tr>`;
   }
   for (const vehicle of rows) updateRow(vehicle);
 }
 
 function vehicleRow(vehicle) {
   const manage = config.can_manage ? `<td><div class="actions">
-    <button type="button" class="small" data-edit="${vehicle.id}">Edit</button>
-    <button type="button" class="small" data-keys="${vehicle.id}">Keys</button></div></td>` : "";
+    <button type="button" class="small" data-edit="${vehicle.id}">${gettext("Edit")}</button>
+    <button type="button" class="small" data-keys="${vehicle.id}">${gettext("Keys")}</button></div></td>` : "";
   return `<tr data-vehicle="${vehicle.id}"><td class="name"></td><td class="kind hide-phone"></td>
     <td class="state"></td><td class="battery"></td><td class="hide-phone seen"></td>
     <td class="hide-phone limit"></td>${manage}</tr>`;
@@ -48,9 +52,10 @@ function updateRow(vehicle) {
     name: `<strong>${escapeHtml(vehicle.name)}</strong>`,
     kind: escapeHtml(config.kinds[vehicle.kind] || words(vehicle.kind)),
     state: `<span class="chip status-${status}">${STATUS_WORDS[status]}</span> ${escapeHtml(words(vehicle.state))}`,
-    battery: batteryText(vehicle.battery),
+    // A station has no battery of its own: a dash, not "–" dressed as a figure.
+    battery: vehicle.kind === "charging_station" ? "" : batteryText(vehicle.battery),
     seen: ago(vehicle.last_seen),
-    limit: vehicle.max_speed_mps != null ? `${vehicle.max_speed_mps} m/s` : "",
+    limit: vehicle.max_speed_mps != null && vehicle.kind !== "charging_station" ? speed(vehicle.max_speed_mps) : "",
   };
   for (const [name, html] of Object.entries(cells)) {
     const cell = $(`td.${name}`, row);
@@ -70,11 +75,11 @@ function editVehicle(vehicle) {
   const form = $("#vehicle-form");
   form.reset();
   form.dataset.vehicle = vehicle ? vehicle.id : "";
-  $("#vehicle-dialog-title").textContent = vehicle ? `Edit ${vehicle.name}` : "Add vehicle";
+  $("#vehicle-dialog-title").textContent = vehicle ? say(gettext("Edit %(name)s"), { name: vehicle.name }) : gettext("Add vehicle");
   if (vehicle) {
     form.elements.name.value = vehicle.name;
     form.elements.kind.value = vehicle.kind;
-    form.elements.max_speed_mps.value = vehicle.max_speed_mps;
+    form.elements.max_speed_kmh.value = Math.round(vehicle.max_speed_mps * 36) / 10;
     form.elements.model.value = vehicle.model || "";
   }
   // A vehicle's kind decides its agent and its commands: it is chosen once.
@@ -86,7 +91,7 @@ function editVehicle(vehicle) {
 async function saveVehicle(form) {
   const id = form.dataset.vehicle;
   const body = { name: form.elements.name.value.trim(), model: form.elements.model.value.trim(),
-    max_speed_mps: Number(form.elements.max_speed_mps.value) };
+    max_speed_mps: Math.round((Number(form.elements.max_speed_kmh.value) / 3.6) * 1000) / 1000 };
   if (!id) Object.assign(body, { farm: config.farm.slug, kind: form.elements.kind.value });
   try {
     const saved = await api(id ? `/api/v1/vehicles/${id}/` : "/api/v1/vehicles/",
@@ -104,7 +109,7 @@ async function saveVehicle(form) {
 async function showKeys(vehicle) {
   const dialog = $("#keys-dialog");
   dialog.dataset.vehicle = vehicle.id;
-  $("#keys-dialog-title").textContent = `Keys of ${vehicle.name}`;
+  $("#keys-dialog-title").textContent = say(gettext("Keys of %(name)s"), { name: vehicle.name });
   $(".new-key", dialog).innerHTML = "";
   $(".result", dialog).innerHTML = "";
   $("#key-form").reset();
@@ -116,12 +121,12 @@ async function renderKeys(vehicle) {
   const list = $("#keys-dialog .keys-list");
   try {
     const keys = await api(`/api/v1/vehicles/${vehicle.id}/keys/`);
-    list.innerHTML = keys.length ? `<table><thead><tr><th>Key</th><th>Label</th><th>Last used</th><th></th></tr></thead><tbody>
+    list.innerHTML = keys.length ? `<table><thead><tr><th>${gettext("Key")}</th><th>${gettext("Label")}</th><th>${gettext("Last used")}</th><th></th></tr></thead><tbody>
       ${keys.map((key) => `<tr data-key="${key.id}" class="${key.revoked ? "revoked" : ""}">
         <td><code>${escapeHtml(key.prefix)}…</code></td><td>${escapeHtml(key.label)}</td>
-        <td>${key.revoked ? "revoked" : ago(key.last_used_at)}</td>
-        <td>${key.revoked ? "" : `<button type="button" class="small" data-revoke="${key.id}">Revoke</button>`}</td></tr>`).join("")}
-      </tbody></table>` : `<p class="empty">No keys yet: this vehicle cannot report.</p>`;
+        <td>${key.revoked ? gettext("revoked") : ago(key.last_used_at)}</td>
+        <td>${key.revoked ? "" : `<button type="button" class="small" data-revoke="${key.id}">${gettext("Revoke")}</button>`}</td></tr>`).join("")}
+      </tbody></table>` : `<p class="empty">${gettext("No keys yet: this vehicle cannot report.")}</p>`;
   } catch (problem) {
     list.innerHTML = `<div class="alert">${escapeHtml(problem.message)}</div>`;
   }
@@ -135,12 +140,12 @@ async function createKey(form) {
       body: { label: form.elements.label.value.trim() } });
     const command = `python -m agents run --server ${location.origin} --key ${key.key} --kind ${AGENT_KIND[vehicle.kind]}`;
     $(".new-key", dialog).innerHTML = `<div class="key-secret">
-      <p><strong>Copy it now: this key is shown only this once.</strong></p>
+      <p><strong>${gettext("Copy it now: this key is shown only this once.")}</strong></p>
       <div class="copy-row"><code class="secret">${escapeHtml(key.key)}</code>
-        <button type="button" class="small" data-copy="secret">Copy</button></div>
-      <p>On the vehicle's computer, start its agent with:</p>
+        <button type="button" class="small" data-copy="secret">${gettext("Copy")}</button></div>
+      <p>${gettext("On the vehicle's computer, start its agent with:")}</p>
       <div class="copy-row"><code class="command">${escapeHtml(command)}</code>
-        <button type="button" class="small" data-copy="command">Copy</button></div></div>`;
+        <button type="button" class="small" data-copy="command">${gettext("Copy")}</button></div></div>`;
     form.reset();
     await renderKeys(vehicle);
   } catch (problem) {
@@ -163,14 +168,14 @@ async function copy(button) {
   const text = $(`code.${button.dataset.copy}`, button.closest(".key-secret")).textContent;
   try {
     await navigator.clipboard.writeText(text);
-    button.textContent = "Copied";
+    button.textContent = gettext("Copied");
   } catch {
     // No clipboard (plain http on a phone): select the text so a long press copies it.
     const range = document.createRange();
     range.selectNodeContents($(`code.${button.dataset.copy}`, button.closest(".key-secret")));
     getSelection().removeAllRanges();
     getSelection().addRange(range);
-    button.textContent = "Selected";
+    button.textContent = gettext("Selected");
   }
 }
 
@@ -184,20 +189,20 @@ const fieldsLayer = L.layerGroup().addTo(preview);
 function renderRoutes() {
   $("#routes tbody").innerHTML = routes.length ? routes.map((route) => `<tr data-route="${route.id}">
     <td><strong>${escapeHtml(route.name)}</strong></td><td class="hide-phone">${escapeHtml(words(route.purpose))}</td>
-    <td>${route.waypoint_count}</td><td>${Math.round(route.length_m)} m</td>
-    <td><div class="actions"><button type="button" class="small" data-preview-route="${route.id}">Preview</button>
-    ${config.can_command ? `<button type="button" class="small" data-delete-route="${route.id}">Delete</button>` : ""}</div></td></tr>`).join("")
-    : `<tr><td colspan="5" class="empty">No routes yet: upload a waypoint file.</td></tr>`;
+    <td>${route.waypoint_count}</td><td>${distance(route.length_m)}</td>
+    <td><div class="actions"><button type="button" class="small" data-preview-route="${route.id}">${gettext("Preview")}</button>
+    ${config.can_command ? `<button type="button" class="small" data-delete-route="${route.id}">${gettext("Delete")}</button>` : ""}</div></td></tr>`).join("")
+    : `<tr><td colspan="5" class="empty">${gettext("No routes yet: upload a waypoint file.")}</td></tr>`;
 }
 
 function renderFields() {
   $("#fields tbody").innerHTML = fields.length ? fields.map((field) => `<tr data-field="${field.id}">
-    <td><strong>${escapeHtml(field.name)}</strong></td><td>${field.area_ha.toFixed(2)} ha</td>
-    <td class="hide-phone">${field.headland_m} m</td>
-    <td class="hide-phone">${field.entry_lat != null ? "entry" : "–"} / ${field.exit_lat != null ? "exit" : "–"}</td>
-    <td><div class="actions"><button type="button" class="small" data-preview-field="${field.id}">Preview</button>
-    ${config.can_command ? `<button type="button" class="small" data-delete-field="${field.id}">Delete</button>` : ""}</div></td></tr>`).join("")
-    : `<tr><td colspan="5" class="empty">No fields yet: draw one on the map or upload a boundary.</td></tr>`;
+    <td><strong>${escapeHtml(field.name)}</strong></td><td>${area(field.area_ha)}</td>
+    <td class="hide-phone">${number(field.headland_m, Number.isInteger(field.headland_m) ? 0 : 1)} m</td>
+    <td class="hide-phone">${field.entry_lat != null ? gettext("entry") : "–"} / ${field.exit_lat != null ? gettext("exit") : "–"}</td>
+    <td><div class="actions"><button type="button" class="small" data-preview-field="${field.id}">${gettext("Preview")}</button>
+    ${config.can_command ? `<button type="button" class="small" data-delete-field="${field.id}">${gettext("Delete")}</button>` : ""}</div></td></tr>`).join("")
+    : `<tr><td colspan="5" class="empty">${gettext("No fields yet: draw one on the map or upload a boundary.")}</td></tr>`;
   fieldsLayer.clearLayers();
   for (const field of fields) {
     L.geoJSON(field.boundary, { style: { color: "#2e7d32", weight: 1.5, fillOpacity: 0.1 } })
@@ -279,7 +284,7 @@ document.addEventListener("click", (event) => {
   else if (fieldId) previewField(fields.find((f) => f.id === Number(fieldId)));
   else if (deleteRoute) {
     const route = routes.find((r) => r.id === Number(deleteRoute));
-    confirmDelete(`Delete the route ${route.name}? Tasks that used it keep their records.`, async () => {
+    confirmDelete(say(gettext("Delete the route %(name)s? Tasks that used it keep their records."), { name: route.name }), async () => {
       await api(`/api/v1/routes/${route.id}/`, { method: "DELETE" });
       routes = routes.filter((r) => r.id !== route.id);
       previewLayer.clearLayers();
@@ -287,7 +292,7 @@ document.addEventListener("click", (event) => {
     });
   } else if (deleteField) {
     const field = fields.find((f) => f.id === Number(deleteField));
-    confirmDelete(`Delete the field ${field.name}?`, async () => {
+    confirmDelete(say(gettext("Delete the field %(name)s?"), { name: field.name }), async () => {
       await api(`/api/v1/fields/${field.id}/`, { method: "DELETE" });
       fields = fields.filter((f) => f.id !== field.id);
       previewLayer.clearLayers();
@@ -308,7 +313,7 @@ $("#key-form").addEventListener("submit", (event) => {
 $("#stop-all").addEventListener("click", async () => {
   try {
     const answer = await api(`/api/v1/farms/${farm}/stop-all`, { method: "POST" });
-    toast(`Stop all: ${answer.stopped} vehicles told to stop.`);
+    toast(stopAllText(answer.stopped));
   } catch (problem) {
     toast(problem.message);
   }
@@ -334,7 +339,7 @@ new LiveLink(config.live_path, {
   onState(state) {
     $("#link-dot").dataset.state = state.state;
     $("#link-banner").hidden = state.state !== "lost";
-    if (state.state === "lost") $("#link-text").textContent = "Connection lost: vehicle states are not live. Reconnecting…";
+    if (state.state === "lost") $("#link-text").textContent = gettext("Connection lost: vehicle states are not live. Reconnecting…");
   },
 }).start();
 

@@ -2,18 +2,26 @@
 // station, a robot), what the farmer is asked to confirm, and what each pick
 // means on the ground (Follow leader: which side, and after the headland turns).
 
+import { area, distance, number } from "./format.js";
 import { escapeHtml } from "./status.js";
 
 export const COMMAND_LABELS = {
-  go_to_field: "Go to field",
-  follow_leader: "Follow leader",
-  follow_waypoints: "Follow waypoints",
-  go_to_charging_station: "Go to charging station",
-  plug_cable: "Plug cable",
-  unplug_cable: "Unplug cable",
-  stop: "Stop",
-  release: "Release",
+  go_to_field: gettext("Go to field"),
+  follow_leader: gettext("Follow leader"),
+  follow_waypoints: gettext("Follow waypoints"),
+  go_to_charging_station: gettext("Go to charging station"),
+  plug_cable: gettext("Plug cable"),
+  unplug_cable: gettext("Unplug cable"),
+  stop: gettext("Stop"),
+  release: gettext("Release"),
 };
+
+// The side the farmer picked, in the same words as its button ("Behind" asks "behind").
+const MODE_BUTTONS = { back: gettext("Behind"), left: gettext("Left"), right: gettext("Right") };
+export const MODE_WORDS = { back: gettext("behind"), left: gettext("left"), right: gettext("right") };
+const say = (text, values) => interpolate(text, values, true);
+// A distance the farmer typed reads back as typed: "7 m", "7,5 m".
+const asTyped = (metres) => `${number(metres, Number.isInteger(metres) ? 0 : 1)} m`;
 
 // The cable reaches a robot parked this close to the station (agents/behaviours/charger.py).
 const CABLE_REACH_M = 15;
@@ -34,17 +42,17 @@ function options(items, label, emptyText) {
 }
 
 function fieldForm(store) {
-  return `<label>Field <select name="field_id">${options(store.fields, (f) => `${f.name} (${f.area_ha.toFixed(1)} ha)`, "No fields yet: draw one on the map")}</select></label>`;
+  return `<label>${gettext("Field")} <select name="field_id">${options(store.fields, (f) => `${f.name} (${area(f.area_ha)})`, gettext("No fields yet: draw one on the map"))}</select></label>`;
 }
 
 function leaderForm(store) {
   const leaders = [...store.vehicles.values()].filter((v) => v.kind === "manned_tractor");
   const mode = (value, text) => `<label><input type="radio" name="mode" value="${value}"
     ${value === "back" ? "checked" : ""}><span>${text}</span></label>`;
-  return `<label>Leader <select name="leader_id">${options(leaders, (v) => v.name, "No manned tractor on this farm")}</select></label>
-    <fieldset class="plain"><legend>Where to follow</legend><div class="segmented">
-    ${mode("back", "Behind")}${mode("left", "Left")}${mode("right", "Right")}</div></fieldset>
-    <label>Distance (m) <input name="lambda_m" type="number" inputmode="decimal" value="7" step="0.5"></label>
+  return `<label>${gettext("Leader")} <select name="leader_id">${options(leaders, (v) => v.name, gettext("No manned tractor on this farm"))}</select></label>
+    <fieldset class="plain"><legend>${gettext("Where to follow")}</legend><div class="segmented">
+    ${mode("back", MODE_BUTTONS.back)}${mode("left", MODE_BUTTONS.left)}${mode("right", MODE_BUTTONS.right)}</div></fieldset>
+    <label>${gettext("Distance (m)")} <input name="lambda_m" type="number" inputmode="decimal" value="7" step="0.5"></label>
     <p class="menu-note side-note" data-explains="follow_leader"></p>`;
 }
 
@@ -55,33 +63,36 @@ export function explainFollow(form, store, robot) {
   const note = form.querySelector("[data-explains=follow_leader]");
   if (!note) return;
   const params = readParams(form);
-  const leader = store.vehicles.get(params.leader_id)?.name || "the tractor";
-  const metres = Number.isFinite(params.lambda_m) ? `${params.lambda_m} m` : "the distance";
+  const leader = store.vehicles.get(params.leader_id)?.name || gettext("the tractor");
+  const metres = Number.isFinite(params.lambda_m) ? asTyped(params.lambda_m) : gettext("the distance");
+  const values = { robot: robot.name, leader, metres };
   if (params.mode === "back") {
-    note.textContent = `${robot.name} drives in ${leader}'s tracks, ${metres} behind it.`;
+    note.textContent = say(gettext("%(robot)s drives in %(leader)s's tracks, %(metres)s behind it."), values);
     return;
   }
-  const side = params.mode;
-  const other = side === "left" ? "right" : "left";
-  note.textContent = `${robot.name} starts on ${leader}'s ${side}, ${metres} out, and follows`
-    + ` behind on the road until ${leader} enters the field. After each headland turn it keeps`
-    + ` to the unworked side of the field: on the way back down the next row it is on ${leader}'s`
-    + ` ${other}, then on its ${side} again.`;
+  values.side = MODE_WORDS[params.mode];
+  values.other = MODE_WORDS[params.mode === "left" ? "right" : "left"];
+  note.textContent = say(gettext("%(robot)s starts on %(leader)s's %(side)s, %(metres)s out, and follows behind on the road until %(leader)s enters the field. After each headland turn it keeps to the unworked side of the field: on the way back down the next row it is on %(leader)s's %(other)s, then on its %(side)s again."), values);
 }
 
 function routeForm(store) {
-  return `<label>Route <select name="route_id">${options(store.routes, (r) => `${r.name} (${r.waypoint_count} points, ${Math.round(r.length_m)} m)`, "No routes yet: upload one")}</select></label>
-    <p class="menu-note">The route is drawn on the map: check it before you confirm.</p>`;
+  return `<label>${gettext("Route")} <select name="route_id">${options(store.routes, routeName, gettext("No routes yet: upload one"))}</select></label>
+    <p class="menu-note">${gettext("The route is drawn on the map: check it before you confirm.")}</p>`;
+}
+
+export function routeName(route) {
+  return say(gettext("%(name)s (%(points)s points, %(length)s)"),
+    { name: route.name, points: route.waypoint_count, length: distance(route.length_m) });
 }
 
 function stationForm(store) {
   const stations = [...store.vehicles.values()].filter((v) => v.kind === "charging_station");
-  return `<label>Charging station <select name="station_id">${options(stations, (v) => v.name, "No charging station on this farm")}</select></label>`;
+  return `<label>${gettext("Charging station")} <select name="station_id">${options(stations, (v) => v.name, gettext("No charging station on this farm"))}</select></label>`;
 }
 
 function plugForm(store, station) {
   const robots = dockedRobots(store, station);
-  return `<label>Robot <select name="robot_id">${options(robots, (v) => v.name, "No robot at the station")}</select></label>`;
+  return `<label>${gettext("Robot")} <select name="robot_id">${options(robots, (v) => v.name, gettext("No robot at the station"))}</select></label>`;
 }
 
 // Robots standing within the cable's reach of the station: the ones it can plug.
@@ -104,21 +115,27 @@ export function readParams(form) {
 export function describe(store, vehicle, command, params) {
   const byId = (items, id) => items.find((item) => item.id === id)?.name || "?";
   const vehicles = [...store.vehicles.values()];
+  const name = vehicle.name;
   switch (command) {
     case "go_to_field":
-      return `${vehicle.name} will drive by itself to ${byId(store.fields, params.field_id)}. Send it?`;
+      return say(gettext("%(name)s will drive by itself to %(field)s. Send it?"),
+        { name, field: byId(store.fields, params.field_id) });
     case "follow_leader":
-      return `${vehicle.name} will follow ${byId(vehicles, params.leader_id)} (${params.mode}, ${params.lambda_m} m). Send it?`;
+      return say(gettext("%(name)s will follow %(leader)s (%(mode)s, %(metres)s). Send it?"),
+        { name, leader: byId(vehicles, params.leader_id), mode: MODE_WORDS[params.mode] || params.mode,
+          metres: asTyped(params.lambda_m) });
     case "follow_waypoints":
-      return `${vehicle.name} will drive the route ${byId(store.routes, params.route_id)} by itself. Send it?`;
+      return say(gettext("%(name)s will drive the route %(route)s by itself. Send it?"),
+        { name, route: byId(store.routes, params.route_id) });
     case "go_to_charging_station":
-      return `${vehicle.name} will drive to ${byId(vehicles, params.station_id)} and charge. Send it?`;
+      return say(gettext("%(name)s will drive to %(station)s and charge. Send it?"),
+        { name, station: byId(vehicles, params.station_id) });
     case "release":
       if (vehicle.kind === "manned_tractor") {
-        return `Release ${vehicle.name}? The Stop is lifted and its driver may drive on.`;
+        return say(gettext("Release %(name)s? The Stop is lifted and its driver may drive on."), { name });
       }
-      return `Release ${vehicle.name}? The Stop is lifted, and ${vehicle.name} stays still until you give it a task.`;
+      return say(gettext("Release %(name)s? The Stop is lifted, and %(name)s stays still until you give it a task."), { name });
     default:
-      return `${COMMAND_LABELS[command]} for ${vehicle.name}?`;
+      return say(gettext("%(command)s for %(name)s?"), { command: COMMAND_LABELS[command], name });
   }
 }

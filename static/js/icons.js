@@ -41,7 +41,7 @@ export function placeIcon(place) {
 export function pointIcon(which) {
   return L.divIcon({
     className: "point-icon",
-    html: `<div class="point ${which}">${which === "entry" ? "IN" : "OUT"}</div>`,
+    html: `<div class="point ${which}">${which === "entry" ? gettext("IN") : gettext("OUT")}</div>`,
     iconSize: [28, 28],
     iconAnchor: [14, 14],
   });

@@ -3,9 +3,10 @@
 // in the field) the map still works: everything on it is drawn by the page.
 
 import { pointIcon, placeIcon } from "./icons.js";
-import { escapeHtml } from "./status.js";
+import { distance } from "./format.js";
+import { escapeHtml, words } from "./status.js";
 
-const NO_TILES = "No map pictures";
+const NO_TILES = gettext("No map pictures");
 const LAYER_KEY = "fleet.baseLayer";
 
 export function createMap(element, config) {
@@ -46,17 +47,18 @@ function note(map, show) {
   if (!element) {
     element = document.createElement("div");
     element.className = "notice";
-    element.textContent = "No map pictures (offline)";
-    element.title = "The map pictures cannot be fetched; fields and vehicles are still live.";
+    element.textContent = gettext("No map pictures (offline)");
+    element.title = gettext("The map pictures cannot be fetched; fields and vehicles are still live.");
     map.getContainer().parentElement.append(element);
   }
   element.hidden = !show;
 }
 
 function placeCard(place) {
-  const kind = place.kind.replaceAll("_", " ");
-  const what = kind.charAt(0).toUpperCase() + kind.slice(1);
-  return `<strong>${escapeHtml(place.name)}</strong><br>${escapeHtml(what)} · ${Math.round(place.radius_m)} m radius`;
+  const what = { charging_station: gettext("Charging station"), parking: gettext("Parking"),
+    field_exit: gettext("Field exit"), depot: gettext("Depot") }[place.kind] || words(place.kind);
+  const radius = interpolate(gettext("%(radius)s radius"), { radius: distance(place.radius_m) }, true);
+  return `<strong>${escapeHtml(place.name)}</strong><br>${escapeHtml(what)} · ${escapeHtml(radius)}`;
 }
 
 export function drawFence(map, boundary) {
@@ -71,8 +73,9 @@ export class FarmLayer {
   // `padding()` says how much of the map the open sheets cover, so a preview
   // is fitted into the part the farmer can still see. Places are spread apart
   // from vehicles on top of them (spread.js) and open a card when tapped.
-  constructor(map, padding = () => ({ padding: [40, 40] }), spreader = null) {
+  constructor(map, padding = () => ({ padding: [40, 40] }), spreader = null, onField = null) {
     this.map = map;
+    this.onField = onField; // a tap on a field (the dashboard: edit its corners)
     this.padding = padding;
     this.fields = L.layerGroup().addTo(map);
     this.places = L.layerGroup().addTo(map);
@@ -84,22 +87,21 @@ export class FarmLayer {
     })));
   }
 
-  showFields(fields) {
+  showFields(fields, style = { color: "#2e7d32", weight: 2, fillColor: "#81c784", fillOpacity: 0.18 }) {
     this.fields.clearLayers();
     for (const field of fields) {
-      const shape = L.geoJSON(field.boundary, {
-        style: { color: "#2e7d32", weight: 2, fillColor: "#81c784", fillOpacity: 0.18 },
-      });
+      const shape = L.geoJSON(field.boundary, { style: { ...style, className: "field-shape" } });
       shape.bindTooltip(escapeHtml(field.name), { permanent: true, direction: "center",
         className: "field-label", pane: "fieldLabels" });
+      if (this.onField) shape.on("click", () => this.onField(field));
       shape.addTo(this.fields);
       if (field.entry_lat != null) {
         L.marker([field.entry_lat, field.entry_lon], { icon: pointIcon("entry"),
-          title: `${field.name}: entry`, zIndexOffset: -100 }).addTo(this.fields);
+          title: interpolate(gettext("%(field)s: entry"), { field: field.name }, true), zIndexOffset: -100 }).addTo(this.fields);
       }
       if (field.exit_lat != null) {
         L.marker([field.exit_lat, field.exit_lon], { icon: pointIcon("exit"),
-          title: `${field.name}: exit`, zIndexOffset: -100 }).addTo(this.fields);
+          title: interpolate(gettext("%(field)s: exit"), { field: field.name }, true), zIndexOffset: -100 }).addTo(this.fields);
       }
     }
   }
@@ -133,9 +135,9 @@ export class FarmLayer {
     const line = L.polyline(route.points, { color: "#6a1b9a", weight: 4, dashArray: "8 6",
       className: "route-preview" }).addTo(this.preview);
     L.circleMarker(route.points[0], { radius: 7, color: "#fff", fillColor: "#1e8e3e",
-      fillOpacity: 1, weight: 2 }).bindTooltip("Start").addTo(this.preview);
+      fillOpacity: 1, weight: 2 }).bindTooltip(gettext("Start")).addTo(this.preview);
     L.circleMarker(route.points.at(-1), { radius: 7, color: "#fff", fillColor: "#d93025",
-      fillOpacity: 1, weight: 2 }).bindTooltip("End").addTo(this.preview);
+      fillOpacity: 1, weight: 2 }).bindTooltip(gettext("End")).addTo(this.preview);
     this.fit(line.getBounds(), also);
   }
 

@@ -12,7 +12,10 @@ import { COMMAND_LABELS, describe, dockedRobots, explainFollow, FORMS, readParam
 import {
   ago, batteryText, clockTime, escapeHtml, isOnline, STATUS_WORDS, statusOf, stopText, words,
 } from "./status.js";
+import { speed } from "./format.js";
 import { currentTask, progressText } from "./tasks.js";
+
+const say = (text, values) => interpolate(text, values, true);
 
 export class VehicleMenu {
   constructor({ sheet, store, farmLayer, config, onClose }) {
@@ -66,13 +69,13 @@ export class VehicleMenu {
     const status = statusOf(vehicle, this.config.offline_after);
     const task = currentTask(this.store, vehicle.id);
     this.body.querySelector(".facts").innerHTML = `
-      <dt>Status</dt><dd><span class="chip status-${status}" data-status="${status}">${STATUS_WORDS[status]}</span>
-        ${vehicle.stop ? " (stopped)" : ""}</dd>
-      <dt>Battery</dt><dd class="battery-value">${batteryText(vehicle.battery)}</dd>
-      <dt>Doing</dt><dd>${escapeHtml(words(vehicle.state))}</dd>
-      ${vehicle.speed != null ? `<dt>Speed</dt><dd>${vehicle.speed.toFixed(1)} m/s</dd>` : ""}
-      <dt>Last seen</dt><dd>${ago(vehicle.last_seen)}</dd>
-      ${task ? `<dt>Task</dt><dd>${escapeHtml(COMMAND_LABELS[task.kind] || task.kind)} · ${escapeHtml(words(task.state))} · ${escapeHtml(progressText(task))}</dd>` : ""}`;
+      <dt>${gettext("Status")}</dt><dd><span class="chip status-${status}" data-status="${status}">${STATUS_WORDS[status]}</span>
+        ${vehicle.stop ? ` (${gettext("stopped")})` : ""}</dd>
+      ${shownBattery(vehicle) ? `<dt>${gettext("Battery")}</dt><dd class="battery-value">${batteryText(vehicle.battery)}</dd>` : ""}
+      <dt>${gettext("Doing")}</dt><dd>${escapeHtml(words(vehicle.state))}</dd>
+      ${drives(vehicle) && vehicle.speed != null ? `<dt>${gettext("Speed")}</dt><dd>${speed(vehicle.speed)}</dd>` : ""}
+      <dt>${gettext("Last seen")}</dt><dd>${ago(vehicle.last_seen)}</dd>
+      ${task ? `<dt>${gettext("Task")}</dt><dd>${escapeHtml(COMMAND_LABELS[task.kind] || task.kind)} · ${escapeHtml(words(task.state))} · ${escapeHtml(progressText(task))}${this.store.leftOf?.(task) ? ` · <span class="left">${escapeHtml(this.store.leftOf(task))}</span>` : ""}</dd>` : ""}`;
     this.showNotes();
     this.showWhatIsPossible();
     this.watchSentTask();
@@ -86,13 +89,12 @@ export class VehicleMenu {
     const notes = [];
     if (vehicle.stop) {
       const release = this.config.can_command
-        ? `<button type="button" class="primary small" data-release>Release</button>` : "";
+        ? `<button type="button" class="primary small" data-release>${gettext("Release")}</button>` : "";
       notes.push(`<div class="note stop-note"><strong>${escapeHtml(stopText(vehicle))}</strong>${release}</div>`);
     }
     if (this.offline) {
-      notes.push(`<div class="note offline-note"><strong>${escapeHtml(vehicle.name)} is offline</strong>
-        (last report ${ago(vehicle.last_seen)}). A command waits up to ${this.config.offline_command_wait} s
-        for it to come back, then gives up. Stop always goes through.</div>`);
+      notes.push(`<div class="note offline-note"><strong>${escapeHtml(say(gettext("%(name)s is offline"), { name: vehicle.name }))}</strong>
+        ${escapeHtml(say(gettext("(last report %(ago)s). A command waits up to %(wait)s s for it to come back, then gives up. Stop always goes through."), { ago: ago(vehicle.last_seen), wait: this.config.offline_command_wait }))}</div>`);
     }
     if (vehicle.waiting && !this.offline) {
       notes.push(`<div class="note waiting-note">${escapeHtml(words(vehicle.waiting))}</div>`);
@@ -107,8 +109,8 @@ export class VehicleMenu {
   confirmRelease() {
     const box = this.body.querySelector(".notes");
     box.innerHTML = `<div class="confirm"><p>${escapeHtml(describe(this.store, this.vehicle, "release", {}))}</p>
-      <div class="form-actions"><button type="button" data-cancel>Cancel</button>
-      <button type="button" class="primary" data-confirm>Release</button></div></div>`;
+      <div class="form-actions"><button type="button" data-cancel>${gettext("Cancel")}</button>
+      <button type="button" class="primary" data-confirm>${gettext("Release")}</button></div></div>`;
     box.dataset.shown = "";
     const done = () => { box.innerHTML = ""; this.refresh(); };
     box.querySelector("[data-cancel]").addEventListener("click", done);
@@ -129,10 +131,10 @@ export class VehicleMenu {
       return;
     }
     const disabled = this.config.can_command ? "" : " disabled";
-    actions.innerHTML = `<ul class="menu" aria-label="Commands for ${escapeHtml(vehicle.name)}">
+    actions.innerHTML = `<ul class="menu" aria-label="${escapeHtml(say(gettext("Commands for %(name)s"), { name: vehicle.name }))}">
       ${vehicle.commands.map((command) => `<li><button type="button" data-command="${command}"
         class="${command === "stop" ? "danger" : ""}"${disabled}>${COMMAND_LABELS[command] || words(command)}</button></li>`).join("")}
-      </ul><p class="menu-note why-not" hidden></p>${this.config.can_command ? "" : `<p class="menu-note">You are a ${escapeHtml(this.config.role)} of this farm: you can see the commands but not send them.</p>`}`;
+      </ul><p class="menu-note why-not" hidden></p>${this.config.can_command ? "" : `<p class="menu-note">${escapeHtml(say(gettext("You are a %(role)s of this farm: you can see the commands but not send them."), { role: this.config.role_label || this.config.role }))}</p>`}`;
     for (const button of actions.querySelectorAll("[data-command]")) {
       button.addEventListener("click", () => this.choose(button.dataset.command));
     }
@@ -165,7 +167,7 @@ export class VehicleMenu {
     const actions = this.body.querySelector(".actions");
     actions.innerHTML = `<form class="command-form" data-command="${command}" novalidate>
       <h3>${COMMAND_LABELS[command]}</h3>${FORMS[command](this.store, this.vehicle)}
-      <div class="form-actions"><button type="button" data-back>Back</button>
+      <div class="form-actions"><button type="button" data-back>${gettext("Back")}</button>
       <button type="submit" class="primary">${COMMAND_LABELS[command]}…</button></div>
       <div class="confirm" hidden></div></form>`;
     const form = actions.querySelector("form");
@@ -200,7 +202,7 @@ export class VehicleMenu {
       this.send(command, params);
       return;
     }
-    this.ask(form, describe(this.store, this.vehicle, command, params), "Confirm",
+    this.ask(form, describe(this.store, this.vehicle, command, params), gettext("Confirm"),
       () => this.send(command, params));
   }
 
@@ -208,9 +210,9 @@ export class VehicleMenu {
   confirmOffline(command, params, where) {
     const vehicle = this.vehicle;
     const until = clockTime(new Date(Date.now() + this.config.offline_command_wait * 1000));
-    const what = describe(this.store, vehicle, command, params).replace(/ Send it\?$/, "");
-    this.ask(where, `${vehicle.name} is offline. ${what} It waits for ${vehicle.name} to come back`
-      + ` until about ${until}, then gives up.`, "Send and wait", () => this.send(command, params, true));
+    const what = describe(this.store, vehicle, command, params).replace(` ${gettext("Send it?")}`, "");
+    this.ask(where, say(gettext("%(name)s is offline. %(what)s It waits for %(name)s to come back until about %(until)s, then gives up."),
+      { name: vehicle.name, what, until }), gettext("Send and wait"), () => this.send(command, params, true));
   }
 
   ask(where, question, yes, onYes) {
@@ -222,7 +224,7 @@ export class VehicleMenu {
     }
     box.hidden = false;
     box.innerHTML = `<p>${escapeHtml(question)}</p>
-      <div class="form-actions"><button type="button" data-cancel>Cancel</button>
+      <div class="form-actions"><button type="button" data-cancel>${gettext("Cancel")}</button>
       <button type="button" class="primary" data-confirm>${escapeHtml(yes)}</button></div>`;
     box.querySelector("[data-cancel]").addEventListener("click", () => { box.hidden = true; });
     box.querySelector("[data-confirm]").addEventListener("click", onYes);
@@ -243,12 +245,14 @@ export class VehicleMenu {
     this.sentTask = answer && answer.id ? answer.id : null;
     if (this.sentTask) this.store.upsertTask(answer);
     this.showMenu();
-    if (command === "stop") this.result(`${vehicle.name} is told to stop.`, "ok");
+    const name = vehicle.name;
+    if (command === "stop") this.result(say(gettext("%(name)s is told to stop."), { name }), "ok");
     else if (command === "release") {
-      this.result(`${vehicle.name} is released: it stays still until you give it a task.`, "ok");
+      this.result(say(gettext("%(name)s is released: it stays still until you give it a task."), { name }), "ok");
     } else if (wait) {
-      this.result(`Waiting for ${vehicle.name} to come back, gives up at ${clockTime(answer.expires_at)}.`, "wait");
-    } else this.result(`Sent: ${COMMAND_LABELS[command]}. Follow it in the task list.`, "ok");
+      this.result(say(gettext("Waiting for %(name)s to come back, gives up at %(until)s."),
+        { name, until: clockTime(answer.expires_at) }), "wait");
+    } else this.result(say(gettext("Sent: %(command)s. Follow it in the task list."), { command: COMMAND_LABELS[command] }), "ok");
   }
 
   refused(command, params, problem) {
@@ -258,12 +262,12 @@ export class VehicleMenu {
     }
     // It went offline since the menu was drawn: nothing was sent; offer to wait.
     const vehicle = this.vehicle;
-    this.result(`${vehicle.name} is offline: the command was not sent.`, "alert");
+    this.result(say(gettext("%(name)s is offline: the command was not sent."), { name: vehicle.name }), "alert");
     const box = this.body.querySelector(".result .alert");
     const retry = document.createElement("button");
     retry.type = "button";
     retry.className = "small";
-    retry.textContent = `Send and wait ${this.config.offline_command_wait} s`;
+    retry.textContent = say(gettext("Send and wait %(wait)s s"), { wait: this.config.offline_command_wait });
     retry.addEventListener("click", () => this.send(command, params, true));
     box.append(" ", retry);
   }
@@ -276,12 +280,14 @@ export class VehicleMenu {
     const label = COMMAND_LABELS[task.kind] || words(task.kind);
     if (task.state === "failed") {
       this.sentTask = null;
-      this.result(`${vehicle.name} refused ${label}: ${task.message || "no reason given"}`, "alert");
+      this.result(say(gettext("%(name)s refused %(command)s: %(reason)s"),
+        { name: vehicle.name, command: label, reason: task.message || gettext("no reason given") }), "alert");
     } else if (task.state === "expired") {
       this.sentTask = null;
-      this.result(`${vehicle.name} did not come back in time: ${label} gave up at ${clockTime(task.expires_at)}.`, "alert");
+      this.result(say(gettext("%(name)s did not come back in time: %(command)s gave up at %(until)s."),
+        { name: vehicle.name, command: label, until: clockTime(task.expires_at) }), "alert");
     } else if (task.state === "running" && this.resultKind === "wait") {
-      this.result(`${vehicle.name} is back and on it: ${label}.`, "ok");
+      this.result(say(gettext("%(name)s is back and on it: %(command)s."), { name: vehicle.name, command: label }), "ok");
     }
   }
 
@@ -307,7 +313,7 @@ export class VehicleMenu {
       image.src = next.src;
       image.hidden = false;
       this.body.querySelector(".camera-missing").hidden = true;
-      this.body.querySelector(".camera-time").textContent = takenAt ? `Taken ${ago(takenAt)}` : "";
+      this.body.querySelector(".camera-time").textContent = takenAt ? say(gettext("Taken %(ago)s"), { ago: ago(takenAt) }) : "";
     };
     next.onerror = () => {
       if (!image.src) this.body.querySelector(".camera-missing").hidden = false;
@@ -319,20 +325,31 @@ export class VehicleMenu {
 // Why a command cannot be given now ("" when it can): the station's cable.
 function whyNot(store, vehicle, command) {
   if (command === "unplug_cable" && vehicle.state !== "plugged") {
-    return "nothing is plugged in";
+    return gettext("nothing is plugged in");
   }
   if (command === "plug_cable") {
-    if (vehicle.state !== "at_wall") return `the cable is busy (${words(vehicle.state).toLowerCase()})`;
-    if (!dockedRobots(store, vehicle).length) return "no robot is standing at the station";
+    if (vehicle.state !== "at_wall") return say(gettext("the cable is busy (%(doing)s)"), { doing: words(vehicle.state).toLowerCase() });
+    if (!dockedRobots(store, vehicle).length) return gettext("no robot is standing at the station");
   }
   return "";
 }
 
+// A charging station has no battery of its own to show; the manned tractor's is in its
+// camera view (shown once, large).
+function shownBattery(vehicle) {
+  return vehicle.kind === "robot_tractor" && vehicle.battery != null;
+}
+
+// Only what drives has a speed worth showing (the station's arm reports 0.0).
+function drives(vehicle) {
+  return vehicle.kind !== "charging_station";
+}
+
 function cameraView(vehicle) {
-  return `<p class="battery-big">Battery <strong>${batteryText(vehicle.battery)}</strong></p>
-    <h3>Roof camera</h3>
-    <img class="camera" alt="Latest picture from ${escapeHtml(vehicle.name)}'s roof camera" hidden>
-    <p class="camera-missing" hidden>No camera picture yet.</p>
+  return `<p class="battery-big">${gettext("Battery")} <strong>${batteryText(vehicle.battery)}</strong></p>
+    <h3>${gettext("Roof camera")}</h3>
+    <img class="camera" alt="${escapeHtml(say(gettext("Latest picture from %(name)s's roof camera"), { name: vehicle.name }))}" hidden>
+    <p class="camera-missing" hidden>${gettext("No camera picture yet.")}</p>
     <p class="camera-time menu-note"></p>
-    <p><a class="button-link" href="/cab/${vehicle.id}/">Cab screen for the tractor's tablet</a></p>`;
+    <p><a class="button-link" href="/cab/${vehicle.id}/">${gettext("Cab screen for the tractor's tablet")}</a></p>`;
 }

@@ -8,6 +8,7 @@
 import { api } from "./api.js";
 import { COMMAND_LABELS } from "./forms.js";
 import { ago, escapeHtml, STATUS_WORDS, statusOf, words } from "./status.js";
+import { EVENT_WORDS, severity } from "./events.js";
 import { isOpen, progressText, waitText } from "./tasks.js";
 
 const HISTORY_PER_VEHICLE = 8;
@@ -38,7 +39,7 @@ export class TaskPanel {
     const open = this.element.querySelector("details.history[open]");
     const openVehicle = open?.dataset.vehicle;
     this.element.innerHTML = groups.length ? groups.map((g) => this.group(g)).join("")
-      : `<p class="empty">No vehicles yet.</p>`;
+      : `<p class="empty">${gettext("No vehicles yet.")}</p>`;
     if (openVehicle) this.element.querySelector(`details[data-vehicle="${openVehicle}"]`)?.setAttribute("open", "");
   }
 
@@ -60,15 +61,15 @@ export class TaskPanel {
     return `<section class="vehicle-tasks" data-vehicle="${vehicle.id}">
       <h3>${escapeHtml(vehicle.name)} <span class="chip status-${status}" data-status="${status}">${STATUS_WORDS[status]}</span></h3>
       <p class="waiting" ${this.waiting(vehicle) ? "" : "hidden"}>${escapeHtml(this.waiting(vehicle))}</p>
-      ${open.length ? open.map((t, i) => this.task(t, i === 0 ? "Now" : "Queued")).join("")
-        : `<p class="empty">Nothing to do.</p>`}
-      ${history.length ? `<details class="history" data-vehicle="${vehicle.id}"><summary>History (${history.length})</summary>
+      ${open.length ? open.map((t, i) => this.task(t, i === 0 ? gettext("Now") : gettext("Queued"))).join("")
+        : `<p class="empty">${gettext("Nothing to do.")}</p>`}
+      ${history.length ? `<details class="history" data-vehicle="${vehicle.id}"><summary>${interpolate(gettext("History (%(count)s)"), { count: history.length }, true)}</summary>
         ${history.map((t) => this.task(t, "")).join("")}</details>` : ""}</section>`;
   }
 
   task(task, place) {
     const cancel = isOpen(task) && this.config.can_command
-      ? `<button type="button" class="small" data-cancel-task="${task.id}">Cancel</button>` : "";
+      ? `<button type="button" class="small" data-cancel-task="${task.id}">${gettext("Cancel")}</button>` : "";
     return `<article class="task state-${task.state}" data-task="${task.id}" data-state="${task.state}" data-kind="${task.kind}"
       data-progress="${task.progress}">
       <div class="line"><span class="what">${place ? `${place}: ` : ""}${escapeHtml(this.label(task))}</span>${cancel}</div>
@@ -84,8 +85,10 @@ export class TaskPanel {
     const vehicle = this.store.vehicles.get(task.vehicle);
     const waiting = waitText(task, vehicle, this.config.offline_after);
     if (waiting) return waiting.charAt(0).toUpperCase() + waiting.slice(1);
-    // A following task's words are its progress already.
-    return task.kind === "follow_leader" && task.state === "running" ? "" : task.message || "";
+    // A following task's words are its progress already; a route says what is left.
+    if (task.kind === "follow_leader" && task.state === "running") return "";
+    const left = this.store.leftOf?.(task);
+    return [task.message, left].filter(Boolean).join(" · ");
   }
 
   waiting(vehicle) {
@@ -147,25 +150,46 @@ export class EventPanel {
     element.addEventListener("click", (event) => {
       const button = event.target.closest("[data-acknowledge]");
       if (button) this.acknowledge(Number(button.dataset.acknowledge), button);
+      const all = event.target.closest("[data-acknowledge-all]");
+      if (all) this.acknowledgeAll(all);
     });
   }
 
   render() {
     const events = [...this.store.events.values()].sort((a, b) => b.time.localeCompare(a.time));
     if (!events.length) {
-      this.element.innerHTML = `<p class="empty">Nothing has happened yet.</p>`;
+      this.element.innerHTML = `<p class="empty">${gettext("Nothing has happened yet.")}</p>`;
       return;
     }
-    this.element.innerHTML = events.map((event) => this.event(event)).join("");
+    const open = events.filter((event) => !event.acknowledged).length;
+    const all = open && this.config.can_command
+      ? `<div class="events-head"><button type="button" class="small" data-acknowledge-all>${interpolate(gettext("Acknowledge all (%(count)s)"), { count: open }, true)}</button></div>` : "";
+    this.element.innerHTML = all + events.map((event) => this.event(event)).join("");
   }
 
   event(event) {
     const vehicle = this.store.vehicles.get(event.vehicle);
     const button = !event.acknowledged && this.config.can_command
-      ? `<button type="button" class="small" data-acknowledge="${event.id}">Acknowledge</button>` : "";
-    return `<div class="event${event.acknowledged ? "" : " open"}" data-event="${event.id}">
-      <div class="text"><strong>${escapeHtml(words(event.kind))}</strong>${vehicle ? ` · ${escapeHtml(vehicle.name)}` : ""}
+      ? `<button type="button" class="small" data-acknowledge="${event.id}">${gettext("Acknowledge")}</button>` : "";
+    return `<div class="event severity-${severity(event)}${event.acknowledged ? "" : " open"}" data-event="${event.id}" data-severity="${severity(event)}">
+      <div class="text"><strong>${escapeHtml(EVENT_WORDS[event.kind] || words(event.kind))}</strong>${vehicle ? ` · ${escapeHtml(vehicle.name)}` : ""}
       <div>${escapeHtml(event.message)}</div><time datetime="${event.time}">${ago(event.time)}</time></div>${button}</div>`;
+  }
+
+  // One tap for every open event of the farm: the server marks them all in one go.
+  async acknowledgeAll(button) {
+    button.disabled = true;
+    try {
+      const answer = await api(`/api/v1/farms/${encodeURIComponent(this.config.farm.slug)}/events/acknowledge-all`, { method: "POST" });
+      for (const id of answer.acknowledged_ids) {
+        const known = this.store.events.get(id);
+        if (known) this.store.events.set(id, { ...known, acknowledged: true });
+      }
+      this.store.changed("events");
+    } catch (problem) {
+      button.disabled = false;
+      this.toast(problem.message, true);
+    }
   }
 
   async acknowledge(id, button) {

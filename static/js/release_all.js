@@ -25,10 +25,11 @@ export class ReleaseAll {
   ask() {
     const names = this.stopped().map((v) => v.name);
     this.box.hidden = false;
-    this.box.innerHTML = `<p>Release all: lift the Stop of ${escapeHtml(names.join(", "))}?
-      They stay still until you give them a task.</p>
-      <div class="form-actions"><button type="button" data-cancel>Cancel</button>
-      <button type="button" class="primary" data-confirm>Release all</button></div>`;
+    const question = interpolate(gettext("Release all: lift the Stop of %(names)s? They stay still until you give them a task."),
+      { names: names.join(", ") }, true);
+    this.box.innerHTML = `<p>${escapeHtml(question)}</p>
+      <div class="form-actions"><button type="button" data-cancel>${gettext("Cancel")}</button>
+      <button type="button" class="primary" data-confirm>${gettext("Release all")}</button></div>`;
     this.box.querySelector("[data-cancel]").addEventListener("click", () => { this.box.hidden = true; });
     this.box.querySelector("[data-confirm]").addEventListener("click", () => this.send());
     this.box.querySelector("[data-confirm]").focus();
@@ -38,7 +39,9 @@ export class ReleaseAll {
     this.box.hidden = true;
     try {
       const answer = await api(`/api/v1/farms/${encodeURIComponent(this.farm)}/release-all`, { method: "POST" });
-      this.toast(`Release all: ${answer.released} vehicle${answer.released === 1 ? "" : "s"} released. They stay still until given a task.`);
+      this.toast(interpolate(ngettext("Release all: %(count)s vehicle released. It stays still until given a task.",
+        "Release all: %(count)s vehicles released. They stay still until given a task.", answer.released),
+      { count: answer.released }, true));
     } catch (problem) {
       this.toast(problem.message, true);
     }

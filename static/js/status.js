@@ -2,14 +2,38 @@
 // judged in the browser too, so a vehicle turns grey OFFLINE_AFTER seconds
 // after its last report even if no message says so (the link may be the one down).
 
+import { clock as clockOfDay, date, percent } from "./format.js";
+
 const CHARGING = new Set(["charging", "plugging", "plugged", "unplugging"]);
 const HOLDING = new Set(["holding", "stopped"]);
 const MOVING = new Set(["going_to_field", "following_leader", "following_waypoints",
   "going_to_charging_station", "driving", "moving_to_robot", "returning_cable"]);
 
 export const STATUS_WORDS = {
-  moving: "Moving", idle: "Idle", charging: "Charging", holding: "Holding",
-  offline: "Offline", error: "Error",
+  moving: gettext("Moving"), idle: gettext("Idle"), charging: gettext("Charging"),
+  holding: gettext("Holding"), offline: gettext("Offline"), error: gettext("Error"),
+};
+
+// What vehicles and tasks report as identifiers, in the farmer's words.
+const STATE_WORDS = {
+  idle: gettext("idle"), driving: gettext("driving"), holding: gettext("holding"),
+  stopped: gettext("stopped"), error: gettext("error"), charging: gettext("charging"),
+  plugging: gettext("plugging the cable in"), plugged: gettext("plugged in"),
+  unplugging: gettext("unplugging"), at_wall: gettext("cable at the wall"),
+  moving_to_robot: gettext("moving the cable to the robot"),
+  returning_cable: gettext("putting the cable back"),
+  going_to_field: gettext("going to the field"), following_leader: gettext("following the leader"),
+  following_waypoints: gettext("following waypoints"),
+  going_to_charging_station: gettext("going to the charging station"),
+  asking_plug: gettext("asking to be plugged in"), asking_unplug: gettext("asking to be unplugged"),
+  charging_failed: gettext("charging failed"), no_rtk_fix: gettext("no RTK fix"),
+  link_lost: gettext("link to the leader lost"), farm_boundary: gettext("at the farm boundary"),
+  waiting_for_leader: gettext("waiting for the leader"),
+  too_close_to_leader: gettext("too close to the leader"),
+  queued: gettext("queued"), sent: gettext("sent"), running: gettext("running"),
+  succeeded: gettext("succeeded"), failed: gettext("failed"), cancelled: gettext("cancelled"),
+  superseded: gettext("superseded"), expired: gettext("expired"),
+  work: gettext("work"), to_field: gettext("to field"), to_charging_station: gettext("to charging station"),
 };
 
 // Server clock minus ours, refreshed from every message that carries server_time.
@@ -43,21 +67,21 @@ export function statusOf(vehicle, offlineAfterS) {
 
 export function words(text) {
   if (!text) return "";
-  const plain = String(text).replaceAll("_", " ");
+  const plain = STATE_WORDS[text] || String(text).replaceAll("_", " ");
   return plain.charAt(0).toUpperCase() + plain.slice(1);
 }
 
 export function ago(iso) {
-  if (!iso) return "never";
+  if (!iso) return gettext("never");
   const seconds = Math.max(0, Math.round((clock.serverNow() - Date.parse(iso)) / 1000));
-  if (seconds < 60) return `${seconds} s ago`;
-  if (seconds < 3600) return `${Math.round(seconds / 60)} min ago`;
-  if (seconds < 86400) return `${Math.round(seconds / 3600)} h ago`;
-  return new Date(iso).toLocaleDateString();
+  if (seconds < 60) return interpolate(gettext("%(n)s s ago"), { n: seconds }, true);
+  if (seconds < 3600) return interpolate(gettext("%(n)s min ago"), { n: Math.round(seconds / 60) }, true);
+  if (seconds < 86400) return interpolate(gettext("%(n)s h ago"), { n: Math.round(seconds / 3600) }, true);
+  return date(iso);
 }
 
 export function batteryText(battery) {
-  return battery == null ? "–" : `${Math.round(battery)} %`;
+  return percent(battery);
 }
 
 export function escapeHtml(text) {
@@ -74,16 +98,21 @@ export const STATUS_COLOURS = {
 
 // "14:05": the time of day a farmer reads on a clock (24 h), in the browser's zone.
 export function clockTime(iso) {
-  if (!iso) return "";
-  return new Date(iso).toLocaleTimeString([], { hour: "2-digit", minute: "2-digit", hourCycle: "h23" });
+  return clockOfDay(iso);
 }
 
 // "Stopped by farmer (Stop all) at 14:05", or "" when no Stop is in force.
 export function stopText(vehicle) {
   const note = vehicle.stopped;
   if (!vehicle.stop) return "";
-  if (!note) return "Stopped";
-  const how = note.how && note.how !== "Stop" ? ` (${note.how})` : "";
-  const by = note.by ? ` by ${note.by}` : "";
-  return `Stopped${by}${how}${note.at ? ` at ${clockTime(note.at)}` : ""}`;
+  return stopWords(note);
+}
+
+// "Stopped by farmer (Stop all) at 14:05": who stopped it, how and when, as far as known.
+export function stopWords(note) {
+  if (!note) return gettext("Stopped");
+  let text = note.by ? interpolate(gettext("Stopped by %(by)s"), { by: note.by }, true) : gettext("Stopped");
+  if (note.how && note.how !== "Stop") text += ` (${note.how === "Stop all" ? gettext("Stop all") : note.how})`;
+  if (note.at) text = interpolate(gettext("%(stopped)s at %(at)s"), { stopped: text, at: clockTime(note.at) }, true);
+  return text;
 }

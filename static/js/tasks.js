@@ -1,6 +1,9 @@
 // How a task reads to the farmer, the same in the vehicle menu and the Tasks panel.
 
+import { percent } from "./format.js";
 import { clock, clockTime, isOnline } from "./status.js";
+
+const say = (text, values) => interpolate(text, values, true);
 
 export function isOpen(task) {
   return ["queued", "sent", "running"].includes(task.state);
@@ -15,16 +18,16 @@ export function currentTask(store, vehicleId) {
 // Following a leader has no percentage: the robot says how it is going
 // ("joining (25 m to go)", "in the slot", "waiting: leader stopped").
 export function progressText(task) {
-  if (task.kind === "follow_leader" && task.state === "running") return task.message || "starting";
-  return `${Math.round(task.progress * 100)} %`;
+  if (task.kind === "follow_leader" && task.state === "running") return task.message || gettext("starting");
+  return percent(task.progress * 100);
 }
 
 // A command not yet started that waits for its vehicle to come back, or gave up.
 export function waitText(task, vehicle, offlineAfterS) {
   if (!vehicle || !["queued", "sent", "expired"].includes(task.state) || !task.expires_at) return "";
   const until = clockTime(task.expires_at);
-  if (task.state === "expired") return `not started: gave up at ${until}`;
+  if (task.state === "expired") return say(gettext("not started: gave up at %(until)s"), { until });
   if (isOnline(vehicle, offlineAfterS)) return "";
-  if (Date.parse(task.expires_at) <= clock.serverNow()) return `gave up at ${until}`;
-  return `waiting for ${vehicle.name} to come back, gives up at ${until}`;
+  if (Date.parse(task.expires_at) <= clock.serverNow()) return say(gettext("gave up at %(until)s"), { until });
+  return say(gettext("waiting for %(name)s to come back, gives up at %(until)s"), { name: vehicle.name, until });
 }

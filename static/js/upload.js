@@ -2,8 +2,13 @@
 // progress, fetch does not), see it on the map as the server read it, then Save.
 // The server does all the reading and checking; a refused file shows the place.
 
-import { config, csrfToken } from "./api.js";
-import { createMap } from "./map.js";
+import { api, config, csrfToken, listAll } from "./api.js";
+import { area, distance, number, percent } from "./format.js";
+import { describe } from "./forms.js";
+import { createMap, FarmLayer } from "./map.js";
+import { escapeHtml } from "./status.js";
+
+const say = (text, values) => interpolate(text, values, true);
 
 const settings = config();
 const form = document.getElementById("upload-form");
@@ -21,10 +26,71 @@ const lineSelect = document.getElementById("upload-line");
 const nameInput = document.getElementById("upload-name");
 
 const map = createMap(document.getElementById("upload-map"), settings);
+// The farm under the preview: its fence, fields and vehicles, so a file is judged where it lies.
+const farmLayer = new FarmLayer(map);
+const vehicleLayer = L.layerGroup().addTo(map);
 const preview = L.featureGroup().addTo(map);
 if (settings.farm.boundary) {
   L.geoJSON(settings.farm.boundary, { style: { color: "#555", weight: 1, fill: false } }).addTo(map);
 }
+let robots = [];
+let stations = [];
+let fields = [];
+
+async function loadFarm() {
+  const farm = encodeURIComponent(settings.farm.slug);
+  try {
+    const vehicles = await listAll(`/api/v1/vehicles/?farm=${farm}`);
+    fields = await listAll(`/api/v1/fields/?farm=${farm}`);
+    // Quieter than the file's own shapes drawn over them.
+    farmLayer.showFields(fields, { color: "#5f6b5f", weight: 1.5, dashArray: "5 5", fillOpacity: 0.06 });
+    vehicleLayer.clearLayers();
+    for (const vehicle of vehicles.filter((v) => v.lat != null)) {
+      L.circleMarker([vehicle.lat, vehicle.lon], { radius: 7, color: "#fff", weight: 2, fillColor: "#1a73e8",
+        fillOpacity: 1, className: "upload-vehicle" }).bindTooltip(vehicle.name, { permanent: true, direction: "right" })
+        .addTo(vehicleLayer);
+    }
+    robots = vehicles.filter((v) => v.kind === "robot_tractor");
+    stations = vehicles.filter((v) => v.kind === "charging_station");
+  } catch {
+    // The preview works without them: the farm's things are only the background.
+  }
+}
+
+// After a route is saved: pick a robot and send it along, with the map menu's own question.
+function offerRobot(route) {
+  const box = document.getElementById("upload-send");
+  const picker = document.getElementById("upload-robot");
+  if (!settings.can_command || !robots.length) return;
+  picker.replaceChildren(...robots.map((robot) => new Option(robot.name, robot.id)));
+  box.hidden = false;
+  document.getElementById("upload-send-button").onclick = () => {
+    const robot = robots.find((r) => String(r.id) === picker.value);
+    const store = { routes: [route], fields, vehicles: new Map([...robots, ...stations].map((v) => [v.id, v])) };
+    const question = describe(store, robot, "follow_waypoints", { route_id: route.id });
+    const confirm = document.getElementById("upload-confirm");
+    confirm.hidden = false;
+    confirm.innerHTML = `<p>${escapeHtml(question)}</p><div class="form-actions">
+      <button type="button" data-cancel>${gettext("Cancel")}</button>
+      <button type="button" class="primary" data-confirm>${gettext("Confirm")}</button></div>`;
+    confirm.querySelector("[data-cancel]").onclick = () => { confirm.hidden = true; };
+    confirm.querySelector("[data-confirm]").onclick = () => sendRobot(robot, route);
+  };
+}
+
+async function sendRobot(robot, route) {
+  const result = document.getElementById("upload-send-result");
+  document.getElementById("upload-confirm").hidden = true;
+  try {
+    await api("/api/v1/tasks/", { method: "POST",
+      body: { vehicle: robot.id, kind: "follow_waypoints", params: { route_id: route.id } } });
+    result.innerHTML = `<div class="ok" role="status">${escapeHtml(say(gettext("Sent: %(command)s. Follow it in the task list."), { command: gettext("Follow waypoints") }))}
+      <a href="/farms/${encodeURIComponent(settings.farm.slug)}/">${gettext("Map")}</a></div>`;
+  } catch (problem) {
+    result.innerHTML = `<div class="alert" role="alert">${escapeHtml(problem.message)}</div>`;
+  }
+}
+
 
 function endpoint() {
   const what = kind.value === "field" ? "fields" : "routes";
@@ -66,11 +132,11 @@ function send(body) {
       let data = null;
       try { data = JSON.parse(request.responseText); } catch { /* not JSON */ }
       if (request.status >= 200 && request.status < 300) resolve(data);
-      else reject({ message: (data && (data.error || data.detail)) || `The server answered ${request.status}.`,
+      else reject({ message: (data && (data.error || data.detail)) || say(gettext("The server answered %(status)s."), { status: request.status }),
                     where: (data && data.where) || "" });
     });
     request.addEventListener("error", () => reject({
-      message: "The server cannot be reached. Check the network and try again.", where: "" }));
+      message: gettext("The server cannot be reached. Check the network and try again."), where: "" }));
     request.send(body);
   });
 }
@@ -78,7 +144,7 @@ function send(body) {
 function showProgress(fraction) {
   progress.hidden = false;
   progress.value = fraction;
-  statusLine.textContent = fraction < 1 ? `Uploading… ${Math.round(fraction * 100)} %` : "Reading the file…";
+  statusLine.textContent = fraction < 1 ? say(gettext("Uploading… %(percent)s"), { percent: percent(fraction * 100) }) : gettext("Reading the file…");
 }
 
 function showError(problem) {
@@ -111,6 +177,7 @@ function clear(keepLine = false) {
   preview.clearLayers();
   saveButton.disabled = true;
   statusLine.textContent = "";
+  document.getElementById("upload-send").hidden = true;
 }
 
 // One layer and one tick box a field; an unticked field fades on the map.
@@ -125,8 +192,8 @@ function drawFields(answer) {
     if (several) fieldList.append(fieldItem(field, layer, answer.warnings));
   }
   statusLine.textContent = several
-    ? `${answer.fields.length} fields, ${total.toFixed(2)} ha in all, read as ${answer.format}.`
-    : `A field of ${total.toFixed(2)} ha, read as ${answer.format}.`;
+    ? say(gettext("%(count)s fields, %(area)s in all, read as %(format)s."), { count: answer.fields.length, area: area(total), format: answer.format })
+    : say(gettext("A field of %(area)s, read as %(format)s."), { area: area(total), format: answer.format });
 }
 
 // The file's own warnings are listed once above; each field shows only its own.
@@ -141,7 +208,7 @@ function fieldItem(field, layer, fileWarnings) {
     layer.setStyle({ opacity: box.checked ? 1 : 0.25, fillOpacity: box.checked ? 0.2 : 0.03 });
     saveButton.disabled = !settings.can_upload || !tickedFields().length;
   });
-  label.append(box, document.createTextNode(`${field.name} · ${field.area_ha.toFixed(2)} ha`));
+  label.append(box, document.createTextNode(`${field.name} · ${area(field.area_ha)}`));
   item.append(label);
   for (const text of field.warnings.filter((w) => !fileWarnings.includes(w))) {
     const note = document.createElement("small");
@@ -165,11 +232,11 @@ function draw(answer) {
   } else {
     showLines(answer);
     L.polyline(answer.points, { color: "#1565c0", weight: 3 }).addTo(preview);
-    L.circleMarker(answer.points[0], { radius: 6, color: "#2e7d32" }).bindTooltip("Start").addTo(preview);
+    L.circleMarker(answer.points[0], { radius: 6, color: "#2e7d32" }).bindTooltip(gettext("Start")).addTo(preview);
     L.circleMarker(answer.points[answer.points.length - 1], { radius: 6, color: "#b00020" })
-      .bindTooltip("End").addTo(preview);
-    statusLine.textContent =
-      `${answer.waypoints} waypoints, ${Math.round(answer.length_m)} m, read as ${answer.format}.`;
+      .bindTooltip(gettext("End")).addTo(preview);
+    statusLine.textContent = say(gettext("%(count)s waypoints, %(length)s, read as %(format)s."),
+      { count: answer.waypoints, length: distance(answer.length_m), format: answer.format });
   }
   if (preview.getLayers().length) map.fitBounds(preview.getBounds(), { padding: [20, 20] });
   showWarnings(answer.warnings);
@@ -180,7 +247,7 @@ async function previewFile(keepLine = false) {
   if (!fileInput.files.length) return;
   const size = [...fileInput.files].reduce((sum, file) => sum + file.size, 0);
   if (size > settings.max_bytes) {
-    showError({ message: `The file is larger than ${(settings.max_bytes / 1e6).toFixed(1)} MB.`, where: "" });
+    showError({ message: say(gettext("The file is larger than %(size)s MB."), { size: number(settings.max_bytes / 1e6, 1) }), where: "" });
     return;
   }
   try {
@@ -199,8 +266,10 @@ async function save() {
     const answer = await send(formData(false));
     const saved = answer.route ? [answer.route] : answer.fields.map((field) => field.field);
     statusLine.textContent = saved.length > 1
-      ? `Saved ${saved.length} fields: ${saved.map((field) => `“${field.name}”`).join(", ")}.`
-      : `Saved as “${saved[0].name}”.`;
+      ? say(gettext("Saved %(count)s fields: %(names)s."), { count: saved.length, names: saved.map((field) => `“${field.name}”`).join(", ") })
+      : say(gettext("Saved as “%(name)s”."), { name: saved[0].name });
+    if (answer.route) offerRobot(answer.route);
+    else loadFarm();
   } catch (problem) {
     showError(problem);
     saveButton.disabled = false;
@@ -212,8 +281,10 @@ function showKindInputs() {
   for (const element of form.querySelectorAll(".for-field")) element.hidden = kind.value !== "field";
 }
 
-kind.addEventListener("change", () => { showKindInputs(); previewFile(); });
+kind.addEventListener("change", () => { showKindInputs();
+loadFarm(); previewFile(); });
 fileInput.addEventListener("change", () => previewFile());
 lineSelect.addEventListener("change", () => previewFile(true));
 saveButton.addEventListener("click", save);
 showKindInputs();
+loadFarm();

@@ -53,7 +53,7 @@ def test_a_field_boundary_preview_shows_its_area(open_page):
 
     page.set_input_files("#upload-file", str(FILES / "field_hole.geojson"))
 
-    expect(page.locator("#upload-status")).to_contain_text("5.96 ha")
+    expect(page.locator("#upload-status")).to_contain_text("6.0 ha")
 
 
 def test_a_viewer_sees_the_preview_but_cannot_save(open_page):

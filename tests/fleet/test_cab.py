@@ -46,9 +46,20 @@ def test_a_saturated_follower_gets_the_driver_told_to_slow_down(world):
     # (0.9 · 1.8 − 0.12) / (1.9 / 1.67) = 1.318 m/s = 4.75 km/h, rounded down to 0.5 km/h
     assert body["advice"] == {
         "message": "slow down to 4.5 km/h",
+        "words": "Slow down to",
+        "target": "4.5 km/h",
         "target_speed_kmh": 4.5,
         "followers": ["Alsvinn"],
     }
+
+
+def test_the_advice_is_in_the_drivers_language(world):
+    follow(world, slot_error_m=1.2, saturated=True, slot_speed_mps=1.9)
+    answer = browser_as(world.owner).get(
+        f"/cab/{world.tractor.id}/state.json", headers={"accept-language": "nb"}
+    )
+    advice = answer.json()["advice"]
+    assert (advice["words"], advice["target"]) == ("Sakk ned til", "4,5 km/h")
 
 
 def test_a_follower_in_its_slot_gets_no_advice(world):
