@@ -4,7 +4,7 @@
 
 import { api, config as readConfig, listAll } from "./api.js";
 import { LiveLink } from "./live.js";
-import { area, distance, number, speed } from "./format.js";
+import { area, clock as clockOfDay, date, distance, number, speed } from "./format.js";
 import { ReleaseAll } from "./release_all.js";
 import { ago, batteryText, clock, escapeHtml, STATUS_WORDS, statusOf, words } from "./status.js";
 import { stopAllText } from "./topbar.js";
@@ -39,7 +39,8 @@ function renderVehicles() {
 function vehicleRow(vehicle) {
   const manage = config.can_manage ? `<td><div class="actions">
     <button type="button" class="small" data-edit="${vehicle.id}">${gettext("Edit")}</button>
-    <button type="button" class="small" data-keys="${vehicle.id}">${gettext("Keys")}</button></div></td>` : "";
+    <button type="button" class="small" data-keys="${vehicle.id}">${gettext("Keys")}</button>
+    <button type="button" class="small" data-delete-vehicle="${vehicle.id}">${gettext("Delete")}</button></div></td>` : "";
   return `<tr data-vehicle="${vehicle.id}"><td class="name"></td><td class="kind hide-phone"></td>
     <td class="state"></td><td class="battery"></td><td class="hide-phone seen"></td>
     <td class="hide-phone limit"></td>${manage}</tr>`;
@@ -68,6 +69,7 @@ async function loadVehicles() {
     vehicles.set(vehicle.id, { ...vehicles.get(vehicle.id), ...vehicle });
   }
   renderVehicles();
+  offerTrackVehicles();
 }
 
 function editVehicle(vehicle) {
@@ -233,6 +235,48 @@ function previewField(field) {
   showOnPreview(L.featureGroup(parts));
 }
 
+// --- a vehicle's day: its track on the preview map, and the files to take away ---
+
+function offerTrackVehicles() {
+  const select = $("#track-form").elements.vehicle;
+  const drivers = [...vehicles.values()].filter((v) => v.kind !== "charging_station")
+    .sort((a, b) => a.name.localeCompare(b.name));
+  const ids = drivers.map((v) => v.id).join(",");
+  if (select.dataset.ids === ids) return;
+  select.dataset.ids = ids;
+  select.replaceChildren(...drivers.map((v) => new Option(v.name, v.id)));
+}
+
+async function showTrack(form) {
+  const vehicle = vehicles.get(Number(form.elements.vehicle.value));
+  const day = form.elements.day.value;
+  if (!vehicle || !day) return;
+  const start = new Date(`${day}T00:00`);
+  const end = new Date(start.getTime() + 24 * 3600_000);
+  const range = `start=${encodeURIComponent(start.toISOString())}&end=${encodeURIComponent(end.toISOString())}`;
+  const summary = $("#track-summary");
+  try {
+    const points = await api(`/api/v1/vehicles/${vehicle.id}/track/?${range}&max_points=3000`);
+    $("#track-exports").hidden = !points.length;
+    if (!points.length) {
+      previewLayer.clearLayers();
+      summary.textContent = say(gettext("%(name)s did not report on %(day)s."), { name: vehicle.name, day: date(start) });
+      return;
+    }
+    const line = L.polyline(points.map((p) => [p.lat, p.lon]), { color: "#1565c0", weight: 3, className: "day-track" });
+    const latlngs = line.getLatLngs();
+    const metres = latlngs.slice(1).reduce((sum, p, i) => sum + latlngs[i].distanceTo(p), 0);
+    showOnPreview(L.featureGroup([line]));
+    summary.textContent = say(gettext("%(name)s on %(day)s: %(length)s between %(from)s and %(to)s."),
+      { name: vehicle.name, day: date(start), length: distance(metres), from: clockOfDay(points[0].t), to: clockOfDay(points.at(-1).t) });
+    for (const link of document.querySelectorAll("#track-exports a")) {
+      link.href = `/api/v1/vehicles/${vehicle.id}/track/export?format=${link.dataset.format}&${range}`;
+    }
+  } catch (problem) {
+    summary.textContent = problem.message;
+  }
+}
+
 function confirmDelete(text, action) {
   const dialog = $("#confirm-dialog");
   $("#confirm-text").textContent = text;
@@ -274,7 +318,8 @@ function showResult(root, text) {
 document.addEventListener("click", (event) => {
   const target = event.target.closest("button");
   if (!target) return;
-  const { edit, keys, revoke, previewRoute: routeId, previewField: fieldId, deleteRoute, deleteField } = target.dataset;
+  const { edit, keys, revoke, previewRoute: routeId, previewField: fieldId, deleteRoute, deleteField,
+    deleteVehicle } = target.dataset;
   if (target.id === "add-vehicle") editVehicle(null);
   else if (edit) editVehicle(vehicles.get(Number(edit)));
   else if (keys) showKeys(vehicles.get(Number(keys)));
@@ -289,6 +334,15 @@ document.addEventListener("click", (event) => {
       routes = routes.filter((r) => r.id !== route.id);
       previewLayer.clearLayers();
       renderRoutes();
+    });
+  } else if (deleteVehicle) {
+    // Owners only (the Manage column): the farmer is told what goes with the vehicle.
+    const vehicle = vehicles.get(Number(deleteVehicle));
+    confirmDelete(say(gettext("Delete %(name)s? Its keys (its agent can no longer report), its recorded track, its camera picture, its events and its task history go with it. Routes and fields stay."), { name: vehicle.name }), async () => {
+      await api(`/api/v1/vehicles/${vehicle.id}/`, { method: "DELETE" });
+      vehicles.delete(vehicle.id);
+      renderVehicles();
+      toast(say(gettext("%(name)s is deleted."), { name: vehicle.name }));
     });
   } else if (deleteField) {
     const field = fields.find((f) => f.id === Number(deleteField));
@@ -305,6 +359,12 @@ $("#vehicle-form").addEventListener("submit", (event) => {
   event.preventDefault();
   saveVehicle(event.target);
 });
+$("#track-form").elements.day.value = new Date().toLocaleDateString("sv"); // today, as YYYY-MM-DD
+$("#track-form").addEventListener("submit", (event) => {
+  event.preventDefault();
+  showTrack(event.target);
+});
+
 $("#key-form").addEventListener("submit", (event) => {
   event.preventDefault();
   createKey(event.target);

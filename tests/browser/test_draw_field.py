@@ -1,5 +1,7 @@
 """Drawing a field's boundary and its entry and exit points on the map saves a Field."""
 
+import re
+
 import pytest
 from playwright.sync_api import expect
 
@@ -51,3 +53,70 @@ def test_drawing_a_boundary_with_entry_and_exit_saves_a_field(open_page, live):
     assert field["area_ha"] > 0
     assert field["entry_lat"] is not None and field["exit_lat"] is not None
     assert field["entry_lon"] < field["exit_lon"], "entry on the west side, exit on the east"
+
+
+def test_a_corner_can_be_undone_and_a_field_over_the_fence_is_warned_before_saving(open_page, live):
+    live.reset()
+    page = open_page()
+    expect(page.locator('.vehicle[data-name="Alsvinn"]')).to_be_visible()
+    corners = [(980, 250), (1120, 250), (1120, 420), (980, 420)]
+    # A neighbour's field where the new one will be drawn: its overlap must be named.
+    ring = page.evaluate(
+        "(points) => points.map(([x, y]) => { const at = fleet.map.mouseEventToLatLng("
+        "{ clientX: x, clientY: y }); return [at.lng, at.lat]; })",
+        corners,
+    )
+    farmer = live.api()
+    neighbour = farmer.post(
+        "/api/v1/fields/",
+        json={
+            "farm": "apelsvoll",
+            "name": "Hagen",
+            "boundary": {"type": "Polygon", "coordinates": [ring + [ring[0]]]},
+        },
+    )
+    assert neighbour.status_code == 201, neighbour.text
+    page.get_by_role("button", name="Draw field").click()
+    vertices = page.locator(".leaflet-editing-icon")
+    tap_until(page, 980, 250, lambda t: expect(vertices).to_have_count(1, timeout=t))
+    tap_until(page, 700, 700, lambda t: expect(vertices).to_have_count(2, timeout=t))
+    page.get_by_role("button", name="Undo last corner").click()
+    expect(vertices).to_have_count(1)
+    for n, (x, y) in enumerate(corners[1:], start=1):
+        tap_until(page, x, y, lambda t, n=n: expect(vertices).to_have_count(n + 1, timeout=t))
+    entry_step = page.locator('#draw-sheet [data-step="entry"]')
+    tap_until(page, *corners[0], lambda t: expect(entry_step).to_be_visible(timeout=t))
+    fence = page.locator("#draw-checks .warning", has_text="outside the farm's fence")
+    expect(fence).to_have_text(re.compile(r"^\d+\.\d ha of it lies outside the farm's fence"))
+    overlap = page.locator("#draw-checks .warning", has_text="It overlaps Hagen")
+    expect(overlap).to_have_text(re.compile(r"^It overlaps Hagen by \d+\.\d ha"))
+    farmer.delete(f"/api/v1/fields/{neighbour.json()['id']}/")
+
+
+def test_a_saved_fields_corners_are_moved_with_the_same_checks(open_page, live):
+    live.reset()
+    page = open_page()
+    expect(page.locator('.vehicle[data-name="Alsvinn"]')).to_be_visible()
+    farmer = live.api()
+    fields = farmer.get("/api/v1/fields/", params={"farm": "apelsvoll"}).json()["results"]
+    field = fields[0]
+    page.evaluate(
+        "(name) => fleet.map.fitBounds(L.geoJSON(fleet.store.fields.find((f) => f.name === name)"
+        ".boundary).getBounds(), { padding: [120, 120] })",
+        field["name"],
+    )
+    page.locator("path.field-shape").first.dispatch_event("click")
+    sheet = page.locator("#draw-sheet")
+    expect(sheet.locator("h2")).to_contain_text("Corners of")
+    corner = page.locator(".leaflet-editing-icon").first
+    expect(corner).to_be_visible()
+    box = corner.bounding_box()
+    page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    page.mouse.down()
+    page.mouse.move(box["x"] + 40, box["y"] + 30, steps=8)
+    page.mouse.up()
+    sheet.get_by_role("button", name="Save corners").click()
+    expect(page.locator("#toast")).to_contain_text("saved")
+    after = farmer.get(f"/api/v1/fields/{field['id']}/").json()
+    assert after["boundary"] != field["boundary"]
+    farmer.patch(f"/api/v1/fields/{field['id']}/", json={"boundary": field["boundary"]})

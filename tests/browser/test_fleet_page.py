@@ -95,3 +95,44 @@ def test_a_viewer_reads_the_fleet_page_but_manages_nothing(open_page, live):
     expect(page.get_by_role("button", name="Keys")).to_have_count(0)
     expect(page.get_by_role("button", name="Delete")).to_have_count(0)
     expect(page.get_by_role("button", name="Preview").first).to_be_visible()
+
+
+def test_an_owner_deletes_a_vehicle_after_reading_what_goes_with_it(open_page, live):
+    farmer = live.api()
+    made = farmer.post(
+        "/api/v1/vehicles/",
+        json={"farm": "apelsvoll", "name": "Sleipner", "kind": "robot_tractor"},
+    )
+    assert made.status_code == 201, made.text
+    page = open_page(path=FLEET)
+    row = page.get_by_role("row", name="Sleipner")
+    row.get_by_role("button", name="Delete").click()
+    dialog = page.locator("#confirm-dialog")
+    expect(dialog).to_contain_text("Delete Sleipner? Its keys")
+    expect(dialog).to_contain_text("its task history go with it")
+    dialog.get_by_role("button", name="Delete").click()
+    expect(row).to_have_count(0)
+    assert farmer.get(f"/api/v1/vehicles/{made.json()['id']}/").status_code == 404
+
+
+def test_a_viewer_has_no_delete_for_vehicles(open_page, live):
+    page = open_page("viewer", path=FLEET)
+    expect(page.locator("#vehicles tr[data-vehicle]")).not_to_have_count(0)
+    expect(page.locator("[data-delete-vehicle]")).to_have_count(0)
+
+
+def test_a_vehicles_day_is_shown_on_the_map_and_taken_away_as_files(open_page, live):
+    live.reset()
+    for step in range(5):  # Alsvinn drives a little today
+        live.agents["Alsvinn"].report(60.8709, 10.6115 + step * 0.0002, speed=1.5)
+    page = open_page(path=FLEET)
+    form = page.locator("#track-form")
+    form.get_by_label("Vehicle").select_option(label="Alsvinn")
+    form.get_by_role("button", name="Show on the map").click()
+    expect(page.locator("#track-summary")).to_contain_text("Alsvinn on ")
+    expect(page.locator("#preview-map path.day-track")).to_have_count(1)
+    for fmt, sign in (("gpx", "<gpx"), ("kml", "<kml"), ("geojson", "Feature"), ("csv", "lat")):
+        link = page.locator(f'#track-exports a[data-format="{fmt}"]')
+        expect(link).to_be_visible()
+        answer = page.request.get(live.url + link.get_attribute("href"))
+        assert answer.status == 200 and sign in answer.text(), fmt

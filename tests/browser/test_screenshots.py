@@ -179,3 +179,49 @@ def test_tablet_and_stop_screenshots(open_page, live):
         expect(phone_page.locator("#vehicle-sheet .stop-note")).to_be_visible()
         shoot(phone_page, "dashboard-phone-stopped")
     live.reset()
+
+
+# Each page as a Norwegian and an English farmer sees it: docs/screenshots/<page>-<lang>.png.
+PAGES = {
+    "dashboard": ("/farms/apelsvoll/", DESKTOP),
+    "fleet": ("/farms/apelsvoll/fleet/", DESKTOP),
+    "upload": ("/farms/apelsvoll/upload/", DESKTOP),
+    "sessions": ("/farms/apelsvoll/analysis/", DESKTOP),
+    "cab": ("/cab/{tractor}/", {"width": 768, "height": 1024}),
+    "phone-menu": ("/farms/apelsvoll/", PHONE),
+}
+
+
+@pytest.mark.parametrize("language", ["nb", "en"])
+def test_every_page_in_both_languages(browser, sessions, live, language):
+    FOLDER.mkdir(parents=True, exist_ok=True)
+    stage(live)
+    running_task(live)
+    tractor = live.vehicle("Arvaker")["id"]
+    with still_reporting(live):
+        for name, (path, viewport) in PAGES.items():
+            context = browser.new_context(
+                viewport=viewport,
+                locale={"nb": "nb-NO", "en": "en-GB"}[language],
+                storage_state=sessions("farmer"),
+                has_touch=viewport == PHONE,
+                is_mobile=viewport == PHONE,
+            )
+            page = context.new_page()
+            page.set_default_timeout(15_000)
+            page.goto(live.url + path.format(tractor=tractor))
+            expect(page.locator("html")).to_have_attribute("lang", language)
+            if name in ("dashboard", "phone-menu"):
+                expect(page.locator('.vehicle[data-name="Alsvinn"]')).to_be_visible()
+            if name == "dashboard":
+                page.locator("#open-tasks").click()
+                expect(page.locator("#tasks-panel .task.state-running")).to_be_visible()
+            if name == "phone-menu":
+                page.locator("#menu-toggle").click()
+            if name == "fleet":
+                expect(page.locator("#vehicles tr[data-vehicle]")).not_to_have_count(0)
+            if name == "upload":
+                expect(page.locator("#upload-map .upload-vehicle").first).to_be_visible()
+            shoot(page, f"{name}-{language}")
+            context.close()
+    live.reset()
