@@ -43,6 +43,7 @@ def farm_context(request, farm, **config) -> dict:
         "farm": farm,
         "role": role,
         "role_label": Role(role).label if role else "",
+        "farm_zone": settings.FARM_TIME_ZONE,  # times on server-rendered pages
         "farms": farms_of(request.user).order_by("name"),
         "config": page_config(farm, role) | config,
     }

@@ -218,7 +218,8 @@ LANGUAGES = [("en", "English"), ("nb", "Norsk bokmål")]
 LOCALE_PATHS = [BASE_DIR / "locale"]
 LANGUAGE_COOKIE_NAME = "fleet_language"
 LANGUAGE_COOKIE_AGE = 365 * 24 * 3600
-TIME_ZONE = env_str("TIME_ZONE", "Europe/Oslo") or "Europe/Oslo"
+TIME_ZONE = "UTC"  # the wire's and the database's; pages show the farm's own clock:
+FARM_TIME_ZONE = env_str("FARM_TIME_ZONE", "Europe/Oslo") or "Europe/Oslo"
 USE_I18N = True
 USE_TZ = True
 

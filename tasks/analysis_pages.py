@@ -81,6 +81,31 @@ def _figure(value, unit: str) -> str:
     return f"{number(value, digits)} {unit}".strip()
 
 
+def in_words(merit: dict) -> list[str]:
+    """The session as a farmer would tell it: its place in the rows, after the turns, its
+    distance to the tractor, and when it first joined (apart from what followed)."""
+    said = []
+    rows = merit.get("max_slot_error_straight_m")
+    if isinstance(rows, int | float):
+        said.append(
+            _("It kept its place within %(cm)s cm in the rows.") % {"cm": number(rows * 100)}
+        )
+    back = merit.get("reconverge_s")
+    if back is not None and merit.get("turns"):
+        said.append(_("It came back within %(s)s s after each turn.") % {"s": number(back)})
+    elif merit.get("turns"):
+        said.append(_("After at least one turn it did not get back into its place."))
+    closest = merit.get("min_separation_m")
+    if isinstance(closest, int | float):
+        said.append(
+            _("It was never closer than %(m)s m to the tractor.") % {"m": number(closest, 1)}
+        )
+    joined = merit.get("joined_after_s")
+    if isinstance(joined, int | float):
+        said.append(_("It reached its place %(s)s s after the start.") % {"s": number(joined)})
+    return said
+
+
 MODES = {
     "back": gettext_lazy("behind"),
     "left": gettext_lazy("left"),
@@ -125,6 +150,7 @@ def session_detail(request, slug: str, task_id: int):
     except analysis.NotAnalysable as problem:
         context["problem"] = str(problem)
     else:
+        context["summary"] = in_words(merit)
         context["metrics"] = [(label, shown(key, merit, unit), key) for key, label, unit in METRICS]
         context["figures"] = analysis.FIGURES
     return render(request, "tasks/analysis.html", context)

@@ -2,7 +2,9 @@
 // their state (live), add and edit (owners), keys shown once with the command
 // that provisions the vehicle, and the farm's routes and fields with a preview.
 
+import { showAlerts } from "./alerts.js";
 import { api, config as readConfig, listAll } from "./api.js";
+import { CoveragePlanner } from "./coverage.js";
 import { LiveLink } from "./live.js";
 import { area, clock as clockOfDay, date, distance, number, speed } from "./format.js";
 import { ReleaseAll } from "./release_all.js";
@@ -203,6 +205,7 @@ function renderFields() {
     <td class="hide-phone">${number(field.headland_m, Number.isInteger(field.headland_m) ? 0 : 1)} m</td>
     <td class="hide-phone">${field.entry_lat != null ? gettext("entry") : "–"} / ${field.exit_lat != null ? gettext("exit") : "–"}</td>
     <td><div class="actions"><button type="button" class="small" data-preview-field="${field.id}">${gettext("Preview")}</button>
+    ${config.can_command ? `<button type="button" class="small" data-plan-field="${field.id}">${gettext("Plan coverage")}</button>` : ""}
     ${config.can_command ? `<button type="button" class="small" data-delete-field="${field.id}">${gettext("Delete")}</button>` : ""}</div></td></tr>`).join("")
     : `<tr><td colspan="5" class="empty">${gettext("No fields yet: draw one on the map or upload a boundary.")}</td></tr>`;
   fieldsLayer.clearLayers();
@@ -319,7 +322,7 @@ document.addEventListener("click", (event) => {
   const target = event.target.closest("button");
   if (!target) return;
   const { edit, keys, revoke, previewRoute: routeId, previewField: fieldId, deleteRoute, deleteField,
-    deleteVehicle } = target.dataset;
+    deleteVehicle, planField } = target.dataset;
   if (target.id === "add-vehicle") editVehicle(null);
   else if (edit) editVehicle(vehicles.get(Number(edit)));
   else if (keys) showKeys(vehicles.get(Number(keys)));
@@ -335,6 +338,8 @@ document.addEventListener("click", (event) => {
       previewLayer.clearLayers();
       renderRoutes();
     });
+  } else if (planField) {
+    planner.open(fields.find((f) => f.id === Number(planField)));
   } else if (deleteVehicle) {
     // Owners only (the Manage column): the farmer is told what goes with the vehicle.
     const vehicle = vehicles.get(Number(deleteVehicle));
@@ -359,6 +364,21 @@ $("#vehicle-form").addEventListener("submit", (event) => {
   event.preventDefault();
   saveVehicle(event.target);
 });
+// A plan is timed at the speed of the farm's fastest robot (1.5 m/s with none).
+const planner = new CoveragePlanner({
+  card: $("#coverage-card"),
+  showOnPreview,
+  onSaved: (route) => {
+    routes = [...routes, route];
+    renderRoutes();
+  },
+  robotSpeed: () => {
+    const speeds = [...vehicles.values()].filter((v) => v.kind === "robot_tractor" && v.max_speed_mps > 0)
+      .map((v) => v.max_speed_mps);
+    return speeds.length ? Math.max(...speeds) : 1.5;
+  },
+});
+
 $("#track-form").elements.day.value = new Date().toLocaleDateString("sv"); // today, as YYYY-MM-DD
 $("#track-form").addEventListener("submit", (event) => {
   event.preventDefault();
@@ -405,4 +425,5 @@ new LiveLink(config.live_path, {
 
 setInterval(renderVehicles, 1000);
 loadVehicles();
+showAlerts($("#alerts-form"), $("#alerts-address"), config.farm.slug).catch(() => {});
 loadRoutesAndFields();

@@ -50,9 +50,15 @@ async function loadFarm() {
         fillOpacity: 1, className: "upload-vehicle" }).bindTooltip(vehicle.name, { permanent: true, direction: "right" })
         .addTo(vehicleLayer);
     }
+    // The whole farm in view until a file is previewed (that fits itself).
+    const whole = L.featureGroup([...farmLayer.fields.getLayers(), ...vehicleLayer.getLayers()]);
+    if (!preview.getLayers().length && whole.getLayers().length) {
+      map.fitBounds(whole.getBounds(), { padding: [30, 30], maxZoom: 17 });
+    }
     robots = vehicles.filter((v) => v.kind === "robot_tractor");
     stations = vehicles.filter((v) => v.kind === "charging_station");
-  } catch {
+  } catch (problem) {
+    console.warn("upload: the farm's fields and vehicles could not be drawn", problem);
     // The preview works without them: the farm's things are only the background.
   }
 }
@@ -78,16 +84,26 @@ function offerRobot(route) {
   };
 }
 
-async function sendRobot(robot, route) {
+async function sendRobot(robot, route, wait = false) {
   const result = document.getElementById("upload-send-result");
   document.getElementById("upload-confirm").hidden = true;
+  const body = { vehicle: robot.id, kind: "follow_waypoints", params: { route_id: route.id } };
+  if (wait) body.when_offline = "wait";
   try {
-    await api("/api/v1/tasks/", { method: "POST",
-      body: { vehicle: robot.id, kind: "follow_waypoints", params: { route_id: route.id } } });
+    await api("/api/v1/tasks/", { method: "POST", body });
     result.innerHTML = `<div class="ok" role="status">${escapeHtml(say(gettext("Sent: %(command)s. Follow it in the task list."), { command: gettext("Follow waypoints") }))}
       <a href="/farms/${encodeURIComponent(settings.farm.slug)}/">${gettext("Map")}</a></div>`;
   } catch (problem) {
     result.innerHTML = `<div class="alert" role="alert">${escapeHtml(problem.message)}</div>`;
+    // Offline: as in the map's menu, the farmer may let the command wait for it.
+    if (problem.field === "when_offline") {
+      const retry = document.createElement("button");
+      retry.type = "button";
+      retry.className = "small";
+      retry.textContent = gettext("Send and wait");
+      retry.addEventListener("click", () => sendRobot(robot, route, true));
+      result.querySelector(".alert").append(" ", retry);
+    }
   }
 }
 

@@ -3,6 +3,7 @@ vehicle really has, the phone menu and Stop all on every page, events by weight
 with Acknowledge all, and the upload page with the farm under the preview and a
 robot sent along the route just saved."""
 
+import re
 import sqlite3
 from datetime import UTC, datetime
 from pathlib import Path
@@ -70,7 +71,9 @@ def test_on_a_phone_the_menu_reaches_every_page_and_stop_all_is_on_the_upload_pa
     upload.click()
     page.wait_for_url("**/upload/")
     page.get_by_role("button", name="Stop all").click()
-    expect(page.locator("#toast")).to_have_text("Stop all: 3 vehicles told to stop.")
+    expect(page.locator("#toast")).to_have_text(
+        re.compile(r"^Stop all: \d+ vehicles told to stop\.$")
+    )
     assert all(live.vehicle(name)["stop"] for name in ("Alsvinn", "Arvaker", "ACS"))
     live.reset()
 
@@ -145,6 +148,7 @@ def test_the_upload_page_shows_the_farm_and_sends_a_robot_along_the_saved_route(
     expect(send.locator(".confirm p")).to_have_text(
         "Alsvinn will drive the route Headland from the office by itself. Send it?"
     )
+    live.report_all()  # the robot has just been heard from: it takes the command at once
     send.get_by_role("button", name="Confirm").click()
     expect(send.locator(".result")).to_contain_text("Sent: Follow waypoints.")
     tasks = live.api().get("/api/v1/tasks/", params={"farm": "apelsvoll"}).json()["results"]

@@ -1,5 +1,7 @@
 """The fleet page: routine management without the admin panel."""
 
+import re
+
 import pytest
 from playwright.sync_api import expect
 
@@ -136,3 +138,46 @@ def test_a_vehicles_day_is_shown_on_the_map_and_taken_away_as_files(open_page, l
         expect(link).to_be_visible()
         answer = page.request.get(live.url + link.get_attribute("href"))
         assert answer.status == 200 and sign in answer.text(), fmt
+
+
+def test_a_member_chooses_the_events_that_reach_them_by_email(open_page, live):
+    url = "/api/v1/farms/apelsvoll/notifications"
+    before = live.api().get(url).json()["email_kinds"]
+    page = open_page(path=FLEET)
+    card = page.locator("#alerts-card")
+    for kind in ("Vehicle offline", "Battery low", "Task succeeded"):
+        card.get_by_label(kind).uncheck()
+    card.get_by_label("Vehicle offline").check()
+    card.get_by_label("Battery low").check()
+    card.get_by_role("button", name="Save my alerts").click()
+    expect(card.get_by_role("status")).to_have_text("Saved.")
+    chosen = live.api().get(url).json()["email_kinds"]
+    assert {"offline", "battery_low"} <= set(chosen) and "task_succeeded" not in chosen
+    page.reload()
+    expect(page.locator("#alerts-card").get_by_label("Battery low")).to_be_checked()
+    live.api().put(url, json={"email_kinds": before})
+
+
+def test_a_field_is_planned_on_the_map_with_its_length_and_time_and_saved_as_a_route(
+    open_page, live
+):
+    page = open_page(path=FLEET)
+    row = page.locator("#fields tr[data-field]").first
+    row.get_by_role("button", name="Plan coverage").click()
+    card = page.locator("#coverage-card")
+    expect(card.locator("h2")).to_contain_text("Plan coverage of ")
+    card.get_by_label("Working width (m)").fill("6")
+    card.get_by_label("Row direction in degrees (empty: the fewest turns)").fill("90")
+    card.get_by_role("button", name="Show the plan").click()
+    summary = card.locator(".coverage-summary")
+    expect(summary).to_have_text(
+        re.compile(r"^\d+ rows, [\d.]+ k?m, about [\dh min]+ at 9\.0 km/h; \d+ % of the field")
+    )
+    expect(page.locator("#preview-map path.coverage-plan")).to_have_count(1)
+    card.get_by_label("Name of the route").fill("Rows at 6 m")
+    card.get_by_role("button", name="Save as a route").click()
+    expect(card.get_by_role("status").last).to_contain_text("Saved as the route Rows at 6 m")
+    expect(page.get_by_role("row", name="Rows at 6 m")).to_be_visible()
+    routes = live.api().get("/api/v1/routes/", params={"farm": "apelsvoll"}).json()["results"]
+    saved = next(r for r in routes if r["name"] == "Rows at 6 m")
+    live.api().delete(f"/api/v1/routes/{saved['id']}/")

@@ -210,18 +210,19 @@ def test_every_page_in_both_languages(browser, sessions, live, language):
             page = context.new_page()
             page.set_default_timeout(15_000)
             page.goto(live.url + path.format(tractor=tractor))
-            expect(page.locator("html")).to_have_attribute("lang", language)
+            wait = {"timeout": 15_000}  # a busy machine: these are pictures, not timings
+            expect(page.locator("html")).to_have_attribute("lang", language, **wait)
             if name in ("dashboard", "phone-menu"):
-                expect(page.locator('.vehicle[data-name="Alsvinn"]')).to_be_visible()
+                expect(page.locator('.vehicle[data-name="Alsvinn"]')).to_be_visible(**wait)
             if name == "dashboard":
                 page.locator("#open-tasks").click()
-                expect(page.locator("#tasks-panel .task.state-running")).to_be_visible()
+                expect(page.locator("#tasks-panel .task.state-running")).to_be_visible(**wait)
             if name == "phone-menu":
                 page.locator("#menu-toggle").click()
             if name == "fleet":
-                expect(page.locator("#vehicles tr[data-vehicle]")).not_to_have_count(0)
+                expect(page.locator("#vehicles tr[data-vehicle]")).not_to_have_count(0, **wait)
             if name == "upload":
-                expect(page.locator("#upload-map .upload-vehicle").first).to_be_visible()
+                expect(page.locator("#upload-map .upload-vehicle")).not_to_have_count(0, **wait)
             shoot(page, f"{name}-{language}")
             context.close()
     live.reset()

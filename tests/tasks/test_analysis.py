@@ -216,6 +216,10 @@ def test_a_viewer_reads_the_list_the_page_and_the_figures(world):
     page = client.get(f"/farms/farm-a/tasks/{task.id}/analysis/")
     assert page.status_code == 200
     assert page.context["metrics"][0][:2] == ("Slot error in the rows, rms", "1 m")
+    # In the farmer's words first, the research figures below.
+    said = page.content.decode()
+    assert said.index('id="in-words"') < said.index('class="merits"')
+    assert page.context["summary"][0].startswith("It kept its place within ")
     for name in ("figure13", "figure15"):
         png = client.get(f"/farms/farm-a/tasks/{task.id}/analysis/{name}.png")
         assert png.status_code == 200 and png["Content-Type"] == "image/png"
