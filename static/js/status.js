@@ -74,6 +74,7 @@ export function words(text) {
 export function ago(iso) {
   if (!iso) return gettext("never");
   const seconds = Math.max(0, Math.round((clock.serverNow() - Date.parse(iso)) / 1000));
+  if (seconds < 5) return gettext("just now");
   if (seconds < 60) return interpolate(gettext("%(n)s s ago"), { n: seconds }, true);
   if (seconds < 3600) return interpolate(gettext("%(n)s min ago"), { n: Math.round(seconds / 60) }, true);
   if (seconds < 86400) return interpolate(gettext("%(n)s h ago"), { n: Math.round(seconds / 3600) }, true);

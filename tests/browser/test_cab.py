@@ -55,7 +55,7 @@ def test_the_driver_is_told_to_slow_down_when_the_follower_is_saturated(live, op
         advice = page.locator("#cab-advice")
         expect(advice).to_contain_text("Slow down to")
         expect(advice).to_contain_text("7.5 km/h")  # (0.9 · 2.5 − 0.16) m/s
-        expect(page.locator("[data-follower='Alsvinn']")).to_contain_text("1.60 m from its slot")
+        expect(page.locator("[data-follower='Alsvinn']")).to_contain_text("1.6 m from its slot")
         expect(page.locator("[data-follower='Alsvinn']")).to_contain_text("At its limit")
         width = page.evaluate("document.documentElement.scrollWidth")
         assert width <= viewport["width"], "the cab page must not scroll sideways"

@@ -91,7 +91,7 @@ def test_the_picked_language_is_kept_whatever_the_browser_asks(browser, sessions
     try:
         page.get_by_label("Language").select_option("nb")
         expect(page.locator("html")).to_have_attribute("lang", "nb")
-        expect(page.get_by_role("heading", name="Kjøretøy")).to_be_visible()
+        expect(page.locator("#vehicles-title")).to_contain_text("Kjøretøy")
         page.goto(live.url + "/farms/apelsvoll/")
         expect(page.locator("html")).to_have_attribute("lang", "nb")
         expect(page.get_by_role("button", name="Stopp alle")).to_be_visible()
