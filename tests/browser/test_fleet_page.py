@@ -1,5 +1,7 @@
 """The fleet page: routine management without the admin panel."""
 
+import re
+
 import pytest
 from playwright.sync_api import expect
 
@@ -19,18 +21,18 @@ def test_an_owner_adds_a_vehicle_edits_it_and_makes_and_revokes_its_key(open_pag
     dialog = page.locator("#vehicle-dialog")
     dialog.get_by_label("Name").fill("Gullfaxi")
     dialog.get_by_label("Kind").select_option("robot_tractor")
-    dialog.get_by_label("Speed limit (m/s)").fill("1.2")
+    dialog.get_by_label("Speed limit (km/h)").fill("4.3")
     dialog.get_by_role("button", name="Save").click()
     row = page.get_by_role("row", name="Gullfaxi")
-    expect(row).to_contain_text("1.2 m/s")
+    expect(row).to_contain_text("4.3 km/h")
 
     row.get_by_role("button", name="Edit").click()
-    dialog.get_by_label("Speed limit (m/s)").fill("99")
+    dialog.get_by_label("Speed limit (km/h)").fill("99")
     dialog.get_by_role("button", name="Save").click()
     expect(dialog.get_by_role("alert")).to_contain_text("between 0 and 15")
-    dialog.get_by_label("Speed limit (m/s)").fill("1.5")
+    dialog.get_by_label("Speed limit (km/h)").fill("5.4")
     dialog.get_by_role("button", name="Save").click()
-    expect(row).to_contain_text("1.5 m/s")
+    expect(row).to_contain_text("5.4 km/h")
 
     row.get_by_role("button", name="Keys").click()
     keys = page.locator("#keys-dialog")
@@ -95,3 +97,87 @@ def test_a_viewer_reads_the_fleet_page_but_manages_nothing(open_page, live):
     expect(page.get_by_role("button", name="Keys")).to_have_count(0)
     expect(page.get_by_role("button", name="Delete")).to_have_count(0)
     expect(page.get_by_role("button", name="Preview").first).to_be_visible()
+
+
+def test_an_owner_deletes_a_vehicle_after_reading_what_goes_with_it(open_page, live):
+    farmer = live.api()
+    made = farmer.post(
+        "/api/v1/vehicles/",
+        json={"farm": "apelsvoll", "name": "Sleipner", "kind": "robot_tractor"},
+    )
+    assert made.status_code == 201, made.text
+    page = open_page(path=FLEET)
+    row = page.get_by_role("row", name="Sleipner")
+    row.get_by_role("button", name="Delete").click()
+    dialog = page.locator("#confirm-dialog")
+    expect(dialog).to_contain_text("Delete Sleipner? Its keys")
+    expect(dialog).to_contain_text("its task history go with it")
+    dialog.get_by_role("button", name="Delete").click()
+    expect(row).to_have_count(0)
+    assert farmer.get(f"/api/v1/vehicles/{made.json()['id']}/").status_code == 404
+
+
+def test_a_viewer_has_no_delete_for_vehicles(open_page, live):
+    page = open_page("viewer", path=FLEET)
+    expect(page.locator("#vehicles tr[data-vehicle]")).not_to_have_count(0)
+    expect(page.locator("[data-delete-vehicle]")).to_have_count(0)
+
+
+def test_a_vehicles_day_is_shown_on_the_map_and_taken_away_as_files(open_page, live):
+    live.reset()
+    for step in range(5):  # Alsvinn drives a little today
+        live.agents["Alsvinn"].report(60.8709, 10.6115 + step * 0.0002, speed=1.5)
+    page = open_page(path=FLEET)
+    form = page.locator("#track-form")
+    form.get_by_label("Vehicle").select_option(label="Alsvinn")
+    form.get_by_role("button", name="Show on the map").click()
+    expect(page.locator("#track-summary")).to_contain_text("Alsvinn on ")
+    expect(page.locator("#preview-map path.day-track")).to_have_count(1)
+    for fmt, sign in (("gpx", "<gpx"), ("kml", "<kml"), ("geojson", "Feature"), ("csv", "lat")):
+        link = page.locator(f'#track-exports a[data-format="{fmt}"]')
+        expect(link).to_be_visible()
+        answer = page.request.get(live.url + link.get_attribute("href"))
+        assert answer.status == 200 and sign in answer.text(), fmt
+
+
+def test_a_member_chooses_the_events_that_reach_them_by_email(open_page, live):
+    url = "/api/v1/farms/apelsvoll/notifications"
+    before = live.api().get(url).json()["email_kinds"]
+    page = open_page(path=FLEET)
+    card = page.locator("#alerts-card")
+    for kind in ("Vehicle offline", "Battery low", "Task succeeded"):
+        card.get_by_label(kind).uncheck()
+    card.get_by_label("Vehicle offline").check()
+    card.get_by_label("Battery low").check()
+    card.get_by_role("button", name="Save my alerts").click()
+    expect(card.get_by_role("status")).to_have_text("Saved.")
+    chosen = live.api().get(url).json()["email_kinds"]
+    assert {"offline", "battery_low"} <= set(chosen) and "task_succeeded" not in chosen
+    page.reload()
+    expect(page.locator("#alerts-card").get_by_label("Battery low")).to_be_checked()
+    live.api().put(url, json={"email_kinds": before})
+
+
+def test_a_field_is_planned_on_the_map_with_its_length_and_time_and_saved_as_a_route(
+    open_page, live
+):
+    page = open_page(path=FLEET)
+    row = page.locator("#fields tr[data-field]").first
+    row.get_by_role("button", name="Plan coverage").click()
+    card = page.locator("#coverage-card")
+    expect(card.locator("h2")).to_contain_text("Plan coverage of ")
+    card.get_by_label("Working width (m)").fill("6")
+    card.get_by_label("Row direction in degrees (empty: the fewest turns)").fill("90")
+    card.get_by_role("button", name="Show the plan").click()
+    summary = card.locator(".coverage-summary")
+    expect(summary).to_have_text(
+        re.compile(r"^\d+ rows, [\d.]+ k?m, about [\dh min]+ at 9\.0 km/h; \d+ % of the field")
+    )
+    expect(page.locator("#preview-map path.coverage-plan")).to_have_count(1)
+    card.get_by_label("Name of the route").fill("Rows at 6 m")
+    card.get_by_role("button", name="Save as a route").click()
+    expect(card.get_by_role("status").last).to_contain_text("Saved as the route Rows at 6 m")
+    expect(page.get_by_role("row", name="Rows at 6 m")).to_be_visible()
+    routes = live.api().get("/api/v1/routes/", params={"farm": "apelsvoll"}).json()["results"]
+    saved = next(r for r in routes if r["name"] == "Rows at 6 m")
+    live.api().delete(f"/api/v1/routes/{saved['id']}/")
