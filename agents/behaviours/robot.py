@@ -754,8 +754,19 @@ class RobotBehaviour(StateMachine):
         }
 
 
-def _same_leg(segment: tuple[XY, XY], leg: tuple[XY, XY], tolerance_m: float = 0.05) -> bool:
-    return all(math.dist(p, q) <= tolerance_m for p, q in zip(segment, leg, strict=True))
+def _same_leg(segment: tuple[XY, XY], leg: tuple[XY, XY], tolerance_m: float = 0.3) -> bool:
+    """The segment lies along the leg: both its ends on it (a path rebuilt after a hold
+    starts where the robot stood, part way along a row)."""
+    return all(_to_segment_m(point, leg) <= tolerance_m for point in segment)
+
+
+def _to_segment_m(point: XY, leg: tuple[XY, XY]) -> float:
+    (x0, y0), (x1, y1) = leg
+    dx, dy = x1 - x0, y1 - y0
+    length2 = dx * dx + dy * dy
+    f = 0.0 if length2 == 0 else ((point[0] - x0) * dx + (point[1] - y0) * dy) / length2
+    f = min(max(f, 0.0), 1.0)
+    return math.dist(point, (x0 + f * dx, y0 + f * dy))
 
 
 def _gist(message: str) -> str:

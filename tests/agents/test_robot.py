@@ -476,3 +476,38 @@ def test_a_follower_uses_the_poses_time_it_predicts_the_tractor_to_its_own_now(r
         assert ahead.y - rig.y0 == pytest.approx(0.0, abs=0.01)  # due grid east: converted
     finally:
         leader.close()
+
+
+def test_the_implement_works_on_a_plans_rows_and_not_in_its_turns(rig):
+    row, back = rig.route((10, 0), (40, 0)), rig.route((40, 6), (10, 6))
+    task = waypoints_task(rig)
+    task["params"] |= {
+        "waypoints": rig.route((10, 0), (40, 0), (40, 6), (10, 6)),
+        "working_legs": [row, back],
+    }
+    rig.robot.on_answer(answer(task, lease_s=10.0))
+    seen: list[tuple[float, float, bool]] = []
+
+    def note() -> bool:
+        east, north = rig.offset_m()
+        seen.append((east, north, rig.robot.sample()["extras"]["working"]))
+        return False
+
+    rig.run(12.0, until=note)
+    # Held half-way along the first row, it goes on working once it drives on.
+    rig.link_age_s = 10.1
+    rig.run(3.0)
+    assert rig.robot.sample()["extras"]["working"] is False
+    rig.link_age_s = 0.1
+    rig.run(90.0, until=lambda: note() or rig.robot.state == IDLE)
+    on_rows = [w for e, n, w in seen if 15 < e < 35 and (abs(n) < 0.3 or abs(n - 6) < 0.3)]
+    in_turn = [w for e, n, w in seen if e > 36 and 1.5 < n < 4.5]
+    assert on_rows and all(on_rows)
+    assert in_turn and not any(in_turn)
+    assert rig.robot.sample()["extras"]["working"] is False  # done: idle
+
+
+def test_without_working_legs_the_robot_does_not_say(rig):
+    rig.robot.on_answer(answer(waypoints_task(rig)))
+    rig.run(2.0)
+    assert rig.robot.sample()["extras"]["working"] is False

@@ -94,3 +94,26 @@ def test_stop_all_halts_the_simulated_driver_until_lifted():
         assert tractor.state == DRIVING and vehicle.speed_mps > 0.5
     finally:
         sock.close()
+
+
+def test_the_driver_lowers_the_implement_on_the_rows_and_lifts_it_on_the_road_and_in_turns():
+    clock = ManualClock()
+    vehicle, sock, tractor = make(clock)
+    road, rows, turns = [], [], []
+
+    def watch() -> None:
+        working = tractor.sample()["extras"]["working"]
+        if tractor.pursuit is None or tractor.pursuit.progress < 0.02:
+            road.append(working)
+        elif abs(vehicle.drive.yaw_rate_rps) > 0.2:
+            turns.append(working)
+        else:
+            rows.append(working)
+
+    try:
+        run(vehicle, tractor, clock, 400.0, each=watch)
+        assert road and not any(road)
+        assert sum(rows) > 0.9 * len(rows)
+        assert turns and sum(turns) < 0.1 * len(turns)
+    finally:
+        sock.close()
