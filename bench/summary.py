@@ -44,6 +44,12 @@ HEADLINES = [
         "reports_only.p50_ms|reports_only.p99_ms",
         None,
     ),
+    (
+        "Worked-area update CPU us/sample, first / last hour",
+        "work",
+        "first.cpu_us_per_sample|last.cpu_us_per_sample",
+        None,
+    ),
     ("Robot agent RSS MB", "agent", "rss_max_mb", "agent_rss_mb"),
     ("Robot agent CPU % of a core", "agent", "cpu_pct_of_one_core", "agent_cpu_pct"),
 ]
