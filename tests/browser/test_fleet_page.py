@@ -95,3 +95,24 @@ def test_a_viewer_reads_the_fleet_page_but_manages_nothing(open_page, live):
     expect(page.get_by_role("button", name="Keys")).to_have_count(0)
     expect(page.get_by_role("button", name="Delete")).to_have_count(0)
     expect(page.get_by_role("button", name="Preview").first).to_be_visible()
+
+
+def test_an_owner_sets_a_vehicles_implement_width(open_page, live):
+    live.reset()
+    page = open_page(path=FLEET)
+    page.get_by_role("button", name="Add vehicle").click()
+    dialog = page.locator("#vehicle-dialog")
+    dialog.get_by_label("Name").fill("Skinfaxi")
+    dialog.get_by_label("Kind").select_option("manned_tractor")
+    dialog.get_by_label("Working width (m)").fill("0")
+    dialog.get_by_role("button", name="Save").click()
+    expect(dialog.get_by_role("alert")).to_contain_text("over 0 and at most 60")
+    dialog.get_by_label("Implement (optional)").fill("seed drill")
+    dialog.get_by_label("Working width (m)").fill("6")
+    dialog.get_by_role("button", name="Save").click()
+    expect(page.get_by_role("row", name="Skinfaxi")).to_be_visible()
+    saved = live.vehicle("Skinfaxi")
+    try:
+        assert (saved["implement_width_m"], saved["implement_name"]) == (6.0, "seed drill")
+    finally:
+        live.api().delete(f"/api/v1/vehicles/{saved['id']}/")
