@@ -181,3 +181,24 @@ def test_a_field_is_planned_on_the_map_with_its_length_and_time_and_saved_as_a_r
     routes = live.api().get("/api/v1/routes/", params={"farm": "apelsvoll"}).json()["results"]
     saved = next(r for r in routes if r["name"] == "Rows at 6 m")
     live.api().delete(f"/api/v1/routes/{saved['id']}/")
+
+
+def test_an_owner_sets_a_vehicles_implement_width(open_page, live):
+    live.reset()
+    page = open_page(path=FLEET)
+    page.get_by_role("button", name="Add vehicle").click()
+    dialog = page.locator("#vehicle-dialog")
+    dialog.get_by_label("Name").fill("Skinfaxi")
+    dialog.get_by_label("Kind").select_option("manned_tractor")
+    dialog.get_by_label("Working width (m)").fill("0")
+    dialog.get_by_role("button", name="Save").click()
+    expect(dialog.get_by_role("alert")).to_contain_text("over 0 and at most 60")
+    dialog.get_by_label("Implement (optional)").fill("seed drill")
+    dialog.get_by_label("Working width (m)").fill("6")
+    dialog.get_by_role("button", name="Save").click()
+    expect(page.get_by_role("row", name="Skinfaxi")).to_be_visible()
+    saved = live.vehicle("Skinfaxi")
+    try:
+        assert (saved["implement_width_m"], saved["implement_name"]) == (6.0, "seed drill")
+    finally:
+        live.api().delete(f"/api/v1/vehicles/{saved['id']}/")
