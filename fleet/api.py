@@ -37,8 +37,11 @@ class FieldViewSet(FarmScopedViewSet):
         editing = body.get("field")
         if editing is not None and not isinstance(editing, int):
             raise ValidationError({"field": "must be a field's id"})
+        boundary = body.get("boundary")
+        if not isinstance(boundary, dict):
+            raise ValidationError({"boundary": "must be a GeoJSON polygon"})
         try:
-            return Response(field_warnings(farm, body.get("boundary"), except_field=editing))
+            return Response(field_warnings(farm, boundary, except_field=editing))
         except ValueError as problem:
             raise ValidationError({"boundary": str(problem)}) from None
 

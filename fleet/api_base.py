@@ -2,7 +2,10 @@
 
 from django.db import IntegrityError, transaction
 from django.db.models import CheckConstraint, Model
+from django.http import Http404
 from rest_framework import serializers, viewsets
+from rest_framework.exceptions import ValidationError
+from rest_framework.negotiation import DefaultContentNegotiation
 from rest_framework.permissions import IsAuthenticated
 
 from fleet.models import CAN_COMMAND
@@ -66,3 +69,14 @@ def checked_field(model, refused: IntegrityError) -> str | None:
 def _first_field(condition) -> str:
     child = condition.children[0]
     return child[0].split("__")[0] if isinstance(child, tuple) else _first_field(child)
+
+
+class FormatNamed(DefaultContentNegotiation):
+    """An unknown `?format=` or `track.xyz` is a 400 that names it, not DRF's bare 404."""
+
+    def select_renderer(self, request, renderers, format_suffix=None):
+        try:
+            return super().select_renderer(request, renderers, format_suffix)
+        except Http404:
+            known = ", ".join(r.format for r in renderers if r.format != "api")
+            raise ValidationError({"format": f"must be one of {known}"}) from None

@@ -20,7 +20,8 @@ def field_warnings(farm: Farm, boundary: dict, *, except_field: int | None = Non
         fence = polygon_from_geojson(farm.boundary)
         outside = geodesic_area_m2(shape.difference(fence)) / HECTARE_M2
     overlaps = []
-    for other in farm.fields.exclude(pk=except_field).only("id", "name", "boundary"):
+    others = farm.fields.all() if except_field is None else farm.fields.exclude(pk=except_field)
+    for other in others.only("id", "name", "boundary"):
         try:
             shared = shape.intersection(polygon_from_geojson(other.boundary))
         except ValueError:

@@ -9,7 +9,7 @@ from django.shortcuts import get_object_or_404, render
 from django.utils.translation import gettext as _
 from django.utils.translation import gettext_lazy
 
-from fleet.pages import farm_context
+from fleet.page_context import farm_context
 from fleet.permissions import farms_of
 from fleet.units import number
 from tasks import analysis
@@ -115,7 +115,9 @@ MODES = {
 
 def mode_label(params: dict | None) -> str:
     mode = (params or {}).get("mode")
-    return str(MODES.get(mode, mode or "—"))
+    if not isinstance(mode, str) or not mode:
+        return "—"
+    return str(MODES.get(mode, mode))
 
 
 @login_required
@@ -131,9 +133,8 @@ def session_list(request, slug: str):
         .select_related("vehicle", "leader")
         .order_by("-finished_at")[:200]
     )
-    for task in tasks:
-        task.mode_label = mode_label(task.params)
-    context = farm_context(request, farm) | {"tasks": tasks, "task": None}
+    rows = [(task, mode_label(task.params)) for task in tasks]
+    context = farm_context(request, farm) | {"tasks": rows, "task": None}
     return render(request, "tasks/analysis.html", context)
 
 

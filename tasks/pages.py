@@ -5,7 +5,7 @@ from django.contrib.auth.decorators import login_required
 from django.shortcuts import get_object_or_404, render
 
 from fleet.models import CAN_COMMAND
-from fleet.pages import farm_context
+from fleet.page_context import farm_context
 from fleet.permissions import farms_of
 from tasks.models import Purpose
 

@@ -21,7 +21,16 @@ LOCALE = ROOT / "locale" / "nb" / "LC_MESSAGES"
 DOMAINS = ["django", "djangojs"]
 SOURCES = ["fleet", "vehicles", "tasks", "templates", "static"]
 # Words that read the same in both languages: names of formats and units.
-SAME_IN_BOTH = {"GeoJSON, GPX, KML / KMZ", "— km/h", "GPX", "KML", "GeoJSON", "CSV"}
+SAME_IN_BOTH = {
+    "GeoJSON, GPX, KML / KMZ",
+    "— km/h",
+    "GPX",
+    "KML",
+    "GeoJSON",
+    "CSV",
+    "ISOXML",
+    "kWh",
+}
 READ_ATTRIBUTES = ("aria-label", "title", "placeholder", "alt")
 
 

@@ -1,18 +1,17 @@
 """Farmer API: vehicles (live state, keys, track, camera) and events."""
 
-from django.http import Http404, HttpResponse
+from django.http import HttpResponse
 from django.shortcuts import get_object_or_404
 from drf_spectacular.types import OpenApiTypes
 from drf_spectacular.utils import OpenApiParameter, extend_schema, extend_schema_view
 from rest_framework import mixins, status, viewsets
 from rest_framework.decorators import action, api_view
 from rest_framework.exceptions import NotFound, ValidationError
-from rest_framework.negotiation import DefaultContentNegotiation
 from rest_framework.renderers import BaseRenderer, JSONRenderer
 from rest_framework.response import Response
 from rest_framework.settings import api_settings
 
-from fleet.api_base import FarmScopedViewSet
+from fleet.api_base import FarmScopedViewSet, FormatNamed
 from fleet.live import send_to_farm
 from fleet.models import CAN_COMMAND, CAN_MANAGE
 from fleet.permissions import farms_of, require_manage, require_role
@@ -38,17 +37,6 @@ class GPXRenderer(BaseRenderer):
 
     def render(self, data, accepted_media_type=None, renderer_context=None):
         return JSONRenderer().render(data)
-
-
-class FormatNamed(DefaultContentNegotiation):
-    """An unknown `?format=` or `track.xyz` is a 400 that names it, not DRF's bare 404."""
-
-    def select_renderer(self, request, renderers, format_suffix=None):
-        try:
-            return super().select_renderer(request, renderers, format_suffix)
-        except Http404:
-            known = ", ".join(r.format for r in renderers if r.format != "api")
-            raise ValidationError({"format": f"must be one of {known}"}) from None
 
 
 class VehicleViewSet(FarmScopedViewSet):

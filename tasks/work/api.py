@@ -13,12 +13,12 @@ from rest_framework.renderers import BaseRenderer, JSONRenderer
 from rest_framework.response import Response
 from rest_framework.settings import api_settings
 
+from fleet.api_base import FormatNamed
 from fleet.permissions import farms_of
 from fleet.query import choice_param, farm_param, filter_parameters, id_param
 from tasks.work import export
 from tasks.work.models import RecordKind, WorkArea, WorkRecord, WorkSwath
 from tasks.work.serializers import EXPORT_FORMATS, SwathsSerializer, WorkRecordSerializer
-from vehicles.api import FormatNamed
 
 MAX_CSV_ROWS = 10_000
 MAX_SWATHS = 500  # pieces per answer; the map asks again with ?after=

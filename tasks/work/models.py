@@ -98,8 +98,10 @@ class WorkRecord(models.Model):
     def swaths(self):
         """The swath pieces this record drew."""
         pieces = WorkSwath.objects.filter(vehicle_id=self.vehicle_id)
-        if self.kind == RecordKind.TASK:
+        if self.kind == RecordKind.TASK and self.task_id is not None:
             return pieces.filter(task_id=self.task_id)
+        if self.field_id is None:
+            return pieces.none()
         return pieces.filter(field_id=self.field_id, day=self.day)
 
 

@@ -8,7 +8,7 @@ from django.utils import timezone
 from django.utils.translation import gettext as _
 
 from fleet.models import Field
-from fleet.pages import page_config
+from fleet.page_context import page_config
 from fleet.permissions import farms_of
 from tasks.work.models import WorkArea, WorkRecord
 

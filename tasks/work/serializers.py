@@ -10,8 +10,13 @@ EXPORT_FORMATS = ("isoxml", "geojson", "csv")
 
 
 class WorkRecordSerializer(serializers.ModelSerializer):
-    farm = serializers.SlugRelatedField(slug_field="slug", read_only=True)
-    field_name = serializers.CharField(source="field.name", read_only=True, allow_null=True)
+    farm: serializers.SlugRelatedField = serializers.SlugRelatedField(
+        slug_field="slug", read_only=True
+    )
+    # DRF takes declared fields off the class, so this never shadows Field.field_name.
+    field_name = serializers.CharField(  # type: ignore[assignment]
+        source="field.name", read_only=True, allow_null=True
+    )
     vehicle_name = serializers.CharField(source="vehicle.name", read_only=True)
     worked_area_ha = serializers.FloatField(read_only=True)
     share_of_field = serializers.FloatField(read_only=True, allow_null=True)
@@ -82,4 +87,4 @@ class SwathsSerializer(serializers.Serializer):
     features = SwathFeatureSerializer(many=True)
     last = serializers.IntegerField(help_text="Ask again with ?after= this")
     more = serializers.BooleanField(help_text="More pieces are waiting")
-    fields = FieldDaySerializer(many=True)
+    fields = FieldDaySerializer(many=True)  # type: ignore[assignment]  # a declared field, as above

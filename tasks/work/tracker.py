@@ -157,6 +157,7 @@ def _update_vehicle(
         previous = sample
     _save_records(run)
     _save_swaths(run, {f.field.id: f for f in fields})
+    assert previous is not None  # there were samples
     cursor = cursor or WorkCursor(vehicle=vehicle)
     cursor.last_t = previous["t"]
     cursor.last_sample = {**previous, "t": previous["t"].isoformat()}
@@ -166,14 +167,16 @@ def _update_vehicle(
 
 
 def _new_samples(vehicle: Vehicle, cursor: WorkCursor | None, until: datetime) -> list[dict]:
-    rows = TelemetrySample.objects.filter(vehicle=vehicle, lat__isnull=False, t__lte=until)
+    found = TelemetrySample.objects.filter(vehicle=vehicle, lat__isnull=False, t__lte=until)
     if cursor is not None:
-        rows = rows.filter(t__gt=cursor.last_t)
-    rows = rows.order_by("t", "id").values(
+        found = found.filter(t__gt=cursor.last_t)
+    rows = found.order_by("t", "id").values(
         "t", "lat", "lon", "heading", "speed", "battery", "extras"
     )
-    samples, last_t = [], None
-    for row in rows[:BATCH]:
+    samples: list[dict] = []
+    last_t = None
+    for value in rows[:BATCH]:
+        row: dict = dict(value)
         if row["t"] == last_t:
             continue  # two samples of one moment: one place, the first is kept
         last_t = row["t"]
@@ -202,7 +205,7 @@ def _task_widths(vehicle: Vehicle, samples: list[dict]) -> dict[int, float]:
     for task_id, params in found:
         width = (params or {}).get("implement_width_m")
         ok = isinstance(width, int | float) and 0 < width <= 60
-        widths[task_id] = float(width) if ok else vehicle.implement_width_m
+        widths[task_id] = float(width) if ok and width is not None else vehicle.implement_width_m
     for sample in samples:
         if sample["task_id"] not in widths:
             sample["task_id"] = None
@@ -257,7 +260,7 @@ def _step(
     if a.get("battery") is None or b.get("battery") is None:
         used = 0.0
     day = a["t"].date()
-    keys = []
+    keys: list[tuple[RecordKind, int | None, date, int | None]] = []
     if where is not None:
         keys.append((RecordKind.DAY, where.field.id, day, None))
     if task_id is not None:
@@ -341,6 +344,8 @@ def _save_records(run: Run) -> None:
     vehicle = run.vehicle
     driver = "autonomous" if vehicle.kind == Kind.ROBOT_TRACTOR else ""
     for (kind, field_id, day, task_id), delta in run.deltas.items():
+        # A delta exists only once a step added to it, so it has its times.
+        assert delta.started_at is not None and delta.ended_at is not None
         lookup = {"vehicle": vehicle, "kind": kind}
         if kind == RecordKind.DAY:
             lookup |= {"field_id": field_id, "day": day}
