@@ -8,12 +8,14 @@ the report path), then one run of the job (tasks.work.tracker.update_all) is tim
 CPU and wall. The figure is the cost per sample in the day's first hour against its
 last: the rasters, records and swath pieces grow all day, and the cost must not.
 
-`--scale` shortens the day (0.1: one hour, first 6 minutes against the last 6).
+`make bench` plays the first hour (BENCH_WORK_HOURS, default 1; 10 is the whole day),
+and `--scale` shortens it further.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import random
 import statistics
 import time
@@ -75,7 +77,9 @@ class Driver:
 
 
 def run(ctx) -> dict:
-    hours = HOURS * ctx.scale
+    # The whole day takes over an hour to play on two cores: `make bench` plays its first
+    # hour (first 6 minutes against the last 6); BENCH_WORK_HOURS=10 plays the whole day.
+    hours = float(os.environ.get("BENCH_WORK_HOURS", "1")) * ctx.scale
     agents = bench_vehicles("Work", VEHICLES, "robot_tractor")
     vehicles = list(Vehicle.objects.filter(id__in=[a.vehicle_id for a in agents]))
     Vehicle.objects.filter(id__in=[v.id for v in vehicles]).update(implement_width_m=WIDTH_M)
@@ -94,7 +98,7 @@ def run(ctx) -> dict:
         costs.append((time.process_time() - cpu, time.perf_counter() - wall, read))
         if k % 900 == 0:
             print(f"   {k * JOB_S / 3600:.1f} h played", flush=True)
-    tail = max(1, len(costs) // 10) if ctx.scale < 1 else int(3600 / JOB_S)
+    tail = max(1, len(costs) // 10) if hours < HOURS else int(3600 / JOB_S)
     figures = {
         "vehicles": VEHICLES,
         "rate_hz": RATE_HZ,
