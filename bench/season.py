@@ -130,7 +130,7 @@ def _retention() -> dict:
     months_kept = (now.year - first.year) * 12 + now.month - first.month - 1
     with override_settings(TELEMETRY_KEEP_MONTHS=months_kept):
         started = time.monotonic()
-        figures["months_dropped"] = retention.drop_old_months(now)
+        figures["samples_dropped"] = retention.drop_old_months(now)
         figures["drop_s"] = round(time.monotonic() - started, 3)
     started = time.monotonic()
     cutoff = retention.raw_cutoff(now)

@@ -111,16 +111,21 @@ def add_month(month: date) -> None:
         )
 
 
-def drop_months_before(cutoff: date) -> list[date]:
-    """Drop every month's partition that ends on or before `cutoff`; the months
-    dropped. A whole month goes at once, whatever its size."""
-    dropped = []
-    for month in months():
-        if next_month(month) <= cutoff:
-            with connection.cursor() as cursor:
-                cursor.execute(f"DROP TABLE {partition_name(month)}")
-            dropped.append(month)
-    return dropped
+def drop_months_before(cutoff: date) -> int:
+    """Drop every month's partition that ends on or before `cutoff`, a whole month at
+    once whatever its size, and the default partition's samples before it (a month
+    that had no partition yet); the samples removed."""
+    removed = 0
+    with connection.cursor() as cursor:
+        for month in months():
+            if next_month(month) <= cutoff:
+                name = partition_name(month)
+                cursor.execute(f"SELECT count(*) FROM {name}")
+                removed += cursor.fetchone()[0]
+                cursor.execute(f"DROP TABLE {name}")
+        cursor.execute(f"DELETE FROM {DEFAULT} WHERE t < %s", [_bound(cutoff)])
+        removed += cursor.rowcount
+    return removed
 
 
 # --- the migration ----------------------------------------------------------------------

@@ -99,13 +99,13 @@ def keep_from(now=None) -> date | None:
 
 
 def drop_old_months(now=None) -> int:
-    """Telemetry of the months before keep_from(): on PostgreSQL their partitions are
-    dropped whole (the months dropped are counted), with SQLite deleted in batches (the
-    samples deleted are counted). On PostgreSQL it also makes the months ahead."""
+    """Telemetry of the months before keep_from(), the samples removed: on PostgreSQL
+    their partitions are dropped whole, with SQLite deleted in batches. On PostgreSQL
+    it also makes the months ahead."""
     cutoff = keep_from(now)
     if partitions.is_partitioned():
         partitions.ensure_months(now)
-        return len(partitions.drop_months_before(cutoff)) if cutoff else 0
+        return partitions.drop_months_before(cutoff) if cutoff else 0
     if cutoff is None:
         return 0
     moment = datetime(cutoff.year, cutoff.month, 1, tzinfo=UTC)

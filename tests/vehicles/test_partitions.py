@@ -121,4 +121,4 @@ def test_an_existing_database_is_partitioned_by_month_and_old_months_are_dropped
 
     assert cluster.sql("SELECT count(*) FROM vehicles_telemetrysample") == [(15,)]
     output = django(cluster.url, "manage.py", "shell", "-c", AFTER, months=2)
-    assert output.split()[-2:] == ["2", "ok"]  # August and the empty September dropped
+    assert output.split()[-2:] == ["5", "ok"]  # August's 5 samples and the empty September
