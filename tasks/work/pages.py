@@ -8,7 +8,7 @@ from django.utils import timezone
 from django.utils.translation import gettext as _
 
 from fleet.models import Field
-from fleet.page_context import page_config
+from fleet.page_context import farm_context
 from fleet.permissions import farms_of
 from tasks.work.models import WorkArea, WorkRecord
 
@@ -45,12 +45,7 @@ def work_log(request, slug: str):
     ):
         if chosen[name] is not None:
             records = records.filter(**{lookup: chosen[name]})
-    role = farm.role_of(request.user)
-    context = {
-        "farm": farm,
-        "role": role,
-        "farms": farms_of(request.user).order_by("name"),
-        "config": page_config(farm, role),
+    context = farm_context(request, farm) | {
         "records": records[:MAX_ROWS],
         "fields": farm.fields.order_by("name"),
         "vehicles": farm.vehicles.order_by("name"),
@@ -67,16 +62,8 @@ def field_work(request, slug: str, field_id: int):
     day = _day(request.GET.get("day")) or timezone.now().date()
     area = WorkArea.objects.filter(field=field, day=day).defer("raster").first()
     field_m2 = field.area_ha * 10_000 or 1.0
-    role = farm.role_of(request.user)
-    config = page_config(farm, role) | {
-        "field": {"id": field.id, "name": field.name, "boundary": field.boundary},
-        "day": day.isoformat(),
-    }
-    context = {
-        "farm": farm,
-        "role": role,
-        "farms": farms_of(request.user).order_by("name"),
-        "config": config,
+    here = {"field": {"id": field.id, "name": field.name, "boundary": field.boundary}}
+    context = farm_context(request, farm, **here, day=day.isoformat()) | {
         "field": field,
         "day": day,
         "covered_pct": 100 * (area.covered_m2 / field_m2) if area else 0.0,

@@ -24,6 +24,7 @@ PAGES = {
     "fleet": ("/farms/apelsvoll/fleet/", "farm"),
     "upload": ("/farms/apelsvoll/upload/", "farm"),
     "sessions": ("/farms/apelsvoll/analysis/", "farm"),
+    "work": ("/farms/apelsvoll/work/", "farm"),
     "cab": ("/cab/{tractor}/", "cab"),
     "login": ("/login/", "login"),
 }

@@ -187,6 +187,7 @@ PAGES = {
     "fleet": ("/farms/apelsvoll/fleet/", DESKTOP),
     "upload": ("/farms/apelsvoll/upload/", DESKTOP),
     "sessions": ("/farms/apelsvoll/analysis/", DESKTOP),
+    "work": ("/farms/apelsvoll/work/", DESKTOP),
     "cab": ("/cab/{tractor}/", {"width": 768, "height": 1024}),
     "phone-menu": ("/farms/apelsvoll/", PHONE),
 }
