@@ -24,6 +24,7 @@ from pathlib import Path
 
 import httpx
 import pytest
+from playwright.sync_api import expect
 
 from tests.integration.conftest import FleetServer, manage, seeded_template  # noqa: F401
 
@@ -37,6 +38,9 @@ CHROMIUM_ARGS = [
     "--no-first-run",
 ]
 ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
+# An expectation holds as soon as the page shows it; the bound only says when to give
+# up, and on a busy CI machine a menu took more than playwright's 5 s to fill in.
+expect.set_options(timeout=15_000)
 PASSWORDS = {"farmer": "apelsvoll", "viewer": "viewer-pass-123", "outsider": "outsider-pass-123"}
 DESKTOP = {"width": 1280, "height": 800}
 PHONE = {"width": 360, "height": 740}

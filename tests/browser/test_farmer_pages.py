@@ -105,14 +105,15 @@ def test_events_are_coloured_by_weight_and_acknowledged_all_at_once(open_page, l
         ("Battery low", "warning"),
         ("Task failed", "danger"),
     ):
-        expect(panel.locator(f'.event:has-text("{kind}")')).to_have_attribute(
+        # The open ones: the panel also lists older events, acknowledged.
+        expect(panel.locator(f'.event.open:has-text("{kind}")')).to_have_attribute(
             "data-severity", weight
         )
     # A success is not painted as an alarm.
-    colour = panel.locator('.event:has-text("Task succeeded")').evaluate(
+    colour = panel.locator('.event.open:has-text("Task succeeded")').evaluate(
         "(e) => getComputedStyle(e).borderLeftColor"
     )
-    alarm = panel.locator('.event:has-text("Task failed")').evaluate(
+    alarm = panel.locator('.event.open:has-text("Task failed")').evaluate(
         "(e) => getComputedStyle(e).borderLeftColor"
     )
     assert colour != alarm

@@ -72,10 +72,11 @@ def test_the_work_log_lists_the_record_with_filters_and_exports(open_page, live)
     isoxml = row.get_by_role("link", name="ISOXML").get_attribute("href")
     assert isoxml.endswith("/export?format=isoxml")
     assert page.request.get(live.url + isoxml).status == 200
-    # Another machine: nothing.
+    # Another machine: none of Alsvinn's (the tractor may have worked in other tests).
     page.get_by_label("Machine").select_option(label="Arvaker")
     page.get_by_role("button", name="Show").click()
-    expect(page.locator("#no-work")).to_be_visible()
+    expect(page.locator("#work-records tr[data-kind]").filter(has_text="Alsvinn")).to_have_count(0)
+    expect(page.get_by_label("Machine")).to_have_value(str(live.vehicle("Arvaker")["id"]))
     csv_link = page.get_by_role("link", name="Download CSV").get_attribute("href")
     assert "format=csv" in csv_link and "vehicle=" in csv_link
     # The field's page for the day: the totals and the swaths on its map.

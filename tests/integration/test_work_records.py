@@ -180,4 +180,7 @@ def test_the_follow_leader_session_records_two_swaths_side_by_side(fleet_server,
     # The overlap between them is in the records (with each one's own, in its turns).
     overlap_ha = tractor_record["overlap_ha"] + robot_record["overlap_ha"]
     assert overlap_ha >= 0.8 * between / 1e4
-    assert total["twice_ha"] == pytest.approx(overlap_ha, rel=0.1, abs=0.005)
+    # A cell covered twice counts once in the map's "covered twice", and once per pass
+    # after the first in the records' overlap (a cell of a turn covered three times
+    # counts twice there); what lies under both swaths is covered twice.
+    assert 0.8 * between / 1e4 <= total["twice_ha"] <= overlap_ha + 0.002
