@@ -30,6 +30,21 @@ def now_iso() -> str:
     return datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z"
 
 
+def report_sample(seq: int, speed: float = 1.2, **overrides) -> dict:
+    """One sample of an agent's report, at the demo yard, now."""
+    base = {
+        "seq": seq,
+        "t": now_iso(),
+        "lat": 60.8707,
+        "lon": 10.6108,
+        "heading": 90.0,
+        "speed": speed,
+        "battery": 80.0,
+        "state": "idle",
+    }
+    return base | overrides
+
+
 def _in_a_test_transaction(request) -> bool:
     """The test runs inside a transaction of its own (django_db, not transaction=True)."""
     names = request.fixturenames

@@ -61,3 +61,11 @@ def directive(
         "params": params,
         "expires_at": iso_utc(time.time() + expires_in_s),
     }
+
+
+def send_pose(leader: Any, to: Any, lat: float, lon: float, heading: float, speed: float) -> None:
+    """One pose of a tractor going straight (yaw rate 0) outside a field, as its agent
+    streams it over m2m."""
+    leader.send(
+        to, "pose", lat=lat, lon=lon, heading=heading, speed=speed, yaw_rate=0.0, in_field=False
+    )

@@ -25,7 +25,7 @@ from agents.clock import ManualClock
 from agents.hardware.interface import FIX_FLOAT, Fix
 from agents.hardware.sim import BatteryModel, SimVehicle
 from agents.m2m import M2MSocket
-from tests.agents.helpers import StatusRecorder, answer, directive
+from tests.agents.helpers import StatusRecorder, answer, directive, send_pose
 
 START = (60.8707, 10.6108)
 
@@ -260,16 +260,7 @@ def test_a_follower_halts_when_the_leader_stream_is_stale_and_resumes_by_itself(
             for _ in range(round(seconds / 0.1)):
                 lead_east += 0.15
                 lat, lon = rig.latlon(lead_east, 0.0)
-                leader.send(
-                    rig.sock.address,
-                    "pose",
-                    lat=lat,
-                    lon=lon,
-                    heading=90.0,
-                    speed=1.5,
-                    yaw_rate=0.0,
-                    in_field=False,
-                )
+                send_pose(leader, rig.sock.address, lat, lon, 90.0, 1.5)
                 time.sleep(0.001)
                 rig.run(0.1)
 
@@ -306,16 +297,7 @@ def test_a_follower_never_drives_into_its_leader(rig):
         # A standing tractor 8 m ahead facing the robot: its back slot is 13 m ahead.
         lat, lon = rig.latlon(8.0, 0.0)
         for _ in range(150):
-            leader.send(
-                rig.sock.address,
-                "pose",
-                lat=lat,
-                lon=lon,
-                heading=270.0,
-                speed=0.0,
-                yaw_rate=0.0,
-                in_field=False,
-            )
+            send_pose(leader, rig.sock.address, lat, lon, 270.0, 0.0)
             time.sleep(0.001)
             rig.run(0.1)
             east, north = rig.offset_m()
@@ -458,16 +440,8 @@ def test_a_follower_uses_the_poses_time_it_predicts_the_tractor_to_its_own_now(r
         rig.robot.on_answer(answer(directive(9, "follow_leader", params)))
         lat, lon = rig.latlon(8.0, 0.0)
         true_east = rig.frame.true_from_theta(0.0, lat, lon)
-        leader.send(
-            rig.sock.address,
-            "pose",
-            lat=lat,
-            lon=lon,
-            heading=true_east,  # grid east, as a receiver there reports it
-            speed=2.0,
-            yaw_rate=0.0,
-            in_field=False,
-        )
+        # grid east, as the true heading a receiver there reports
+        send_pose(leader, rig.sock.address, lat, lon, true_east, 2.0)
         time.sleep(0.01)
         rig.run(0.05)
         ahead = rig.robot.task.follow.leader_now

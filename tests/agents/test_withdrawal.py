@@ -22,7 +22,7 @@ from agents.behaviours.robot import (
 )
 from agents.hardware.sim import BatteryModel
 from agents.m2m import M2MSocket
-from tests.agents.helpers import StatusRecorder, answer, directive
+from tests.agents.helpers import StatusRecorder, answer, directive, send_pose
 from tests.agents.test_robot import Rig, waypoints_task
 
 
@@ -214,16 +214,7 @@ def test_a_follow_leader_task_says_how_it_is_going_instead_of_a_percentage(rig):
             for _ in range(round(seconds / 0.1)):
                 lead_east += speed * 0.1
                 lat, lon = rig.latlon(lead_east, 0.0)
-                leader.send(
-                    rig.sock.address,
-                    "pose",
-                    lat=lat,
-                    lon=lon,
-                    heading=90.0,
-                    speed=speed,
-                    yaw_rate=0.0,
-                    in_field=False,
-                )
+                send_pose(leader, rig.sock.address, lat, lon, 90.0, speed)
                 time.sleep(0.001)
                 rig.run(0.1)
 
@@ -333,16 +324,7 @@ def test_a_joining_follower_reports_its_distance_at_most_once_a_second(rig):
         rig.robot.on_answer(answer(directive(5, "follow_leader", params)))
         lat, lon = rig.latlon(60.0, 0.0)  # a standing tractor far ahead: a long join
         for _ in range(50):
-            leader.send(
-                rig.sock.address,
-                "pose",
-                lat=lat,
-                lon=lon,
-                heading=90.0,
-                speed=0.0,
-                yaw_rate=0.0,
-                in_field=False,
-            )
+            send_pose(leader, rig.sock.address, lat, lon, 90.0, 0.0)
             time.sleep(0.001)
             rig.run(0.1)
         joining = [e for e in rig.status.entries if e["message"].startswith("joining")]

@@ -5,7 +5,7 @@ import pytest
 from channels.testing import HttpCommunicator
 
 from fleet.asgi import application
-from tests.conftest import now_iso
+from tests.conftest import report_sample as sample
 from vehicles.models import TelemetrySample
 
 pytestmark = pytest.mark.django_db(transaction=True)
@@ -20,19 +20,6 @@ async def post(key: str | None, body: bytes) -> tuple[int, dict, dict]:
         application, "POST", URL, body=body, headers=headers
     ).get_response()
     return answer["status"], orjson.loads(answer["body"]), dict(answer["headers"])
-
-
-def sample(seq: int, **overrides) -> dict:
-    return {
-        "seq": seq,
-        "t": now_iso(),
-        "lat": 60.8707,
-        "lon": 10.6108,
-        "heading": 90.0,
-        "speed": 1.0,
-        "battery": 80.0,
-        "state": "idle",
-    } | overrides
 
 
 async def test_it_stores_a_report_and_answers_with_the_protocol(world):

@@ -7,25 +7,11 @@ import json
 import orjson
 import pytest
 
-from tests.conftest import now_iso
+from tests.conftest import report_sample as sample
 from vehicles.agent.validate import EXTRAS_MAX_BYTES, EXTRAS_MAX_DEPTH
 from vehicles.models import TelemetrySample
 
 URL = "/api/agent/v1/report"
-
-
-def sample(seq: int, **overrides) -> dict:
-    base = {
-        "seq": seq,
-        "t": now_iso(),
-        "lat": 60.8707,
-        "lon": 10.6108,
-        "heading": 90.0,
-        "speed": 1.2,
-        "battery": 80.0,
-        "state": "idle",
-    }
-    return base | overrides
 
 
 def post(world, body, content_type: str = "application/json", key: str | None = None):

@@ -25,7 +25,7 @@ from agents.ros.adapter import RosEdgeBehaviour
 from agents.ros.config import RosConfig, kinematic_limits
 from agents.ros.hardware import RosHardware
 from agents.ros.sim_model import SimRobotModel
-from tests.agents.helpers import StatusRecorder, answer, directive
+from tests.agents.helpers import StatusRecorder, answer, directive, send_pose
 from tests.agents.ros import messages as m
 
 START = (60.8707, 10.6108)
@@ -211,16 +211,7 @@ def test_a_ros_robot_follows_a_leader_streaming_its_pose(rig):
         for _ in range(250):
             lead_east += 0.15
             lat, lon = rig.latlon(lead_east, 0.0)
-            leader.send(
-                rig.sock.address,
-                "pose",
-                lat=lat,
-                lon=lon,
-                heading=90.0,
-                speed=1.5,
-                yaw_rate=0.0,
-                in_field=False,
-            )
+            send_pose(leader, rig.sock.address, lat, lon, 90.0, 1.5)
             time.sleep(0.001)
             rig.run(0.1)
         east, north = rig.offset_m()
