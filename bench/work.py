@@ -8,8 +8,8 @@ the report path), then one run of the job (tasks.work.tracker.update_all) is tim
 CPU and wall. The figure is the cost per sample in the day's first hour against its
 last: the rasters, records and swath pieces grow all day, and the cost must not.
 
-`make bench` plays the first hour (BENCH_WORK_HOURS, default 1; 10 is the whole day),
-and `--scale` shortens it further.
+`make bench` plays the first hour (BENCH_WORK_HOURS, default 1; 10 is the whole day,
+its middle eight hours fast-forwarded: see _periods), and `--scale` shortens it further.
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ from vehicles.models import TelemetrySample, Vehicle
 
 VEHICLES, RATE_HZ, HOURS = 10, 5, 10.0
 JOB_S = 2.0  # the job's period (fleet.celery.WORK_INTERVAL_S)
+FAST_FORWARD_S = 60.0  # between a long day's first and last hour (see _periods)
 SPEED_MPS, WIDTH_M, NOISE_M = 2.0, 3.0, 0.02
 
 
@@ -77,8 +78,9 @@ class Driver:
 
 
 def run(ctx) -> dict:
-    # The whole day takes over an hour to play on two cores: `make bench` plays its first
-    # hour (first 6 minutes against the last 6); BENCH_WORK_HOURS=10 plays the whole day.
+    # `make bench` plays the first hour (first 6 minutes against the last 6);
+    # BENCH_WORK_HOURS=10 plays the whole day, its hours between the first and the last
+    # fast-forwarded (see _periods).
     hours = float(os.environ.get("BENCH_WORK_HOURS", "1")) * ctx.scale
     agents = bench_vehicles("Work", VEHICLES, "robot_tractor")
     vehicles = list(Vehicle.objects.filter(id__in=[a.vehicle_id for a in agents]))
@@ -86,31 +88,58 @@ def run(ctx) -> dict:
     fields = list(Field.objects.filter(farm__slug="apelsvoll").order_by("name"))
     drivers = [Driver(fields[n % len(fields)], n // len(fields), n) for n in range(VEHICLES)]
     start = datetime.now(UTC).replace(minute=0, second=0, microsecond=0) - timedelta(hours=12)
-    runs = int(hours * 3600 / JOB_S)
-    per_run = int(JOB_S * RATE_HZ)
-    costs: list[tuple[float, float, int]] = []  # (cpu s, wall s, samples) per run
+    costs: dict[str, list[tuple[float, float, int]]] = {"first": [], "last": []}
     tracker._rasters.clear()
-    for k in range(runs):
-        _write(vehicles, drivers, start, k * per_run, per_run)
-        now = start + timedelta(seconds=(k + 1) * JOB_S + tracker.SETTLE_S)
+    played_s, written, started = 0.0, 0, time.perf_counter()
+    for period_s, window in _periods(hours):
+        per_vehicle = int(period_s * RATE_HZ)
+        _write(vehicles, drivers, start, written, per_vehicle)
+        written += per_vehicle
+        played_s += period_s
+        now = start + timedelta(seconds=played_s + tracker.SETTLE_S)
         cpu, wall = time.process_time(), time.perf_counter()
         read = tracker.update_all(now=now)
-        costs.append((time.process_time() - cpu, time.perf_counter() - wall, read))
-        if k % 900 == 0:
-            print(f"   {k * JOB_S / 3600:.1f} h played", flush=True)
-    tail = max(1, len(costs) // 10) if hours < HOURS else int(3600 / JOB_S)
+        if window:
+            costs[window].append((time.process_time() - cpu, time.perf_counter() - wall, read))
+        if int(played_s) % 1800 < period_s:
+            took = time.perf_counter() - started
+            print(f"   {played_s / 3600:.1f} h played in {took:.0f} s", flush=True)
+    if hours < 2:  # one stretch: its first tenth against its last
+        every = costs["first"]
+        tail = max(1, len(every) // 10)
+        costs = {"first": every[:tail], "last": every[-tail:]}
     figures = {
         "vehicles": VEHICLES,
         "rate_hz": RATE_HZ,
         "hours": hours,
-        "samples": sum(c[2] for c in costs),
+        "samples": written * VEHICLES,
         "swath_pieces": WorkSwath.objects.count(),
-        "first": _per_sample(costs[:tail]),
-        "last": _per_sample(costs[-tail:]),
-        "window_minutes": round(tail * JOB_S / 60, 1),
+        "first": _per_sample(costs["first"]),
+        "last": _per_sample(costs["last"]),
+        "window_minutes": round(len(costs["first"]) * JOB_S / 60, 1),
+        "fast_forward_s": FAST_FORWARD_S if hours >= 2 else None,
     }
     _show(figures)
     return figures
+
+
+def _periods(hours: float):
+    """(seconds of samples before each job run, the timed window or None), over the day.
+
+    Up to two hours: every run in the job's own rhythm (JOB_S). A longer day: the first
+    and the last hour in that rhythm, timed; the hours between them read by the same job
+    once per FAST_FORWARD_S of samples, untimed. The day's samples, rasters, records and
+    swath area are all there when the last hour starts, as after a real day (the job
+    reads each sample once whatever its period); only the swath table holds fewer,
+    larger pieces, and inserting into it costs the same. Played in full, the day took
+    over six hours here."""
+    hour_runs = int(3600 / JOB_S)
+    if hours < 2:
+        yield from ((JOB_S, "first") for _ in range(int(hours * 3600 / JOB_S)))
+        return
+    yield from ((JOB_S, "first") for _ in range(hour_runs))
+    yield from ((FAST_FORWARD_S, None) for _ in range(int((hours - 2) * 3600 / FAST_FORWARD_S)))
+    yield from ((JOB_S, "last") for _ in range(hour_runs))
 
 
 def _write(vehicles, drivers, start, first: int, count: int) -> None:
@@ -152,7 +181,12 @@ def _show(figures: dict) -> None:
     window = f"{figures['window_minutes']:g} min"
     print_table(
         f"Worked-area update, {figures['vehicles']} vehicles x {figures['rate_hz']} Hz over "
-        f"{figures['hours']:g} h ({figures['samples']:,} samples, one job run per {JOB_S:g} s)",
+        f"{figures['hours']:g} h ({figures['samples']:,} samples, one job run per {JOB_S:g} s"
+        + (
+            f"; the hours between the first and the last: one per {FAST_FORWARD_S:g} s)"
+            if figures["fast_forward_s"]
+            else ")"
+        ),
         [
             ("", f"first {window}", f"last {window}", "last / first"),
             (

@@ -9,6 +9,7 @@ from django.conf import settings
 from django.contrib.auth import get_user_model
 from django.core.mail import send_mass_mail
 from django.db import transaction
+from django.utils import translation
 
 from fleet.models import Membership, NotificationPreference
 from vehicles.models import Event, EventKind
@@ -61,8 +62,11 @@ def send_event_email(event: Event) -> int:
     addresses = recipients(event)
     if not addresses:
         return 0
-    subject = f"[{event.farm.name}] {event.get_kind_display()}"
-    body = f"{event.message}\n\n{event.time:%Y-%m-%d %H:%M:%S} UTC\n"
+    # In the site's language, whichever thread sends it (a job, or a request's on-commit
+    # hook in its reader's language): a member's own language is not known here.
+    with translation.override(settings.LANGUAGE_CODE):
+        subject = f"[{event.farm.name}] {event.get_kind_display()}"
+        body = f"{event.text()}\n\n{event.time:%Y-%m-%d %H:%M:%S} UTC\n"
     # One message each: members of a farm do not see each other's addresses.
     messages = [(subject, body, settings.DEFAULT_FROM_EMAIL, [to]) for to in addresses]
     return send_mass_mail(messages, fail_silently=False)

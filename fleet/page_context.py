@@ -7,7 +7,9 @@ from django.utils.translation import gettext
 
 from fleet.models import CAN_COMMAND, CAN_MANAGE, Role
 from fleet.permissions import farms_of
+from vehicles import said
 from vehicles.commands import MOTION_COMMANDS, Kind
+from vehicles.models import MAX_SPEED_MPS
 
 
 def farm_context(request, farm, **config) -> dict:
@@ -50,4 +52,6 @@ def page_config(farm, role: str | None) -> dict:
         "today": timezone.now().date().isoformat(),  # the work records' day (UTC)
         # Motion commands ask the farmer to confirm; Stop never does.
         "motion_commands": sorted(str(command) for command in MOTION_COMMANDS),
+        "max_speed_kmh": round(MAX_SPEED_MPS * 3.6),
+        "said": said.for_pages(),  # events and vehicles' words in the page's language
     }

@@ -1,6 +1,7 @@
 """What the farmer API shows of farms, fields and places."""
 
 import orjson
+from django.utils.translation import gettext as _
 from rest_framework import serializers
 
 from fleet.models import Farm, Field, Place
@@ -35,9 +36,11 @@ def storable_json(value):
     try:
         text = orjson.dumps(value)
     except orjson.JSONEncodeError as problem:  # an integer past 64 bits, a key not text
-        raise serializers.ValidationError(f"cannot be stored: {problem}") from problem
+        raise serializers.ValidationError(
+            _("cannot be stored: %(problem)s") % {"problem": problem}
+        ) from problem
     if b"\\u0000" in text:
-        raise serializers.ValidationError("must not contain a NUL character")
+        raise serializers.ValidationError(_("must not contain a NUL character"))
     return value
 
 
@@ -119,7 +122,7 @@ class PlaceSerializer(serializers.ModelSerializer):
 
     def validate_radius_m(self, value: float) -> float:
         if not value > 0:
-            raise serializers.ValidationError("must be more than 0 m")
+            raise serializers.ValidationError(_("must be more than 0 m"))
         return value
 
     def validate(self, attrs):

@@ -24,6 +24,7 @@ from tasks.models import OPEN_STATES, Route, State, Task
 from vehicles import rules
 from vehicles.commands import Command, Kind, accepts
 from vehicles.models import MAX_IMPLEMENT_WIDTH_M, EventKind, Vehicle
+from vehicles.said import Words
 
 FOLLOW_MODES = {"back", "left", "right"}
 CONTROLLERS = {"default", "paper"}
@@ -126,10 +127,16 @@ def stop(*, vehicle: Vehicle, by=None, reason: str = "Stop") -> None:
         vehicle.stop_requested, vehicle.stopped_at = True, timezone.now()
         vehicle.stopped_by, vehicle.stop_reason = str(by or ""), reason
         vehicle.save(update_fields=["revision", *STOP_FIELDS])
-        who = f" by {by}" if by else ""
-        rules.record(EventKind.STOP, f"{reason}{who}", farm_id=vehicle.farm_id, vehicle=vehicle)
+        rules.record(
+            EventKind.STOP, _stop_words(reason, by), farm_id=vehicle.farm_id, vehicle=vehicle
+        )
         send_to_farm(vehicle.farm_id, "vehicle", vehicle.live_state())
         ring_doorbell(vehicle.id)
+
+
+def _stop_words(reason: str, by) -> Words:
+    key = "stop_all" if reason == "Stop all" else "stop"
+    return Words(f"{key}_by", {"user": str(by)}) if by else Words(key)
 
 
 def release(*, vehicle: Vehicle, by=None) -> None:
@@ -143,10 +150,8 @@ def release(*, vehicle: Vehicle, by=None) -> None:
         vehicle.revision += 1
         _lift_stop(vehicle)
         vehicle.save(update_fields=["revision", *STOP_FIELDS])
-        who = f" by {by}" if by else ""
-        rules.record(
-            EventKind.RELEASE, f"Stop lifted{who}", farm_id=vehicle.farm_id, vehicle=vehicle
-        )
+        words = Words("release_by", {"user": str(by)}) if by else Words("release")
+        rules.record(EventKind.RELEASE, words, farm_id=vehicle.farm_id, vehicle=vehicle)
         send_to_farm(vehicle.farm_id, "vehicle", vehicle.live_state())
         ring_doorbell(vehicle.id)
 
@@ -468,6 +473,6 @@ def _record_outcome(vehicle: Vehicle, task: Task) -> None:
     }
     kind = kinds.get(task.state)
     if kind is not None:
-        text = f"{task.get_kind_display()}: {task.message or task.state}"
-        rules.record(kind, text, farm_id=vehicle.farm_id, vehicle=vehicle)
+        words = Words("task_outcome", {"task": task.kind, "words": task.message or task.state})
+        rules.record(kind, words, farm_id=vehicle.farm_id, vehicle=vehicle)
         jobs.after_task_finished(task)

@@ -12,9 +12,11 @@ from django.utils.translation import gettext_lazy as _
 
 from agents.protocol import wire_time
 from fleet.models import Farm
+from vehicles import said
 from vehicles.commands import COMMANDS_BY_KIND, Kind
 
 MAX_IMPLEMENT_WIDTH_M = 60.0
+MAX_SPEED_MPS = 15.0  # a speed limit above this is a typing error (54 km/h)
 
 
 def offline_cutoff(now: datetime | None = None) -> datetime:
@@ -292,7 +294,10 @@ class Event(models.Model):
         Vehicle, null=True, blank=True, on_delete=models.CASCADE, related_name="events"
     )
     kind = models.CharField(max_length=32, choices=EventKind.choices)
-    message = models.TextField(blank=True)
+    message = models.TextField(blank=True, help_text="In English; each reader sees text_key's")
+    # The words in every language (vehicles.said): blank for events written before them.
+    text_key = models.CharField(max_length=32, blank=True)
+    params = models.JSONField(default=dict, blank=True)
     time = models.DateTimeField(default=timezone.now)
     acknowledged_at = models.DateTimeField(null=True, blank=True)
     acknowledged_by = models.ForeignKey(
@@ -320,9 +325,15 @@ class Event(models.Model):
             "kind": self.kind,
             "vehicle": self.vehicle_id,
             "message": self.message,
+            "text_key": self.text_key,
+            "params": self.params,
             "time": iso_ms(self.time),
             "acknowledged": self.acknowledged_at is not None,
         }
+
+    def text(self) -> str:
+        """The event's words in the active language."""
+        return said.render(self.text_key, self.params, self.message)
 
 
 # Registered with the app here; the rules that use it live in vehicles.rules.

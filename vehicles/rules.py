@@ -29,17 +29,23 @@ from tasks.models import OPEN_STATES, Task
 from vehicles.commands import Kind
 from vehicles.conditions import Condition
 from vehicles.models import Event, EventKind, Vehicle
+from vehicles.said import Words
 
 # A follower waits for its leader's first pose when it starts; only a wait this long
 # is a lost link (the follower itself halts after 1 s without a fresh pose).
 LEADER_LOST_AFTER_S = 3.0
 
 
-def record(
-    kind: str, message: str, *, farm_id: int, vehicle: Vehicle | None = None, by=None
-) -> Event:
+def record(kind: str, words: Words, *, farm_id: int, vehicle: Vehicle | None = None) -> Event:
     """Record one event: listed in the admin, shown live, e-mailed to who chose it."""
-    event = Event.objects.create(farm_id=farm_id, vehicle=vehicle, kind=kind, message=message)
+    event = Event.objects.create(
+        farm_id=farm_id,
+        vehicle=vehicle,
+        kind=kind,
+        message=words.english(),
+        text_key=words.key,
+        params=dict(words.params),
+    )
     send_to_farm(farm_id, "event", event.as_message())
     jobs.send_on_commit(jobs.notify_event, event.id)
     return event
@@ -126,48 +132,48 @@ def _charging(vehicle: Vehicle, seen: Snapshot) -> Observation:
 class Rule:
     observe: Callable[[Vehicle, Snapshot], Observation]
     on_kind: str
-    on_text: Callable[[Vehicle], str]
+    on_text: Callable[[Vehicle], Words]
     # The "all clear" event once the condition has settled, or None to re-arm silently.
     off_kind: str | None = None
-    off_text: Callable[[Vehicle], str] = lambda vehicle: ""
+    off_text: Callable[[Vehicle], Words] | None = None
     # Seconds the condition must hold before it is news (the sweep announces it then).
     on_after_s: float = 0.0
 
 
-def _pct(value: float | None) -> str:
-    return "unknown" if value is None else f"{value:.0f} %"
+def _said(key: str, **values) -> Callable[[Vehicle], Words]:
+    """The words of a vehicle's event: its name, its battery in whole percent, `values`."""
+
+    def words(vehicle: Vehicle) -> Words:
+        battery = None if vehicle.battery is None else round(vehicle.battery)
+        return Words(key, {"vehicle": vehicle.name, "battery": battery, **values})
+
+    return words
 
 
 RULES: dict[str, Rule] = {
-    "battery_low": Rule(
-        _battery_low, EventKind.BATTERY_LOW, lambda v: f"{v.name} battery at {_pct(v.battery)}"
-    ),
-    "outside_farm": Rule(
-        _outside_farm, EventKind.LEFT_BOUNDARY, lambda v: f"{v.name} left the farm boundary"
-    ),
-    "outside_field": Rule(
-        _outside_field, EventKind.LEFT_BOUNDARY, lambda v: f"{v.name} left the field it is working"
-    ),
+    "battery_low": Rule(_battery_low, EventKind.BATTERY_LOW, _said("battery_low")),
+    "outside_farm": Rule(_outside_farm, EventKind.LEFT_BOUNDARY, _said("left_farm")),
+    "outside_field": Rule(_outside_field, EventKind.LEFT_BOUNDARY, _said("left_field")),
     "leader_lost": Rule(
         _leader_lost,
         EventKind.LEADER_LOST,
-        lambda v: f"{v.name} halted: the link to its leader was lost",
+        _said("leader_lost"),
         on_after_s=LEADER_LOST_AFTER_S,
     ),
     "charging": Rule(
         _charging,
         EventKind.CHARGING_STARTED,
-        lambda v: f"{v.name} started charging at {_pct(v.battery)}",
+        _said("charging_started"),
         EventKind.CHARGING_FINISHED,
-        lambda v: f"{v.name} finished charging at {_pct(v.battery)}",
+        _said("charging_finished"),
     ),
     # Observed by the liveness sweep (on) and by the next report (off), not by a rule.
     "offline": Rule(
         lambda vehicle, seen: None,
         EventKind.OFFLINE,
-        lambda v: f"{v.name} has not reported for {settings.OFFLINE_AFTER:g} s",
+        lambda v: _said("offline", seconds=settings.OFFLINE_AFTER)(v),
         EventKind.ONLINE,
-        lambda v: f"{v.name} is reporting again",
+        _said("online"),
     ),
 }
 
@@ -205,14 +211,18 @@ def settle(now=None) -> int:
 
 def import_failed(*, farm_id: int, file_name: str, problem: str, by=None) -> Event | None:
     """For the file importers: a failed import, recorded once however often it is retried."""
-    who = f" (uploaded by {by})" if by else ""
-    message = f"{file_name}: {problem}{who}"
+    values = {"file": file_name, "problem": problem}
+    words = (
+        Words("import_failed_by", values | {"user": str(by)})
+        if by
+        else Words("import_failed", values)
+    )
     recent = timezone.now() - timedelta(seconds=settings.EVENT_SETTLE)
     if Event.objects.filter(
-        farm_id=farm_id, kind=EventKind.IMPORT_FAILED, message=message, time__gte=recent
+        farm_id=farm_id, kind=EventKind.IMPORT_FAILED, message=words.english(), time__gte=recent
     ).exists():
         return None
-    return record(EventKind.IMPORT_FAILED, message, farm_id=farm_id)
+    return record(EventKind.IMPORT_FAILED, words, farm_id=farm_id)
 
 
 # --- the machinery ----------------------------------------------------------------
@@ -222,10 +232,10 @@ def samples_set_aside(vehicle: Vehicle, notices: list[dict]) -> Event:
     """A vehicle set aside samples it could not send (docs/protocol.md): the farmer hears
     what was wrong, since those samples never reach the track."""
     shown = "; ".join(f"seq {n['seq']}: {n['reason']}" for n in notices[:3])
-    more = f" and {len(notices) - 3} more" if len(notices) > 3 else ""
-    count = f"{len(notices)} sample{'s' if len(notices) != 1 else ''}"
-    message = f"{vehicle.name} set aside {count} it could not send ({shown}{more})"
-    return record(EventKind.SAMPLES_SET_ASIDE, message, farm_id=vehicle.farm_id, vehicle=vehicle)
+    more = " …" if len(notices) > 3 else ""
+    values = {"vehicle": vehicle.name, "count": len(notices), "words": shown + more}
+    words = Words("samples_set_aside", values)
+    return record(EventKind.SAMPLES_SET_ASIDE, words, farm_id=vehicle.farm_id, vehicle=vehicle)
 
 
 def _observe(vehicle: Vehicle, seen: dict[str, tuple[bool, str]], now) -> None:

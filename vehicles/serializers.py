@@ -1,9 +1,17 @@
 """What the farmer API shows of vehicles, keys, telemetry and events."""
 
+from django.utils.translation import gettext as _
 from rest_framework import serializers
 
 from fleet.serializers import MemberFarm
-from vehicles.models import MAX_IMPLEMENT_WIDTH_M, Event, TelemetrySample, Vehicle, VehicleKey
+from vehicles.models import (
+    MAX_IMPLEMENT_WIDTH_M,
+    MAX_SPEED_MPS,
+    Event,
+    TelemetrySample,
+    Vehicle,
+    VehicleKey,
+)
 
 
 class StopNoteSerializer(serializers.Serializer):
@@ -63,8 +71,11 @@ class VehicleSerializer(serializers.ModelSerializer):
         return vehicle.is_online()
 
     def validate_max_speed_mps(self, value: float) -> float:
-        if not 0 < value <= 15:
-            raise serializers.ValidationError("must be between 0 and 15 m/s")
+        if not 0 < value <= MAX_SPEED_MPS:
+            raise serializers.ValidationError(
+                _("must be over 0 and at most %(mps)s m/s (%(kmh)s km/h)")
+                % {"mps": f"{MAX_SPEED_MPS:g}", "kmh": round(MAX_SPEED_MPS * 3.6)}
+            )
         return value
 
     def validate_implement_width_m(self, value: float) -> float:
@@ -73,20 +84,24 @@ class VehicleSerializer(serializers.ModelSerializer):
     def validate_implement_offset_m(self, value: float) -> float:
         if not -MAX_IMPLEMENT_WIDTH_M <= value <= MAX_IMPLEMENT_WIDTH_M:
             raise serializers.ValidationError(
-                f"must be between -{MAX_IMPLEMENT_WIDTH_M} and {MAX_IMPLEMENT_WIDTH_M} m"
+                _("must be between -%(max)s and %(max)s m") % {"max": f"{MAX_IMPLEMENT_WIDTH_M:g}"}
             )
         return value
 
     def validate_battery_capacity_kwh(self, value: float | None) -> float | None:
         if value is not None and not 0 < value <= 10_000:
-            raise serializers.ValidationError("must be over 0 and at most 10000 kWh")
+            raise serializers.ValidationError(
+                _("must be over 0 and at most %(max)s kWh") % {"max": 10_000}
+            )
         return value
 
 
 def implement_width(value: float) -> float:
     """A working width the work records can draw: over 0 and at most 60 m."""
     if not 0 < value <= MAX_IMPLEMENT_WIDTH_M:
-        raise serializers.ValidationError(f"must be over 0 and at most {MAX_IMPLEMENT_WIDTH_M:g} m")
+        raise serializers.ValidationError(
+            _("must be over 0 and at most %(max)s m") % {"max": f"{MAX_IMPLEMENT_WIDTH_M:g}"}
+        )
     return value
 
 
@@ -122,6 +137,7 @@ class EventSerializer(serializers.ModelSerializer):
         source="vehicle.name", default=None, read_only=True, allow_null=True
     )
     acknowledged = serializers.SerializerMethodField()
+    text = serializers.SerializerMethodField(help_text="The event in the request's language")
 
     class Meta:
         model = Event
@@ -132,10 +148,16 @@ class EventSerializer(serializers.ModelSerializer):
             "vehicle_name",
             "kind",
             "message",
+            "text",
+            "text_key",
+            "params",
             "time",
             "acknowledged",
             "acknowledged_at",
         ]
+
+    def get_text(self, event: Event) -> str:
+        return event.text()
 
     def get_acknowledged(self, event: Event) -> bool:
         return event.acknowledged_at is not None

@@ -15,6 +15,7 @@ import { EventPanel, TaskPanel } from "./panels.js";
 import { ReleaseAll } from "./release_all.js";
 import { Spreader } from "./spread.js";
 import { SwathLayer } from "./swaths.js";
+import { eventText } from "./said.js";
 import { clock, escapeHtml, STATUS_WORDS, statusOf, words } from "./status.js";
 import { isOpen } from "./tasks.js";
 import { stopAllText } from "./topbar.js";
@@ -217,7 +218,7 @@ const handlers = {
     // Only warnings and danger pop up, never a success.
     if (!known && !message.acknowledged && severity(message) !== "info" && !told) {
       const vehicle = store.vehicles.get(message.vehicle);
-      toast(`${EVENT_WORDS[message.kind] || words(message.kind)}${vehicle ? `: ${vehicle.name}` : ""}. ${message.message}`, true);
+      toast(`${EVENT_WORDS[message.kind] || words(message.kind)}${vehicle ? `: ${vehicle.name}` : ""}. ${eventText(message)}`, true);
     }
   },
   camera(message) {

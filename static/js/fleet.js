@@ -97,6 +97,13 @@ function editVehicle(vehicle) {
 
 async function saveVehicle(form) {
   const id = form.dataset.vehicle;
+  // Checked here in km/h, as the farmer typed it (the API's limit is in m/s).
+  const kmh = Number(form.elements.max_speed_kmh.value);
+  if (!(kmh > 0 && kmh <= config.max_speed_kmh)) {
+    showResult(form, interpolate(gettext("The speed limit must be over 0 and at most %(max)s km/h."),
+      { max: config.max_speed_kmh }, true));
+    return;
+  }
   const body = { name: form.elements.name.value.trim(), model: form.elements.model.value.trim(),
     max_speed_mps: Math.round((Number(form.elements.max_speed_kmh.value) / 3.6) * 1000) / 1000,
     implement_name: form.elements.implement_name.value.trim(),

@@ -13,6 +13,7 @@ import {
   ago, batteryText, clockTime, escapeHtml, isOnline, STATUS_WORDS, statusOf, stopText, words,
 } from "./status.js";
 import { speed } from "./format.js";
+import { phrase } from "./said.js";
 import { currentTask, progressText } from "./tasks.js";
 
 const say = (text, values) => interpolate(text, values, true);
@@ -97,7 +98,7 @@ export class VehicleMenu {
         ${escapeHtml(say(gettext("(last report %(ago)s). A command waits up to %(wait)s s for it to come back, then gives up. Stop always goes through."), { ago: ago(vehicle.last_seen), wait: this.config.offline_command_wait }))}</div>`);
     }
     if (vehicle.waiting && !this.offline) {
-      notes.push(`<div class="note waiting-note">${escapeHtml(words(vehicle.waiting))}</div>`);
+      notes.push(`<div class="note waiting-note">${escapeHtml(words(phrase(vehicle.waiting)))}</div>`);
     }
     const html = notes.join("");
     if (box.dataset.shown !== html) {
@@ -281,7 +282,7 @@ export class VehicleMenu {
     if (task.state === "failed") {
       this.sentTask = null;
       this.result(say(gettext("%(name)s refused %(command)s: %(reason)s"),
-        { name: vehicle.name, command: label, reason: task.message || gettext("no reason given") }), "alert");
+        { name: vehicle.name, command: label, reason: phrase(task.message) || gettext("no reason given") }), "alert");
     } else if (task.state === "expired") {
       this.sentTask = null;
       this.result(say(gettext("%(name)s did not come back in time: %(command)s gave up at %(until)s."),

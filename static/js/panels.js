@@ -10,6 +10,7 @@ import { COMMAND_LABELS } from "./forms.js";
 import { ago, escapeHtml, STATUS_WORDS, statusOf, words } from "./status.js";
 import { EVENT_WORDS, severity } from "./events.js";
 import { isOpen, progressText, waitText } from "./tasks.js";
+import { eventText, phrase } from "./said.js";
 
 const HISTORY_PER_VEHICLE = 8;
 
@@ -88,12 +89,12 @@ export class TaskPanel {
     // A following task's words are its progress already; a route says what is left.
     if (task.kind === "follow_leader" && task.state === "running") return "";
     const left = this.store.leftOf?.(task);
-    return [task.message, left].filter(Boolean).join(" · ");
+    return [phrase(task.message), left].filter(Boolean).join(" · ");
   }
 
   waiting(vehicle) {
     return vehicle.waiting && statusOf(vehicle, this.config.offline_after) !== "offline"
-      ? words(vehicle.waiting) : "";
+      ? words(phrase(vehicle.waiting)) : "";
   }
 
   // What and where: the route, field, leader or station, when the page knows it.
@@ -173,7 +174,7 @@ export class EventPanel {
       ? `<button type="button" class="small" data-acknowledge="${event.id}">${gettext("Acknowledge")}</button>` : "";
     return `<div class="event severity-${severity(event)}${event.acknowledged ? "" : " open"}" data-event="${event.id}" data-severity="${severity(event)}">
       <div class="text"><strong>${escapeHtml(EVENT_WORDS[event.kind] || words(event.kind))}</strong>${vehicle ? ` · ${escapeHtml(vehicle.name)}` : ""}
-      <div>${escapeHtml(event.message)}</div><time datetime="${event.time}">${ago(event.time)}</time></div>${button}</div>`;
+      <div>${escapeHtml(eventText(event))}</div><time datetime="${event.time}">${ago(event.time)}</time></div>${button}</div>`;
   }
 
   // One tap for every open event of the farm: the server marks them all in one go.

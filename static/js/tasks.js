@@ -1,6 +1,7 @@
 // How a task reads to the farmer, the same in the vehicle menu and the Tasks panel.
 
 import { percent } from "./format.js";
+import { phrase } from "./said.js";
 import { clock, clockTime, isOnline } from "./status.js";
 
 const say = (text, values) => interpolate(text, values, true);
@@ -18,7 +19,7 @@ export function currentTask(store, vehicleId) {
 // Following a leader has no percentage: the robot says how it is going
 // ("joining (25 m to go)", "in the slot", "waiting: leader stopped").
 export function progressText(task) {
-  if (task.kind === "follow_leader" && task.state === "running") return task.message || gettext("starting");
+  if (task.kind === "follow_leader" && task.state === "running") return phrase(task.message) || gettext("starting");
   return percent(task.progress * 100);
 }
 

@@ -107,6 +107,7 @@ class Agent:
         battery: float = 80.0,
         state: str = "idle",
         task_status: list | None = None,
+        extras: dict | None = None,
     ) -> dict:
         self.seq += 1
         self.last_sample = {
@@ -118,6 +119,8 @@ class Agent:
             "state": state,
         }
         sample = {"seq": self.seq, "t": now_iso(), **self.last_sample}
+        if extras:
+            sample["extras"] = extras
         answer = self.client.post(
             "/api/agent/v1/report",
             json={"boot_id": self.boot_id, "samples": [sample], "task_status": task_status or []},

@@ -87,8 +87,8 @@ def add_events(live, *kinds: str) -> None:
         db.execute("UPDATE vehicles_event SET acknowledged_at = ? WHERE farm_id = ?", (now, farm))
         for kind in kinds:
             db.execute(
-                "INSERT INTO vehicles_event (farm_id, vehicle_id, kind, message, time)"
-                " VALUES (?, ?, ?, ?, ?)",
+                "INSERT INTO vehicles_event (farm_id, vehicle_id, kind, message, time,"
+                " text_key, params) VALUES (?, ?, ?, ?, ?, '', '{}')",
                 (farm, robot, kind, f"a {kind} for the test", now),
             )
 

@@ -29,7 +29,7 @@ def test_an_owner_adds_a_vehicle_edits_it_and_makes_and_revokes_its_key(open_pag
     row.get_by_role("button", name="Edit").click()
     dialog.get_by_label("Speed limit (km/h)").fill("99")
     dialog.get_by_role("button", name="Save").click()
-    expect(dialog.get_by_role("alert")).to_contain_text("between 0 and 15")
+    expect(dialog.get_by_role("alert")).to_contain_text("at most 54 km/h")
     dialog.get_by_label("Speed limit (km/h)").fill("5.4")
     dialog.get_by_role("button", name="Save").click()
     expect(row).to_contain_text("5.4 km/h")

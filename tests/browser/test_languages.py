@@ -8,7 +8,7 @@ language keeps it on the next page, whatever the browser asks for.
 import pytest
 from playwright.sync_api import expect
 
-from tests.browser.conftest import ARTIFACTS, DESKTOP, PHONE, live_and_fresh
+from tests.browser.conftest import ARTIFACTS, DESKTOP, PHONE, YARD, live_and_fresh
 
 pytestmark = pytest.mark.browser
 
@@ -85,6 +85,32 @@ def test_every_page_reads_in_the_browsers_language_and_fits(
         raise
     finally:
         context.close()
+
+
+def test_events_and_a_robots_words_read_in_norwegian_live(browser, sessions, live):
+    """Written when a vehicle reports or a farmer taps Stop, read in the reader's language:
+    events already there when the map opens, and one that arrives live."""
+    live.reset()
+    lat, lon = YARD
+    robot = live.agents["Alsvinn"]
+    robot.report(lat + 0.00018, lon + 0.0011, battery=12)  # battery low: an event
+    context, page, problems = open_in(browser, sessions, live, "nb", DESKTOP, "/farms/apelsvoll/")
+    try:
+        live_and_fresh(page, live)
+        page.get_by_role("button", name="Hendelser").first.click()
+        panel = page.locator("#events-panel")
+        expect(panel).to_contain_text("Alsvinn har 12 % batteri")
+        alsvinn = live.vehicle("Alsvinn")["id"]
+        live.api().post("/api/v1/tasks/", json={"vehicle": alsvinn, "kind": "stop"})
+        expect(panel).to_contain_text("Stopp fra farmer")
+        # What the robot says of itself, in the Tasks panel's line under the vehicle.
+        robot.report(lat + 0.00018, lon + 0.0011, extras={"waiting": "waiting: no RTK fix"})
+        page.get_by_role("button", name="Oppdrag").first.click()
+        expect(page.locator("#tasks-panel")).to_contain_text("Venter: ingen RTK-fiks")
+        assert not problems, problems
+    finally:
+        context.close()
+        live.reset()
 
 
 def test_the_picked_language_is_kept_whatever_the_browser_asks(browser, sessions, live):

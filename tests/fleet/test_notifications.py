@@ -9,6 +9,7 @@ from fleet.models import Membership
 from fleet.notifications import UnknownKind, choose_email_kinds, email_kinds, recipients
 from vehicles import rules
 from vehicles.models import EventKind
+from vehicles.said import Words
 
 
 @pytest.fixture
@@ -19,6 +20,9 @@ def mailboxes(world):
     return world
 
 
+LOW = Words("battery_low", {"vehicle": "Alsvinn", "battery": 20})
+
+
 def membership(world, user, farm=None) -> Membership:
     return Membership.objects.get(user=user, farm=farm or world.farm_a)
 
@@ -27,7 +31,7 @@ def battery_low(world, django_capture_on_commit_callbacks):
     with django_capture_on_commit_callbacks(execute=True):
         return rules.record(
             EventKind.BATTERY_LOW,
-            "Alsvinn battery at 20 %",
+            Words("battery_low", {"vehicle": "Alsvinn", "battery": 20}),
             farm_id=world.farm_a.id,
             vehicle=world.robot,
         )
@@ -65,7 +69,7 @@ def test_each_recipient_gets_their_own_message(mailboxes, django_capture_on_comm
 
 def test_a_member_without_an_address_is_skipped(world):
     choose_email_kinds(membership(world, world.owner), [EventKind.BATTERY_LOW])
-    event = rules.record(EventKind.BATTERY_LOW, "low", farm_id=world.farm_a.id)
+    event = rules.record(EventKind.BATTERY_LOW, LOW, farm_id=world.farm_a.id)
     assert recipients(event) == []
     assert notify_event(event.id) == 0
 
@@ -77,7 +81,7 @@ def test_nothing_is_mailed_for_an_event_that_was_rolled_back(
     choose_email_kinds(membership(world, world.owner), [EventKind.BATTERY_LOW])
     with django_capture_on_commit_callbacks(execute=True):
         with pytest.raises(RuntimeError), transaction.atomic():
-            rules.record(EventKind.BATTERY_LOW, "low", farm_id=world.farm_a.id)
+            rules.record(EventKind.BATTERY_LOW, LOW, farm_id=world.farm_a.id)
             raise RuntimeError("the report failed after all")
     assert mail.outbox == []
 

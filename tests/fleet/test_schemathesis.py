@@ -30,6 +30,7 @@ from tasks import services
 from tasks.models import Route
 from vehicles import rules
 from vehicles.models import EventKind, Vehicle, VehicleKey
+from vehicles.said import Words
 
 EXAMPLES = 8  # an operation and mode: about 750 requests in all
 CHECKS = [not_a_server_error, response_schema_conformance]
@@ -61,7 +62,12 @@ def demo_api(db, tmp_path, settings) -> Iterator[Caller]:
         farm=robot.farm, name="Probe", points=[[60.87, 10.61], [60.871, 10.611]], length_m=120
     )
     task = services.dispatch(vehicle=robot, kind="follow_waypoints", params={"route_id": route.id})
-    event = rules.record(EventKind.BATTERY_LOW, "probe", farm_id=robot.farm_id, vehicle=robot)
+    event = rules.record(
+        EventKind.BATTERY_LOW,
+        Words("battery_low", {"vehicle": robot.name, "battery": 20}),
+        farm_id=robot.farm_id,
+        vehicle=robot,
+    )
     key, secret = VehicleKey.issue(robot)
     RECORDS.update(
         vehicles=list(Vehicle.objects.values_list("id", flat=True)),

@@ -57,6 +57,25 @@ def test_a_duplicate_name_or_bad_speed_is_a_clear_400(world):
     )
 
 
+def test_a_too_high_speed_limit_is_refused_in_the_farmers_units_and_language(world):
+    vehicle = f"{URL}{world.robot.id}/"
+    client = world.client(world.owner)
+    answer = client.patch(vehicle, {"max_speed_mps": 20}, format="json").json()
+    assert answer["field"] == "max_speed_mps"
+    assert "at most 15 m/s (54 km/h)" in answer["error"]
+    norwegian = client.patch(
+        vehicle, {"max_speed_mps": 20}, format="json", HTTP_ACCEPT_LANGUAGE="nb"
+    ).json()
+    assert "høyst 15 m/s (54 km/h)" in norwegian["error"]
+    # DRF's own messages come in Norwegian too.
+    typed = client.patch(
+        vehicle, {"max_speed_mps": "fast"}, format="json", HTTP_ACCEPT_LANGUAGE="nb"
+    ).json()
+    assert "gyldig tall" in typed["error"], typed
+    world.robot.refresh_from_db()
+    assert world.robot.max_speed_mps != 20
+
+
 def test_a_new_key_is_shown_once_and_works(world):
     response = world.client(world.owner).post(f"{URL}{world.robot.id}/keys/")
     assert response.status_code == 201
