@@ -1,5 +1,5 @@
 """How well a follower kept its slot: the measures the scenarios (agents/scenarios/)
-and the server's session analysis (tasks/analysis.py) both report, so that a field
+and the server's session analysis (tasks/analysis/) both report, so that a field
 session and a simulated one are judged by the same rules."""
 
 from __future__ import annotations

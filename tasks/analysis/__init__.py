@@ -7,7 +7,7 @@ from django.core.cache import cache
 
 from tasks.analysis.figures import figure_13_png, figure_15_png
 from tasks.analysis.load import NotAnalysable, Session, check_analysable, load_session
-from tasks.analysis.metrics import figures_of_merit, straight_mask, turn_ends
+from tasks.analysis.metrics import figures_of_merit, path_length_m, straight_mask, turn_ends
 from tasks.models import Task
 from vehicles.models import TelemetrySample
 
@@ -22,6 +22,7 @@ __all__ = [
     "figure_15_png",
     "figures_of_merit",
     "load_session",
+    "path_length_m",
     "straight_mask",
     "turn_ends",
 ]
@@ -31,7 +32,9 @@ FIGURES = ("figure13", "figure15")
 
 
 def _cache_key(task: Task, what: str) -> str:
-    """Per task and sample count: a robot's buffered samples may still arrive after the end."""
+    """Per task and sample count: a robot's buffered samples may still arrive after the end.
+
+    v2: the join is counted apart from the following (older results mixed them)."""
     start, end = task.started_at or task.created_at, task.finished_at
     counts = [
         TelemetrySample.objects.filter(vehicle_id=v, t__gte=start, t__lte=end).count()
@@ -39,7 +42,7 @@ def _cache_key(task: Task, what: str) -> str:
         else 0
         for v in (task.vehicle_id, task.leader_id)
     ]
-    return f"follow-analysis:{task.id}:{counts[0]}:{counts[1]}:{what}"
+    return f"follow-analysis:v2:{task.id}:{counts[0]}:{counts[1]}:{what}"
 
 
 def cached_metrics(task: Task) -> dict:

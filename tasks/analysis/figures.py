@@ -6,6 +6,7 @@ import matplotlib
 import numpy as np
 
 from tasks.analysis.load import Session
+from tasks.analysis.metrics import join_index
 from tasks.models import Task
 
 matplotlib.use("Agg")  # a server has no display
@@ -29,6 +30,10 @@ def figure_13_png(session: Session) -> bytes:
     ax.plot(
         session.slot[:, 0], session.slot[:, 1], ":", lw=0.8, color="grey", label="its slot (T_ref)"
     )
+    joined = join_index(session, *session.along_cross_m)
+    if joined:
+        x, y = session.robot[joined, :2]
+        ax.plot([x], [y], "o", color="tab:orange", label="joined: held its place from here")
     ax.set_title(f"Figure 13: {_session_title(session.task)}", fontsize=10)
     ax.set_xlabel("UTM easting (m)")
     ax.set_ylabel("UTM northing (m)")
@@ -61,6 +66,7 @@ def figure_15_png(session: Session) -> bytes:
         ("slot error |robot − T_ref| (not in the paper)", "m", session.slot_error_m),
     ]
     spans = _turn_spans(t, session.in_turn)
+    joined = join_index(session, *session.along_cross_m)
     for ax, (title, unit, values) in zip(axes, series, strict=True):
         ax.plot(t, values, color="k" if "tractor speed" in title else "tab:blue", lw=1)
         ax.set_title(title, fontsize=10)
@@ -68,11 +74,20 @@ def figure_15_png(session: Session) -> bytes:
         ax.grid(True, lw=0.3)
         for start, end in spans:
             ax.axvspan(start, end, color="0.9", zorder=0)
+        if joined:
+            ax.axvspan(t[0], t[joined], color="tab:orange", alpha=0.12, zorder=0)
     axes[0].axhline(
         float((session.task.params or {}).get("lambda_m") or 7.0), color="grey", lw=0.6, ls="--"
     )
     axes[4].set_yscale("symlog", linthresh=0.1)
-    axes[-1].set_xlabel("time since the start of the session (s); headland turns shaded")
+    axes[-1].set_xlabel(
+        "time since the start of the session (s); headland turns shaded grey, "
+        + (
+            "it never held its place"
+            if joined is None
+            else "the join (until it held its place) orange"
+        )
+    )
     fig.suptitle(f"Figure 15: {_session_title(session.task)}", fontsize=11)
     return _png(fig)
 

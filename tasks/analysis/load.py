@@ -61,6 +61,7 @@ class Session:
     in_turn: np.ndarray  # bool: the tractor is in a headland turn
     saturated: list[bool | None]  # as the robot reported it
     reported_error_m: np.ndarray  # the robot's own slot_error_m (NaN where it sent none)
+    started_s: float = 0.0  # from the task's start to the first analysed sample
 
     @property
     def slot_error_m(self) -> np.ndarray:
@@ -101,8 +102,12 @@ def check_analysable(task: Task) -> None:
         raise NotAnalysable(f"task {task.id} has no leader tractor on record any more")
 
 
+def _task_start(task: Task):
+    return task.started_at or task.created_at
+
+
 def _rows(vehicle, task: Task) -> list[tuple]:
-    start = task.started_at or task.created_at
+    start = _task_start(task)
     samples = TelemetrySample.objects.for_track(vehicle, start, task.finished_at).filter(
         heading__isnull=False
     )
@@ -131,7 +136,10 @@ def load_session(task: Task) -> Session:
     reported = np.array([_number(e.get("slot_error_m")) for e in extras])
     tractor = _leader_at(leader, robot["t"])
     in_field = _in_field(task, leader_rows, leader["t"], robot["t"])
-    return _replay(task, robot, tractor, in_field, saturated, reported)
+    session = _replay(task, robot, tractor, in_field, saturated, reported)
+    # The join counts from the task's start, even if the analysis starts a little later.
+    session.started_s = (origin - _task_start(task)).total_seconds() + float(robot["t"][0])
+    return session
 
 
 def _track(rows: list[tuple], origin, frame) -> dict[str, np.ndarray]:

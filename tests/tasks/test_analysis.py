@@ -1,6 +1,7 @@
 """Session analysis of a Follow leader task: figures-of-merit from recorded telemetry, pages."""
 
 import math
+import re
 from datetime import UTC, datetime, timedelta
 
 import numpy as np
@@ -145,7 +146,73 @@ def test_the_along_and_cross_track_figures_count_from_the_join(world):
     merit = analysis.figures_of_merit(analysis.load_session(follow_task(world)))
     assert merit["joined_after_s"] == pytest.approx(19.6, abs=0.5)
     assert merit["rms_along_track_straight_m"] < 0.01  # the approach is not counted
-    assert merit["rms_slot_error_straight_m"] > 0.5  # but the whole session's figure does
+    assert merit["rms_slot_error_straight_m"] < 0.01  # nor in the slot error
+
+
+JOIN_AT_S, FAR_DRIVE_S = 40.0, 90.0
+FAR_EAST_M, FAR_SOUTH_M = 50.0, 30.0
+
+
+def robot_drives_in_from_far_off(world) -> float:
+    """The tractor drives north; the robot starts 50 m east and 30 m south of its slot,
+    drives straight to it (reached at 40 s), then keeps it exactly. Returns the drive's m."""
+    frame = world.farm_a.frame()
+    x0, y0 = frame.to_xy(FARM_A_LAT + 0.0022, FARM_A_LON)
+    north = math.pi / 2
+    start = np.array([x0 + 7.0 + FAR_EAST_M, y0 - FAR_SOUTH_M])
+    meet = np.array([x0 + 7.0, y0 + SPEED_MPS * JOIN_AT_S])
+    heading = math.atan2(*(meet - start)[::-1])
+    tractor, robot = [], []
+    for i in range(int(FAR_DRIVE_S * RATE_HZ)):
+        t = i / RATE_HZ
+        tractor.append((t, x0, y0 + SPEED_MPS * t, north, SPEED_MPS))
+        ts = t + 0.1
+        if ts < JOIN_AT_S:
+            x, y = start + (meet - start) * ts / JOIN_AT_S
+            robot.append((ts, x, y, heading, float(np.hypot(*(meet - start))) / JOIN_AT_S))
+        else:
+            robot.append((ts, x0 + 7.0, y0 + SPEED_MPS * ts, north, SPEED_MPS))
+    record(world.tractor, frame, tractor, "lead")
+    record(world.robot, frame, robot[:-1], "robot")
+    return float(np.hypot(*(meet - start)))
+
+
+@pytest.mark.parametrize("controller", ["default", "paper"])
+def test_the_drive_to_the_slot_is_the_join_and_not_counted_as_following(world, controller):
+    driven_m = robot_drives_in_from_far_off(world)
+    merit = analysis.figures_of_merit(
+        analysis.load_session(follow_task(world, controller=controller))
+    )
+    # The join: from the task's start until it first held its place, and how far it drove.
+    assert merit["join_s"] == pytest.approx(JOIN_AT_S, abs=0.4)
+    assert merit["join_distance_m"] == pytest.approx(driven_m, abs=1.0)
+    assert driven_m > 100.0
+    # The following: in its slot, none of the 100 m drive in its figures (the worst is the
+    # join's last sample, under 0.2 m by the join's own rule).
+    assert merit["max_slot_error_straight_m"] < 0.2
+    assert merit["rms_slot_error_straight_m"] < 0.02
+    assert merit["rms_reported_slot_error_straight_m"] == 0.0
+    assert merit["rms_heading_error_deg"] < 2.5  # the join's last sample still heads in
+    assert merit["mean_leader_distance_m"] == pytest.approx(7.0, abs=0.02)
+    # The closest it came is a safety figure: over the whole session, the drive included.
+    assert merit["min_separation_m"] == pytest.approx(7.0, abs=0.05)
+
+
+def test_a_robot_that_never_held_its_place_has_no_join_and_is_judged_on_everything(world):
+    straight_north(world, robot_right_m=8.0)  # a metre wide all the way
+    merit = analysis.figures_of_merit(analysis.load_session(follow_task(world)))
+    assert merit["join_s"] is None and merit["join_distance_m"] is None
+    assert merit["joined_after_s"] is None
+    assert merit["rms_slot_error_straight_m"] == pytest.approx(1.0, abs=0.01)
+
+
+def test_a_standing_robots_gnss_jitter_is_not_counted_as_driving():
+    rng = np.random.default_rng(7)
+    standing = rng.normal(0.0, 0.02, (300, 2))  # a minute at 5 Hz, 2 cm of jitter
+    assert analysis.path_length_m(standing) < 0.1
+    t = np.arange(0, 60, 0.2)
+    driving = np.column_stack([t * 2.0, np.zeros(len(t))]) + rng.normal(0.0, 0.02, (300, 2))
+    assert analysis.path_length_m(driving) == pytest.approx(2.0 * t[-1], abs=0.5)
 
 
 def test_the_left_mode_puts_t_ref_on_the_other_side(world):
@@ -215,15 +282,109 @@ def test_a_viewer_reads_the_list_the_page_and_the_figures(world):
     assert f"/tasks/{running.id}/analysis/" not in listing.content.decode()
     page = client.get(f"/farms/farm-a/tasks/{task.id}/analysis/")
     assert page.status_code == 200
-    assert page.context["metrics"][0][:2] == ("Slot error in the rows, rms", "1 m")
+    groups = dict(page.context["metric_groups"])
+    following = groups["Following, the whole session (it never held its place)"]
+    assert following[0][:2] == ("Slot error in the rows, rms", "1 m")
     # In the farmer's words first, the research figures below.
     said = page.content.decode()
     assert said.index('id="in-words"') < said.index('class="merits"')
-    assert page.context["summary"][0].startswith("It kept its place within ")
+    assert page.context["summary"][:2] == [
+        "It never settled into its place (within 20 cm for 2 s), "
+        "so the figures below count the whole session.",
+        "In the rows it was up to 1 m from its place.",
+    ]
     for name in ("figure13", "figure15"):
         png = client.get(f"/farms/farm-a/tasks/{task.id}/analysis/{name}.png")
         assert png.status_code == 200 and png["Content-Type"] == "image/png"
         assert png.content.startswith(b"\x89PNG")
+
+
+def _row(page, key: str) -> str:
+    """A research table row's label and value as the page shows them."""
+    html = page.content.decode()
+    row = html[html.index(f'data-metric="{key}"') :]
+    return row[: row.index("</tr>")]
+
+
+@pytest.mark.parametrize(
+    ("language", "join", "then", "time_row"),
+    [
+        (
+            "en",
+            "It reached its place after 40 s and 106 m of driving.",
+            r"After that it kept its place within (\d+) cm in the rows\.",
+            ("Time to reach its place", ">39.9 s<"),
+        ),
+        (
+            "nb",
+            "Den kom på plass etter 40 s og 106 m kjøring.",
+            r"Etter det holdt den plassen sin innenfor (\d+) cm i radene\.",
+            ("Tid til den kom på plass", ">39,9 s<"),
+        ),
+    ],
+)
+def test_the_page_tells_the_join_apart_from_the_following(world, language, join, then, time_row):
+    robot_drives_in_from_far_off(world)
+    task = follow_task(world)
+    page = browser_as(world.viewer).get(
+        f"/farms/farm-a/tasks/{task.id}/analysis/", headers={"accept-language": language}
+    )
+    assert page.status_code == 200
+    summary = page.context["summary"]
+    assert summary[0] == join
+    kept = re.fullmatch(then, summary[1])  # the following's worst, not the drive's 50 m
+    assert kept and int(kept[1]) < 20
+    assert all(part in _row(page, "join_s") for part in time_row)
+    assert ">106 m<" in _row(page, "join_distance_m")
+    for name in analysis.FIGURES:  # the join shaded and marked
+        png = browser_as(world.viewer).get(f"/farms/farm-a/tasks/{task.id}/analysis/{name}.png")
+        assert png.status_code == 200 and png.content.startswith(b"\x89PNG")
+
+
+def test_the_page_says_plainly_when_the_robot_never_held_its_place(world):
+    straight_north(world, robot_right_m=8.0)
+    task = follow_task(world)
+    for language, never, word in [
+        ("en", "It never settled into its place", "never"),
+        ("nb", "Den kom aldri på plass", "aldri"),
+    ]:
+        page = browser_as(world.viewer).get(
+            f"/farms/farm-a/tasks/{task.id}/analysis/", headers={"accept-language": language}
+        )
+        assert page.context["summary"][0].startswith(never)
+        assert f">{word}<" in _row(page, "join_s")
+        assert ">—<" in _row(page, "join_distance_m")
+
+
+def test_the_farmers_words_tell_the_join_first_and_the_rows_after_it():
+    from tasks.analysis_pages import in_words
+
+    following = {"max_slot_error_straight_m": 0.04, "min_separation_m": 5.3, "turns": 0}
+    joined = {"join_s": 107.0, "joined_after_s": 106.8, "join_distance_m": 240.4}
+    assert in_words(following | joined) == [
+        "It reached its place after 1 min 47 s and 240 m of driving.",
+        "After that it kept its place within 4 cm in the rows.",
+        "It was never closer than 5.3 m to the tractor.",
+    ]
+    at_once = {"join_s": 0.1, "joined_after_s": 0.0, "join_distance_m": 0.0}
+    assert in_words(following | at_once)[:2] == [
+        "It was in its place from the start.",
+        "It kept its place within 4 cm in the rows.",
+    ]
+    never = {"join_s": None, "joined_after_s": None, "join_distance_m": None}
+    assert in_words(following | never)[:2] == [
+        "It never settled into its place (within 20 cm for 2 s), "
+        "so the figures below count the whole session.",
+        "In the rows it was up to 0.04 m from its place.",
+    ]
+
+
+def test_a_join_time_reads_in_minutes_and_seconds():
+    from tasks.analysis_pages import duration
+
+    assert duration(47.2) == "47 s"
+    assert duration(107.0) == "1 min 47 s"
+    assert duration(720.4) == "12 min"
 
 
 def test_a_figure_is_computed_once(world, monkeypatch):
