@@ -442,9 +442,10 @@ def leader_with_a_u_turn(t: float, x0: float, y0: float) -> tuple[float, float, 
     return x0 + 2 * TURN_R_M, top - SPEED_MPS * (t - ROW_S - turn_s), -math.pi / 2
 
 
-def u_turn_drive(world, off_until_s: float | None = None) -> float:
+def u_turn_drive(world, off_until_s: float | None = None, off_from_start=False) -> float:
     """The robot on equation (3)'s right point throughout, or 1 m wide of it after the turn
-    until off_until_s seconds after the turn ends. Returns when the turn ends."""
+    (from the start if off_from_start) until off_until_s seconds after the turn ends.
+    Returns when the turn ends."""
     from agents.control.reference import LeaderState, reference_point
 
     frame = world.farm_a.frame()
@@ -455,7 +456,11 @@ def u_turn_drive(world, off_until_s: float | None = None) -> float:
     for t in times:
         x, y, theta = leader_with_a_u_turn(t, x0, y0)
         tractor.append((t, x, y, theta, SPEED_MPS))
-        wide = off_until_s is not None and turn_end_s <= t < turn_end_s + off_until_s
+        wide = (
+            off_until_s is not None
+            and (off_from_start or turn_end_s <= t)
+            and t < turn_end_s + off_until_s
+        )
         rx, ry = reference_point(LeaderState(x, y, theta), "right", 8.0 if wide else 7.0)
         robot.append((t, rx, ry, theta, SPEED_MPS))
     record(world.tractor, frame, tractor, "lead")
@@ -478,3 +483,12 @@ def test_reconvergence_counts_from_the_turns_end_until_the_error_stays_small(wor
     u_turn_drive(world, off_until_s=5.0)
     merit = analysis.figures_of_merit(analysis.load_session(follow_task(world, controller="paper")))
     assert 3.0 <= merit["reconverge_s"] <= 5.2
+
+
+def test_a_turn_the_tractor_made_before_the_robot_joined_is_not_judged(world):
+    turn_end_s = u_turn_drive(world, off_until_s=5.0, off_from_start=True)
+    merit = analysis.figures_of_merit(analysis.load_session(follow_task(world, controller="paper")))
+    assert merit["join_s"] == pytest.approx(turn_end_s + 5.0, abs=0.5)
+    assert merit["turns"] == 0 and merit["reconverge_per_turn_s"] == []
+    assert merit["max_slot_error_turn_m"] is None  # the turn was part of the join
+    assert merit["rms_slot_error_straight_m"] < 0.01
