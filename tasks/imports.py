@@ -15,6 +15,7 @@ from pathlib import PurePath
 from django.conf import settings
 from django.core.exceptions import ValidationError
 from django.db import IntegrityError, transaction
+from django.utils.translation import gettext as _
 from shapely.geometry import mapping
 
 from fleet.models import Farm, Field
@@ -29,6 +30,7 @@ from tasks.formats import (
     read_fields,
     read_route,
 )
+from tasks.formats.problems import megabytes
 from tasks.formats.validate import check_inside, check_near, route_length_m
 from tasks.models import Purpose, Route
 from vehicles import rules
@@ -53,7 +55,10 @@ def check_upload_size(size: int) -> None:
     """Refuse an oversized upload before reading it into memory."""
     limit = settings.UPLOAD_MAX_BYTES
     if size > limit:
-        raise FileProblem(f"the file is {size / 1e6:.1f} MB; the limit is {limit / 1e6:.1f} MB")
+        raise FileProblem(
+            _("the file is %(size)s MB; the limit is %(limit)s MB")
+            % {"size": megabytes(size), "limit": megabytes(limit)}
+        )
 
 
 def parse_route(
@@ -86,9 +91,12 @@ def import_route(
     by=None,
 ) -> tuple[Route, ParsedRoute]:
     if purpose not in Purpose.values:
-        raise FileProblem(f"purpose must be one of {', '.join(Purpose.values)}", "purpose")
+        raise FileProblem(
+            _("purpose must be one of %(choices)s") % {"choices": ", ".join(Purpose.values)},
+            "purpose",
+        )
     if field is not None and field.farm_id != farm.id:
-        raise FileProblem("no such field on this farm", "field")
+        raise FileProblem(_("no such field on this farm"), "field")
     with _failure_recorded(farm, filename, by):
         parsed = parse_route(
             farm=farm, data=data, filename=filename, line=line, companions=companions
@@ -165,8 +173,8 @@ def import_fields(
         if name is not None:
             if len(parsed.fields) > 1:
                 raise FileProblem(
-                    f"a name is for one field, and the file has {len(parsed.fields)}; "
-                    "pick the one to name",
+                    _("a name is for one field, and the file has %(count)s; pick the one to name")
+                    % {"count": len(parsed.fields)},
                     "name",
                 )
             parsed.fields[0].name = name.strip()[:100]
@@ -196,8 +204,11 @@ def _refuse_taken_names(farm: Farm, parsed: ParsedFields) -> None:
         existing = taken.get((field.name or "").lower())
         if existing is not None:
             raise FileProblem(
-                f"the file's field '{field.name}' ({field.where or 'the file'}) has the name of "
-                f"the farm's field '{existing}'; rename one of them, or pick other fields",
+                _(
+                    "the file's field '%(name)s' (%(where)s) has the name of the farm's field "
+                    "'%(existing)s'; rename one of them, or pick other fields"
+                )
+                % {"name": field.name, "where": field.where or _("the file"), "existing": existing},
                 "name",
             )
 
@@ -285,7 +296,9 @@ def _name_guard(name: str):
     try:
         yield
     except IntegrityError:
-        raise FileProblem(f"the farm already has one called '{name}'", "name") from None
+        raise FileProblem(
+            _("the farm already has one called '%(name)s'") % {"name": name}, "name"
+        ) from None
 
 
 def _stem(filename: str) -> str:
@@ -299,8 +312,10 @@ def _free_name(model, farm: Farm, wanted: str, insist: bool) -> str:
     if wanted not in taken:
         return wanted
     if insist:
-        kind = model._meta.verbose_name
-        raise FileProblem(f"the farm already has a {kind} called '{wanted}'", "name")
+        # Only routes are named here (fields are checked by _refuse_taken_names).
+        raise FileProblem(
+            _("the farm already has a route called '%(name)s'") % {"name": wanted}, "name"
+        )
     number = 2
     while f"{wanted[:94]} ({number})" in taken:
         number += 1

@@ -8,6 +8,7 @@ is a 400 `{"error": ..., "where": ...}` naming the place, never a 500.
 from django.http import HttpResponse
 from django.shortcuts import get_object_or_404
 from django.utils.text import slugify
+from django.utils.translation import gettext as _
 from drf_spectacular.types import OpenApiTypes
 from drf_spectacular.utils import OpenApiParameter, extend_schema
 from rest_framework import serializers, status
@@ -22,6 +23,7 @@ from fleet.query import moment
 from fleet.serializers import FieldSerializer
 from tasks import coverage_bounds, imports
 from tasks.formats import EXPORT_FORMATS, FileProblem, write_route
+from tasks.formats.problems import whole
 from tasks.formats.validate import route_length_m
 from tasks.models import Purpose, Route
 from tasks.serializers import CoverageSerializer, RouteSerializer
@@ -188,7 +190,7 @@ def _field_of(farm, field_id: int | None) -> Field | None:
         return None
     field = Field.objects.filter(farm=farm, pk=field_id).first()
     if field is None:
-        raise FileProblem("no such field on this farm", "field")
+        raise FileProblem(_("no such field on this farm"), "field")
     return field
 
 
@@ -288,7 +290,8 @@ def file_response(data: bytes, fmt: str, name: str) -> HttpResponse:
 
 
 def _bad_format() -> Response:
-    return problem(f"format must be one of {', '.join(sorted(EXPORT_FORMATS))}", "format")
+    choices = ", ".join(sorted(EXPORT_FORMATS))
+    return problem(_("format must be one of %(choices)s") % {"choices": choices}, "format")
 
 
 class RouteExport(APIView):
@@ -355,9 +358,13 @@ def _track_rows(vehicle: Vehicle, start, end) -> list[tuple]:
     samples = TelemetrySample.objects.for_track(vehicle, start, end)
     rows = list(samples.values_list("t", "lat", "lon", "speed")[: limit + 1])
     if not rows:
-        raise FileProblem("the vehicle recorded no positions in that time range", "start")
+        raise FileProblem(_("the vehicle recorded no positions in that time range"), "start")
     if len(rows) > limit:
-        raise FileProblem(f"more than {limit:,} positions; choose a shorter time range", "end")
+        raise FileProblem(
+            _("more than %(limit)s positions; choose a shorter time range")
+            % {"limit": whole(limit)},
+            "end",
+        )
     return rows
 
 

@@ -19,6 +19,7 @@ from datetime import datetime
 from pathlib import PurePath
 from typing import TypeVar
 
+from django.utils.translation import gettext as _
 from shapely.geometry import MultiPolygon, Polygon
 
 from fleet.xml_text import xml_text
@@ -33,7 +34,7 @@ from . import (
     shapefile_format,
 )
 from .boundaries import build_field
-from .problems import FileProblem
+from .problems import FileProblem, listed
 from .sniff import sniff
 from .validate import (
     FieldFile,
@@ -136,7 +137,7 @@ def read_route(
     upload = _upload(data, filename, limits, companions)
     fmt = sniff(data, filename, upload.limits)
     if fmt not in ROUTE_READERS:
-        raise FileProblem(f"a {fmt} file holds field boundaries, not a route")
+        raise FileProblem(_("a %(fmt)s file holds field boundaries, not a route") % {"fmt": fmt})
     found = _guarded(ROUTE_READERS[fmt], upload)
     offered = [r for r in found.routes if r.points] or found.routes[:1]
     names = unique_names([r.name for r in offered], "line", [])
@@ -160,13 +161,15 @@ def read_route(
 
 def _choose_line(routes: list[RawRoute], names: list[str], wanted: str | None) -> int:
     if not routes:
-        raise FileProblem("the file has no route")
+        raise FileProblem(_("the file has no route"))
     if wanted is None:
         return 0
     picked = _find(names, wanted)
     if picked is None:
         raise FileProblem(
-            f"the file has no line called {wanted!r}; it has: {_listed(names)}", "feature"
+            _("the file has no line called %(wanted)s; it has: %(names)s")
+            % {"wanted": repr(wanted), "names": _listed(names)},
+            "feature",
         )
     return picked
 
@@ -191,7 +194,7 @@ def read_fields(
     upload = _upload(data, filename, limits, companions)
     fmt = sniff(data, filename, upload.limits)
     if fmt not in FIELD_READERS:
-        raise FileProblem(f"a {fmt} file holds a route, not a field boundary")
+        raise FileProblem(_("a %(fmt)s file holds a route, not a field boundary") % {"fmt": fmt})
     found = _guarded(FIELD_READERS[fmt], upload)
     limits = upload.limits
     check_field_count(len(found.fields), limits)
@@ -227,7 +230,8 @@ def read_field(
     parsed = read_fields(data, filename, limits, companions=companions)
     if len(parsed.fields) > 1:
         raise FileProblem(
-            f"the file has {len(parsed.fields)} fields ({_listed(parsed.names)}); pick one"
+            _("the file has %(count)s fields (%(names)s); pick one")
+            % {"count": len(parsed.fields), "names": _listed(parsed.names)}
         )
     return parsed.fields[0]
 
@@ -240,7 +244,9 @@ def _chosen(names: list[str], only: list[str] | None) -> list[int]:
         i = _find(names, wanted)
         if i is None:
             raise FileProblem(
-                f"the file has no field called {wanted!r}; it has: {_listed(names)}", "feature"
+                _("the file has no field called %(wanted)s; it has: %(names)s")
+                % {"wanted": repr(wanted), "names": _listed(names)},
+                "feature",
             )
         if i not in chosen:
             chosen.append(i)
@@ -290,8 +296,7 @@ def _find(names: list[str], wanted: str) -> int | None:
 
 
 def _listed(names: list[str]) -> str:
-    shown = ", ".join(f"'{n}'" for n in names[:8])
-    return shown + (f" and {len(names) - 8} more" if len(names) > 8 else "")
+    return listed([f"'{n}'" for n in names])
 
 
 def _upload(
@@ -312,7 +317,7 @@ def _guarded(reader: Callable[[Upload], T], upload: Upload) -> T:
     except FileProblem:
         raise
     except RecursionError:
-        raise FileProblem("the file is nested too deeply to be read") from None
+        raise FileProblem(_("the file is nested too deeply to be read")) from None
     except (
         KeyError,
         IndexError,
@@ -324,7 +329,8 @@ def _guarded(reader: Callable[[Upload], T], upload: Upload) -> T:
         OverflowError,
     ) as problem:
         raise FileProblem(
-            f"the file cannot be read ({type(problem).__name__}: {problem})"
+            _("the file cannot be read (%(reason)s)")
+            % {"reason": f"{type(problem).__name__}: {problem}"}
         ) from None
 
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+from django.utils.translation import gettext as _
 from shapely import STRtree
 from shapely.geometry import LinearRing, MultiPolygon, Polygon
 from shapely.geometry.polygon import orient
@@ -28,7 +29,7 @@ from shapely.validation import explain_validity, make_valid
 
 from fleet.shapes import geodesic_area_m2
 
-from .problems import FileProblem
+from .problems import FileProblem, whole
 from .validate import Limits, RawField, RawPolygon, check_latlon
 
 
@@ -47,11 +48,11 @@ class Boundary:
 def build_field(raw: RawField, limits: Limits) -> Boundary:
     """The field's polygon (lon, lat), repaired only when the repair is unambiguous."""
     if not raw.polygons:
-        raise FileProblem("there is no polygon to use as a field boundary", raw.where)
+        raise FileProblem(_("there is no polygon to use as a field boundary"), raw.where)
     if len(raw.polygons) > limits.max_parts:
         raise FileProblem(
-            f"the field has {len(raw.polygons):,} separate polygons; "
-            f"the most one field may have is {limits.max_parts:,}",
+            _("the field has %(count)s separate polygons; the most one field may have is %(limit)s")
+            % {"count": whole(len(raw.polygons)), "limit": whole(limits.max_parts)},
             raw.where,
         )
     warnings = list(raw.warnings)
@@ -71,7 +72,7 @@ def _polygon(raw: RawPolygon, warnings: list[str], limits: Limits) -> Polygon | 
             check_latlon(lat, lon, raw.where)
     outer = raw.rings[0] if raw.rings else []
     if len(set(outer)) < 3:
-        raise FileProblem("a boundary needs at least three distinct corners", raw.where)
+        raise FileProblem(_("a boundary needs at least three distinct corners"), raw.where)
     holes = [ring for ring in raw.rings[1:] if len(set(ring)) >= 3]
     if len(holes) < len(raw.rings) - 1:
         warnings.append(f"{raw.where}: a hole of fewer than three corners was left out")
@@ -83,8 +84,11 @@ def _polygon(raw: RawPolygon, warnings: list[str], limits: Limits) -> Polygon | 
         return _repair(polygon, raw.where, warnings)
     if crossings > limits.max_crossings or not _simple(outer):
         raise FileProblem(
-            f"the boundary is not a valid polygon ({explain_validity(polygon)}): its outline "
-            "crosses itself, and guessing which part was meant would hide a drawing mistake",
+            _(
+                "the boundary is not a valid polygon (%(reason)s): its outline crosses itself, "
+                "and guessing which part was meant would hide a drawing mistake"
+            )
+            % {"reason": explain_validity(polygon)},
             raw.where,
         )
     return _holes_cut_out(polygon, raw.where, warnings)
@@ -100,8 +104,8 @@ def _holes_cut_out(polygon: Polygon, where: str, warnings: list[str]) -> Polygon
     holes for obstacles drawn roughly at the edge of a field."""
     if not all(_simple(list(ring.coords)) for ring in polygon.interiors):
         raise FileProblem(
-            f"the boundary is not a valid polygon ({explain_validity(polygon)}): "
-            "a hole's outline crosses itself",
+            _("the boundary is not a valid polygon (%(reason)s): a hole's outline crosses itself")
+            % {"reason": explain_validity(polygon)},
             where,
         )
     holes = shapely.union_all([Polygon(ring) for ring in polygon.interiors])
@@ -124,7 +128,9 @@ def _repair(polygon: Polygon, where: str, warnings: list[str]) -> Polygon | Mult
     drawn = _drawn_area(polygon)
     repaired = _only_polygons(make_valid(polygon), where)
     if abs(repaired.area - drawn) > 1e-6 * max(drawn, 1e-12):
-        raise FileProblem(f"the boundary is not a valid polygon ({reason})", where)
+        raise FileProblem(
+            _("the boundary is not a valid polygon (%(reason)s)") % {"reason": reason}, where
+        )
     warnings.append(f"{where}: the boundary was repaired ({reason})")
     return repaired
 
@@ -155,8 +161,11 @@ def _joined(
     crossings = count_crossings(rings, limits.max_crossings, where)
     if crossings > limits.max_crossings:
         raise FileProblem(
-            f"the outlines of the field's polygons cross each other at more than "
-            f"{limits.max_crossings:,} places; that is no drawing of a field",
+            _(
+                "the outlines of the field's polygons cross each other at more than "
+                "%(limit)s places; that is no drawing of a field"
+            )
+            % {"limit": whole(limits.max_crossings)},
             where,
         )
     union = _only_polygons(shapely.union_all(parts), where)
@@ -173,8 +182,11 @@ def _touching_pairs(parts: list[Polygon], where: str, limit: int) -> list[tuple[
         pairs += [(i, int(j)) for j in tree.query(part, predicate="intersects") if j > i]
         if len(pairs) > limit:
             raise FileProblem(
-                f"more than {limit:,} pairs of the field's polygons overlap or touch; "
-                "a field is not drawn like that",
+                _(
+                    "more than %(limit)s pairs of the field's polygons overlap or touch; "
+                    "a field is not drawn like that"
+                )
+                % {"limit": whole(limit)},
                 where,
             )
     return pairs
@@ -215,8 +227,11 @@ def count_crossings(rings: list[np.ndarray], limit: int, where: str = "") -> int
         examined += int(np.count_nonzero(keep))
         if examined > MAX_EXAMINED:
             raise FileProblem(
-                "the outline's lines lie over each other too often to be checked "
-                f"(more than {MAX_EXAMINED:,} pairs); that is no drawing of a field",
+                _(
+                    "the outline's lines lie over each other too often to be checked "
+                    "(more than %(limit)s pairs); that is no drawing of a field"
+                )
+                % {"limit": whole(MAX_EXAMINED)},
                 where,
             )
         found += int(np.count_nonzero(shapely.crosses(lines[left[keep]], lines[right[keep]])))
@@ -252,7 +267,7 @@ def _only_polygons(geometry, where: str) -> Polygon | MultiPolygon:
     ]
     parts = [p for p in parts if not p.is_empty and p.area > 0]
     if not parts:
-        raise FileProblem("the boundary encloses no area", where)
+        raise FileProblem(_("the boundary encloses no area"), where)
     return parts[0] if len(parts) == 1 else MultiPolygon(parts)
 
 

@@ -7,6 +7,7 @@ use, or the file is refused naming the grid.
 """
 
 import numpy as np
+from django.utils.translation import gettext as _
 from pyproj import CRS, Transformer
 from pyproj.exceptions import CRSError
 
@@ -74,14 +75,19 @@ class Grid:
             return
         seen = f"x {xs.min():g}..{xs.max():g}, y {ys.min():g}..{ys.max():g}"
         hint = (
-            "they look like degrees, so the file's crs member is wrong: "
-            "save the file again as WGS84 or remove its crs member"
+            _(
+                "they look like degrees, so the file's crs member is wrong: "
+                "save the file again as WGS84 or remove its crs member"
+            )
             if degrees
-            else "save the file again as WGS84 (EPSG:4326)"
+            else _("save the file again as WGS84 (EPSG:4326)")
         )
         raise FileProblem(
-            f"the file says its coordinates are in {self.label()}, but they do not fit that "
-            f"grid ({seen}); {hint}",
+            _(
+                "the file says its coordinates are in %(grid)s, but they do not fit that "
+                "grid (%(seen)s); %(hint)s"
+            )
+            % {"grid": self.label(), "seen": seen, "hint": hint},
             where,
         )
 
@@ -108,7 +114,8 @@ def grid_of(document: dict) -> Grid:
         crs = CRS.from_user_input(name)
     except (CRSError, TypeError, ValueError):
         raise FileProblem(
-            f"the file's crs member names {name!r}, a grid pyproj does not know"
+            _("the file's crs member names %(name)s, a grid pyproj does not know")
+            % {"name": repr(name)}
         ) from None
     if crs.is_geographic and _is_wgs84_like(crs):
         return Grid()  # degrees already (CRS84, EPSG:4326, ETRS89 to within a metre)
@@ -120,12 +127,12 @@ def _crs_name(member: object) -> str:
     # {"type": "EPSG", "properties": {"code": 32632}} (older GeoJSON drafts)
     properties = member.get("properties") if isinstance(member, dict) else None
     if not isinstance(properties, dict):
-        raise FileProblem("the file's crs member has no properties naming a grid")
+        raise FileProblem(_("the file's crs member has no properties naming a grid"))
     if properties.get("name"):
         return str(properties["name"])
     if properties.get("code"):
         return f"EPSG:{properties['code']}"
-    raise FileProblem("the file's crs member names no grid (only 'name' or 'code' are read)")
+    raise FileProblem(_("the file's crs member names no grid (only 'name' or 'code' are read)"))
 
 
 def _is_wgs84_like(crs: CRS) -> bool:

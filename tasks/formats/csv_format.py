@@ -13,9 +13,12 @@ import io
 import re
 from datetime import datetime
 
-from .problems import FileProblem
+from django.utils.translation import gettext as _
+from django.utils.translation import gettext_noop
+
+from .problems import FileProblem, place
 from .text import decode
-from .validate import RawRoute, RouteFile, Upload, Waypoint, parse_number
+from .validate import RawRoute, RouteFile, Upload, Waypoint, negative_speed, parse_number
 
 LAT_NAMES = {
     "lat", "latitude", "y_lat", "latitud", "breddegrad", "breitengrad", "breite", "geo_breite",
@@ -50,12 +53,14 @@ def read(upload: Upload) -> RouteFile:
     columns = _columns([_column(h, i == 0) for i, h in enumerate(raw_header)], raw_header)
     points: list[Waypoint] = []
     blank: list[str] = []
+    row_at = _("row %(number)s")  # translated once, not once a row
     for row_number, row in _rows(rows):
         if not any(cell.strip() for cell in row):
             continue  # blank lines, often at the end
-        point = _waypoint(row, f"row {row_number}", columns, delimiter)
+        where = place(row_at, row_number)
+        point = _waypoint(row, where, columns, delimiter)
         if point is None:
-            blank.append(f"row {row_number}")
+            blank.append(where)
         else:
             points.append(point)
     warnings = [_skipped(blank)] if blank else []
@@ -80,7 +85,9 @@ def _next_row(rows) -> list[str]:
     try:
         return next(rows, [])
     except csv.Error as problem:
-        raise FileProblem(f"the header cannot be read ({problem})", "row 1") from None
+        raise FileProblem(
+            _("the header cannot be read (%(reason)s)") % {"reason": problem}, _header()
+        ) from None
 
 
 def _rows(rows):
@@ -93,7 +100,8 @@ def _rows(rows):
         except csv.Error as problem:
             # csv refuses cells over 128 KiB and NUL bytes; say where.
             raise FileProblem(
-                f"the row cannot be read ({problem})", f"row {rows.line_num}"
+                _("the row cannot be read (%(reason)s)") % {"reason": problem},
+                place(_("row %(number)s"), rows.line_num),
             ) from None
         yield rows.line_num, row
 
@@ -132,11 +140,15 @@ def _columns(header: list[_Column], raw: list[str]) -> _Columns:
     if lat_at is None and lon_at is None:  # QGIS "Export as CSV" with GEOMETRY=AS_XY
         lat_at, lon_at = find({"y"}), find({"x"})
     if lat_at is None or lon_at is None:
-        shown = ", ".join(h.strip() for h in raw[:12] if h.strip()) or "nothing"
+        shown = ", ".join(h.strip() for h in raw[:12] if h.strip()) or _("nothing")
         raise FileProblem(
-            "the header needs a latitude column (lat, latitude, breddegrad, Breite, ...) and a "
-            f"longitude column (lon, lng, longitude, lengdegrad, Länge, ...); it has: {shown}",
-            "row 1",
+            _(
+                "the header needs a latitude column (lat, latitude, breddegrad, Breite, ...) "
+                "and a longitude column (lon, lng, longitude, lengdegrad, Länge, ...); "
+                "it has: %(columns)s"
+            )
+            % {"columns": shown},
+            _header(),
         )
     speed_at = find(SPEED_NAMES)
     factor = 1.0
@@ -144,9 +156,12 @@ def _columns(header: list[_Column], raw: list[str]) -> _Columns:
         unit = header[speed_at].unit.replace(" ", "")
         if unit not in SPEED_UNITS:
             raise FileProblem(
-                f"the speed column '{raw[speed_at].strip()}' is in {unit!r}, a unit the product "
-                "does not know; use m/s, km/h, knots or mph",
-                "row 1",
+                _(
+                    "the speed column '%(column)s' is in %(unit)s, a unit the product "
+                    "does not know; use m/s, km/h, knots or mph"
+                )
+                % {"column": raw[speed_at].strip(), "unit": repr(unit)},
+                _header(),
             )
         factor = SPEED_UNITS[unit]
     return _Columns(lat_at, lon_at, speed_at, factor)
@@ -155,19 +170,26 @@ def _columns(header: list[_Column], raw: list[str]) -> _Columns:
 def _waypoint(row: list[str], where: str, at: _Columns, delim: str) -> Waypoint | None:
     if len(row) <= max(at.lat, at.lon):
         raise FileProblem(
-            f"the row has {len(row)} column(s); latitude and longitude missing", where
+            _("the row has %(count)s column(s); latitude and longitude missing")
+            % {"count": len(row)},
+            where,
         )
     lat_cell, lon_cell = row[at.lat].strip(), row[at.lon].strip()
     if not lat_cell and not lon_cell:
         return None  # a marker row (pause, segment start) with no position
-    lat = parse_number(_decimal(lat_cell, delim), "latitude", where)
-    lon = parse_number(_decimal(lon_cell, delim), "longitude", where)
+    lat = parse_number(_decimal(lat_cell, delim), gettext_noop("latitude"), where)
+    lon = parse_number(_decimal(lon_cell, delim), gettext_noop("longitude"), where)
     speed = None
     if at.speed is not None and at.speed < len(row) and row[at.speed].strip():
-        speed = parse_number(_decimal(row[at.speed], delim), "speed", where) * at.speed_factor
+        cell = _decimal(row[at.speed], delim)
+        speed = parse_number(cell, gettext_noop("speed"), where) * at.speed_factor
         if speed < 0:
-            raise FileProblem(f"speed {speed:g} m/s is negative", where)
+            raise negative_speed(speed, where)
     return Waypoint(lat, lon, speed, where)
+
+
+def _header() -> str:
+    return place(_("row %(number)s"), 1)
 
 
 def _decimal(cell: str, delimiter: str) -> str:

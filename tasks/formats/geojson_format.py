@@ -11,8 +11,11 @@ are converted (crs.py). Features are counted from 1, as a farmer would.
 import json
 from datetime import datetime
 
+from django.utils.translation import gettext as _
+from django.utils.translation import gettext_noop
+
 from .crs import Grid, grid_of
-from .problems import FileProblem
+from .problems import FileProblem, place
 from .validate import (
     FieldFile,
     RawField,
@@ -39,7 +42,7 @@ MAX_NESTING = 8
 def load(data: bytes) -> dict:
     document = load_json(data)
     if not isinstance(document, dict):
-        raise FileProblem("the GeoJSON file must hold one object")
+        raise FileProblem(_("the GeoJSON file must hold one object"))
     return document
 
 
@@ -49,16 +52,17 @@ def load_json(data: bytes) -> object:
         return json.loads(data.decode("utf-8-sig"))
     except json.JSONDecodeError as problem:
         raise FileProblem(
-            f"the file is not valid JSON ({problem.msg})", f"line {problem.lineno}"
+            _("the file is not valid JSON (%(reason)s)") % {"reason": problem.msg},
+            place(_("line %(number)s"), problem.lineno),
         ) from None
     except UnicodeDecodeError:
-        raise FileProblem("the JSON file is not UTF-8 text") from None
+        raise FileProblem(_("the JSON file is not UTF-8 text")) from None
     except RecursionError:
-        raise FileProblem("the JSON is nested too deeply to be a map file") from None
+        raise FileProblem(_("the JSON is nested too deeply to be a map file")) from None
     except ValueError as problem:  # Python refuses integers of over 4,300 digits
         if "digits" in str(problem):
-            raise FileProblem("the JSON has a number of over 4,300 digits") from None
-        raise FileProblem(f"the JSON cannot be read ({problem})") from None
+            raise FileProblem(_("the JSON has a number of over 4,300 digits")) from None
+        raise FileProblem(_("the JSON cannot be read (%(reason)s)") % {"reason": problem}) from None
 
 
 class _Feature:
@@ -79,16 +83,17 @@ def features(document: dict) -> list[_Feature]:
     if kind == "FeatureCollection":
         items = document.get("features") or []
         if not isinstance(items, list):
-            raise FileProblem("'features' must be a list")
-        return [_feature(f, f"feature {i}") for i, f in enumerate(items, start=1)]
+            raise FileProblem(_("'features' must be a list"))
+        feature_at = _("feature %(number)s")
+        return [_feature(f, place(feature_at, i)) for i, f in enumerate(items, start=1)]
     if kind == "Feature":
-        return [_feature(document, "feature 1")]
-    return [_Feature(document, {}, "geometry", None)]
+        return [_feature(document, place(_("feature %(number)s"), 1))]
+    return [_Feature(document, {}, _("geometry"), None)]
 
 
 def _feature(item: object, where: str) -> _Feature:
     if not isinstance(item, dict):
-        raise FileProblem("a feature must be a JSON object", where)
+        raise FileProblem(_("a feature must be a JSON object"), where)
     properties = item.get("properties")
     properties = properties if isinstance(properties, dict) else {}
     name = _name(properties)
@@ -117,10 +122,13 @@ def read_route(upload: Upload) -> RouteFile:
     else:
         points = [f for f in found if f.kind == "Point"]
         if not points:
-            kinds = sorted({f.kind for f in found}) or ["nothing"]
+            kinds = sorted({f.kind for f in found}) or [_("nothing")]
             raise FileProblem(
-                "a route needs a LineString, a MultiLineString, a MultiPoint or Point features; "
-                "the file has " + ", ".join(kinds)
+                _(
+                    "a route needs a LineString, a MultiLineString, a MultiPoint or Point "
+                    "features; the file has %(kinds)s"
+                )
+                % {"kinds": ", ".join(kinds)}
             )
         routes = [RawRoute(_ordered_points(points), name=document_name(document))]
     for route in routes:
@@ -135,9 +143,10 @@ def document_name(document: dict) -> str | None:
 
 def _line(feature: _Feature) -> RawRoute:
     coordinates = _list(feature.geometry.get("coordinates") if feature.geometry else None)
+    line_at, coordinate_at = _("line %(number)s"), _("coordinate %(number)s")
     if feature.kind == "MultiLineString":
         points = [
-            _coordinate(c, f"{feature.where}, line {n}, coordinate {i}")
+            _coordinate(c, f"{feature.where}, {place(line_at, n)}, {place(coordinate_at, i)}")
             for n, line in enumerate(coordinates, start=1)
             for i, c in enumerate(_list(line), start=1)
         ]
@@ -146,7 +155,7 @@ def _line(feature: _Feature) -> RawRoute:
             points, warnings if len(coordinates) > 1 else [], feature.name, feature.where
         )
     points = [
-        _coordinate(c, f"{feature.where}, coordinate {i}")
+        _coordinate(c, f"{feature.where}, {place(coordinate_at, i)}")
         for i, c in enumerate(coordinates, start=1)
     ]
     _apply_speeds(points, feature.properties.get("speeds"))
@@ -162,34 +171,35 @@ def _apply_speeds(points: list[Waypoint], speeds: object) -> None:
     if isinstance(speeds, list) and len(speeds) == len(points):
         for point, speed in zip(points, speeds, strict=True):
             if speed is not None:
-                point.speed = parse_number(speed, "speed", point.where)
+                point.speed = parse_number(speed, gettext_noop("speed"), point.where)
 
 
 def _ordered_points(found: list[_Feature]) -> list[Waypoint]:
     key = next((k for k in ORDER_NAMES if all(k in f.properties for f in found)), None)
     if key is not None:
-        found = sorted(found, key=lambda f: _order_value(f.properties[key], key, f.where))
+        what = _("the order property '%(key)s'") % {"key": key}
+        found = sorted(found, key=lambda f: parse_number(f.properties[key], what, f.where))
     points = []
     for feature in found:
         point = _coordinate((feature.geometry or {}).get("coordinates"), feature.where)
         speeds = (feature.properties.get(k) for k in SPEED_NAMES)
         speed = next((s for s in speeds if s is not None), None)
         if speed is not None:
-            point.speed = parse_number(speed, "speed", feature.where)
+            point.speed = parse_number(speed, gettext_noop("speed"), feature.where)
         points.append(point)
     return points
-
-
-def _order_value(value: object, key: str, where: str) -> float:
-    return parse_number(value, f"the order property '{key}'", where)
 
 
 def _coordinate(value: object, where: str) -> Waypoint:
     """A position as read: lat and lon are still the file's own y and x (see Grid)."""
     if not isinstance(value, list | tuple) or len(value) < 2:
-        raise FileProblem(f"a position must be [longitude, latitude]; found {value!r:.60}", where)
-    lon = parse_number(value[0], "longitude", where)
-    lat = parse_number(value[1], "latitude", where)
+        raise FileProblem(
+            _("a position must be [longitude, latitude]; found %(found)s")
+            % {"found": f"{value!r:.60}"},
+            where,
+        )
+    lon = parse_number(value[0], gettext_noop("longitude"), where)
+    lat = parse_number(value[1], gettext_noop("latitude"), where)
     return Waypoint(lat, lon, None, where)
 
 
@@ -207,9 +217,10 @@ def read_field(upload: Upload) -> FieldFile:
         else:
             skipped += 1
     if not fields:
-        kinds = sorted({f.kind for f in found}) or ["nothing"]
+        kinds = sorted({f.kind for f in found}) or [_("nothing")]
         raise FileProblem(
-            "a field needs a Polygon or MultiPolygon; the file has " + ", ".join(kinds)
+            _("a field needs a Polygon or MultiPolygon; the file has %(kinds)s")
+            % {"kinds": ", ".join(kinds)}
         )
     warnings = grid.warnings()
     if skipped:
@@ -226,8 +237,9 @@ def _polygons(geometry: dict | None, where: str, depth: int) -> list[RawPolygon]
         return [_polygon(coordinates, where)] if coordinates else []
     if kind == "MultiPolygon":
         many = len(coordinates) > 1
+        polygon_at = _("polygon %(number)s")
         return [
-            _polygon(_list(rings), f"{where}, polygon {i}" if many else where)
+            _polygon(_list(rings), f"{where}, {place(polygon_at, i)}" if many else where)
             for i, rings in enumerate(coordinates, start=1)
             if rings
         ]

@@ -13,10 +13,12 @@ import xml.etree.ElementTree as ET
 
 import gpxpy
 import gpxpy.gpx
+from django.utils.translation import gettext as _
+from django.utils.translation import gettext_noop
 from lxml import etree
 
-from .problems import FileProblem
-from .validate import RawRoute, RouteFile, Upload, Waypoint, parse_number
+from .problems import FileProblem, place
+from .validate import RawRoute, RouteFile, Upload, Waypoint, negative_speed, parse_number
 from .xml import children, local, parse_xml
 
 # Garmin's TrackPointExtension v2 has <speed> in m/s; readers that know it show it.
@@ -33,24 +35,28 @@ def read(upload: Upload) -> RouteFile:
         ignored = f"{len(waypoints)} separate waypoint(s) ignored; the file's lines are used"
         return RouteFile(lines, [ignored] if waypoints else [])
     if waypoints:
-        points = [_point(w, _label("waypoint", i, w)) for i, w in enumerate(waypoints, start=1)]
+        waypoint_at = _("waypoint %(number)s")
+        points = [_point(w, _label(waypoint_at, i, w)) for i, w in enumerate(waypoints, start=1)]
         return RouteFile([RawRoute(points, name=_metadata_name(root))])
-    raise FileProblem("the GPX file has no route, track or waypoints")
+    raise FileProblem(_("the GPX file has no route, track or waypoints"))
 
 
 def _route(rte: etree._Element, number: int) -> RawRoute:
-    label = _label("route", number, rte)
+    label = _label(_("route %(number)s"), number, rte)
+    point_at = _("point %(number)s")
     points = [
-        _point(p, f"{label}, point {i}") for i, p in enumerate(children(rte, "rtept"), start=1)
+        _point(p, f"{label}, {place(point_at, i)}")
+        for i, p in enumerate(children(rte, "rtept"), start=1)
     ]
     return RawRoute(points, [], _name(rte), label)
 
 
 def _track(trk: etree._Element, number: int) -> RawRoute:
-    label = _label("track", number, trk)
+    label = _label(_("track %(number)s"), number, trk)
     segments = [s for s in children(trk, "trkseg") if children(s, "trkpt")]
+    segment_at, point_at = _("segment %(number)s"), _("point %(number)s")
     points = [
-        _point(p, f"{label}, segment {s}, point {i}")
+        _point(p, f"{label}, {place(segment_at, s)}, {place(point_at, i)}")
         for s, segment in enumerate(segments, start=1)
         for i, p in enumerate(children(segment, "trkpt"), start=1)
     ]
@@ -71,14 +77,13 @@ def _metadata_name(root: etree._Element) -> str | None:
     return _name(metadata[0]) if metadata else _name(root)  # 1.1 puts it in metadata, 1.0 not
 
 
-def _label(kind: str, number: int, element: etree._Element) -> str:
-    name = _name(element)
-    return f"{kind} {number} ('{name}')" if name else f"{kind} {number}"
+def _label(template: str, number: int, element: etree._Element) -> str:
+    return place(template, number, _name(element))
 
 
 def _point(element: etree._Element, where: str) -> Waypoint:
-    lat = parse_number(element.get("lat"), "latitude (lat)", where)
-    lon = parse_number(element.get("lon"), "longitude (lon)", where)
+    lat = parse_number(element.get("lat"), gettext_noop("latitude (lat)"), where)
+    lon = parse_number(element.get("lon"), gettext_noop("longitude (lon)"), where)
     return Waypoint(lat, lon, _speed(element, where), where)
 
 
@@ -89,9 +94,9 @@ def _speed(element: etree._Element, where: str) -> float | None:
     text = next(((e.text or "").strip() for e in found if (e.text or "").strip()), "")
     if not text:
         return None
-    speed = parse_number(text, "speed", where)
+    speed = parse_number(text, gettext_noop("speed"), where)
     if speed < 0:
-        raise FileProblem(f"speed {speed:g} m/s is negative", where)
+        raise negative_speed(speed, where)
     return speed
 
 

@@ -16,10 +16,12 @@ designator. Points (PNT) hold latitude in C and longitude in D.
 from collections import ChainMap
 from collections.abc import Iterator, Mapping
 
+from django.utils.translation import gettext as _
+from django.utils.translation import gettext_noop
 from lxml import etree
 from shapely.geometry import Point, Polygon
 
-from .problems import FileProblem
+from .problems import FileProblem, place
 from .validate import (
     FieldFile,
     RawField,
@@ -45,7 +47,9 @@ def taskdata(upload: Upload) -> etree._Element:
     main, files = _files(upload)
     root = parse_xml(files[main]).getroot()
     if local(root) != "ISO11783_TaskData":
-        raise FileProblem(f"the root element is <{local(root)}>, not <ISO11783_TaskData>")
+        raise FileProblem(
+            _("the root element is <%(tag)s>, not <ISO11783_TaskData>") % {"tag": local(root)}
+        )
     _include_external(root, files, main)
     return root
 
@@ -60,7 +64,7 @@ def _files(upload: Upload) -> tuple[str, Mapping[str, bytes]]:
     names = [n for n in archive.names() if n.lower().endswith(".xml")]
     found = next((n for n in names if _base(n) == "taskdata.xml"), None)
     if found is None:
-        raise FileProblem("the zip file holds no TASKDATA.XML")
+        raise FileProblem(_("the zip file holds no TASKDATA.XML"))
     return found, _Lazy(archive, names)
 
 
@@ -94,8 +98,8 @@ def _include_external(root: etree._Element, files: Mapping[str, bytes], main: st
     references = [e for e in root if isinstance(e.tag, str) and local(e) == "XFR"]
     if len(references) > MAX_EXTERNAL_FILES:
         raise FileProblem(
-            f"TASKDATA.XML names {len(references)} external files; "
-            f"the limit is {MAX_EXTERNAL_FILES}"
+            _("TASKDATA.XML names %(count)s external files; the limit is %(limit)s")
+            % {"count": len(references), "limit": MAX_EXTERNAL_FILES}
         )
     by_name = {(_folder(n), _base(n)): n for n in files}
     for reference in references:
@@ -104,14 +108,20 @@ def _include_external(root: etree._Element, files: Mapping[str, bytes], main: st
         if name is None:
             if wanted.startswith("pfd"):  # partfields are what is read here
                 raise FileProblem(
-                    f"TASKDATA.XML keeps records in {wanted.upper()}, which is missing; "
-                    "upload the whole TASKDATA folder (or its zip)",
+                    _(
+                        "TASKDATA.XML keeps records in %(file)s, which is missing; "
+                        "upload the whole TASKDATA folder (or its zip)"
+                    )
+                    % {"file": wanted.upper()},
                     "XFR " + (reference.get("A") or ""),
                 )
             continue
         external = parse_xml(files[name]).getroot()
         if local(external) != "XFC":
-            raise FileProblem(f"the root element is <{local(external)}>, not <XFC>", wanted.upper())
+            raise FileProblem(
+                _("the root element is <%(tag)s>, not <XFC>") % {"tag": local(external)},
+                wanted.upper(),
+            )
         root.extend(list(external))
 
 
@@ -127,17 +137,23 @@ def _name(element: etree._Element, attribute: str) -> str | None:
     return (element.get(attribute) or "").strip() or None
 
 
-def _label(kind: str, number: int, name: str | None) -> str:
-    return f"{kind} '{name}'" if name else f"{kind} {number}"
+def _label(numbered: str, named: str, number: int, name: str | None) -> str:
+    """An element by its designator ("partfield 'South'"), else by its number."""
+    return named % {"name": name} if name else numbered % {"number": number}
+
+
+def _partfield(number: int, name: str | None) -> str:
+    return _label(_("partfield %(number)s"), _("partfield '%(name)s'"), number, name)
 
 
 def _points(lsg: etree._Element, where: str) -> list[Waypoint]:
     points = []
+    point_at = _("point %(number)s")
     for i, pnt in enumerate(_direct(lsg, "PNT"), start=1):
-        place = f"{where}, point {i}"
-        lat = parse_number(pnt.get("C"), "latitude (PNT C)", place)
-        lon = parse_number(pnt.get("D"), "longitude (PNT D)", place)
-        points.append(Waypoint(lat, lon, None, place))
+        at = f"{where}, {place(point_at, i)}"
+        lat = parse_number(pnt.get("C"), gettext_noop("latitude (PNT C)"), at)
+        lon = parse_number(pnt.get("D"), gettext_noop("longitude (PNT D)"), at)
+        points.append(Waypoint(lat, lon, None, at))
     return points
 
 
@@ -146,11 +162,14 @@ def read_route(upload: Upload) -> RouteFile:
     routes: list[RawRoute] = []
     warnings: list[str] = []
     for f, pfd in enumerate(_all(root, "PFD"), start=1):
-        field = _label("partfield", f, _name(pfd, "C"))
+        field = _partfield(f, _name(pfd, "C"))
         patterns = _all(pfd, "GPN")
         for g, gpn in enumerate(patterns, start=1):
             name = _name(gpn, "B")
-            where = f"{field}, {_label('guidance pattern', g, name)}"
+            pattern = _label(
+                _("guidance pattern %(number)s"), _("guidance pattern '%(name)s'"), g, name
+            )
+            where = f"{field}, {pattern}"
             kind = gpn.get("C")
             if kind not in DRIVABLE:
                 what = GUIDANCE_KINDS.get(kind or "", "unknown pattern")
@@ -162,10 +181,11 @@ def read_route(upload: Upload) -> RouteFile:
             lines = [lsg for lsg in _direct(pfd, "LSG") if lsg.get("A") == GUIDANCE]
             for n, lsg in enumerate(lines, start=1):
                 name = _name(lsg, "B")
-                where = f"{field}, {_label('guidance line', n, name)}"
+                line = _label(_("guidance line %(number)s"), _("guidance line '%(name)s'"), n, name)
+                where = f"{field}, {line}"
                 routes.append(RawRoute(_points(lsg, where), [], name, where))
     if not routes:
-        raise FileProblem("the TASKDATA.XML has no guidance lines (GPN or LSG of type 5)")
+        raise FileProblem(_("the TASKDATA.XML has no guidance lines (GPN or LSG of type 5)"))
     return RouteFile(routes, warnings)
 
 
@@ -176,7 +196,7 @@ def read_field(upload: Upload, polygon_type: str = BOUNDARY) -> FieldFile:
     fields = []
     for f, pfd in enumerate(_all(root, "PFD"), start=1):
         name = _name(pfd, "C")
-        where = _label("partfield", f, name)
+        where = _partfield(f, name)
         # Only the partfield's own PLNs: a guidance group (GGP) has boundaries of its own.
         plns = [pln for pln in _direct(pfd, "PLN") if pln.get("A") == polygon_type]
         if plns:
@@ -184,9 +204,11 @@ def read_field(upload: Upload, polygon_type: str = BOUNDARY) -> FieldFile:
     if not fields:
         if polygon_type == BOUNDARY:
             raise FileProblem(
-                "the TASKDATA.XML has no partfield boundary (PFD with a PLN of type 1)"
+                _("the TASKDATA.XML has no partfield boundary (PFD with a PLN of type 1)")
             )
-        raise FileProblem(f"the TASKDATA.XML has no partfield polygon of type {polygon_type}")
+        raise FileProblem(
+            _("the TASKDATA.XML has no partfield polygon of type %(type)s") % {"type": polygon_type}
+        )
     return FieldFile(fields)
 
 
@@ -201,13 +223,14 @@ def _polygons(plns: list[etree._Element], where: str) -> list[RawPolygon]:
             elif lsg.get("A") == INTERIOR:
                 holes.append(ring)
     if not outsides:
-        raise FileProblem("the boundary polygon has no exterior line string (LSG A=1)", where)
+        raise FileProblem(_("the boundary polygon has no exterior line string (LSG A=1)"), where)
     polygons = [[ring] for ring in outsides]
     for hole in holes:
         polygons[_holder(outsides, hole)].append(hole)
     many = len(polygons) > 1
+    polygon_at = _("polygon %(number)s")
     return [
-        RawPolygon(rings, f"{where}, polygon {i}" if many else where)
+        RawPolygon(rings, f"{where}, {place(polygon_at, i)}" if many else where)
         for i, rings in enumerate(polygons, start=1)
     ]
 

@@ -13,9 +13,11 @@ Earth and GDAL write them) are left out with a warning.
 import re
 from xml.sax.saxutils import escape
 
+from django.utils.translation import gettext as _
+from django.utils.translation import gettext_noop
 from lxml import etree
 
-from .problems import FileProblem
+from .problems import FileProblem, place
 from .validate import (
     FieldFile,
     RawField,
@@ -38,7 +40,7 @@ def unzip(upload: Upload) -> bytes:
     archive = open_zip(upload.data, upload.limits)
     names = [n for n in archive.names() if n.lower().endswith(".kml")]
     if not names:
-        raise FileProblem("the KMZ file holds no .kml document")
+        raise FileProblem(_("the KMZ file holds no .kml document"))
     # doc.kml is the main document by Google's convention; else the first one.
     main = next((n for n in names if n.lower().rsplit("/", 1)[-1] == "doc.kml"), names[0])
     return archive.read(main)
@@ -52,7 +54,8 @@ class _Placemark:
     def __init__(self, element: etree._Element, number: int) -> None:
         self.element = element
         self.name = _placemark_name(element)
-        self.where = f"placemark '{self.name}'" if self.name else f"placemark {number}"
+        named = _("placemark '%(name)s'") % {"name": self.name} if self.name else ""
+        self.where = named or place(_("placemark %(number)s"), number)
 
 
 def placemarks(data: bytes) -> list[_Placemark]:
@@ -82,35 +85,41 @@ def coordinates(element: etree._Element, where: str) -> list[Waypoint]:
     # Some tools write "lon, lat, alt" with spaces after the commas.
     text = re.sub(r"\s*,\s*", ",", text.strip())
     points = []
+    coordinate_at = _("coordinate %(number)s")
     for i, item in enumerate(text.split(), start=1):
         parts = item.split(",")
-        place = f"{where}, coordinate {i}"
+        at = f"{where}, {place(coordinate_at, i)}"
         if len(parts) < 2:
             raise FileProblem(
-                f"coordinate {item!r:.40} must be longitude,latitude[,altitude]", place
+                _("coordinate %(found)s must be longitude,latitude[,altitude]")
+                % {"found": f"{item!r:.40}"},
+                at,
             )
-        lon = parse_number(parts[0], "longitude", place)
-        lat = parse_number(parts[1], "latitude", place)
-        points.append(Waypoint(lat, lon, None, place))
+        lon = parse_number(parts[0], gettext_noop("longitude"), at)
+        lat = parse_number(parts[1], gettext_noop("latitude"), at)
+        points.append(Waypoint(lat, lon, None, at))
     return points
 
 
 def track_coordinates(track: etree._Element, where: str) -> tuple[list[Waypoint], int]:
     """A recorded track: <gx:coord>lon lat alt</gx:coord>; empty ones (pauses) skipped."""
     points, empty = [], 0
+    coordinate_at = _("coordinate %(number)s")
     for i, coord in enumerate(children(track, "coord"), start=1):
         parts = (coord.text or "").split()
-        place = f"{where}, coordinate {i}"
+        at = f"{where}, {place(coordinate_at, i)}"
         if not parts:
             empty += 1  # OpenTracks marks a pause with an empty <gx:coord/>
             continue
         if len(parts) < 2:
             raise FileProblem(
-                f"gx:coord {coord.text!r:.40} must be 'longitude latitude [altitude]'", place
+                _("gx:coord %(found)s must be 'longitude latitude [altitude]'")
+                % {"found": f"{coord.text!r:.40}"},
+                at,
             )
-        lon = parse_number(parts[0], "longitude", place)
-        lat = parse_number(parts[1], "latitude", place)
-        points.append(Waypoint(lat, lon, None, place))
+        lon = parse_number(parts[0], gettext_noop("longitude"), at)
+        lat = parse_number(parts[1], gettext_noop("latitude"), at)
+        points.append(Waypoint(lat, lon, None, at))
     return points, empty
 
 
@@ -130,7 +139,7 @@ def read_route(upload: Upload) -> RouteFile:
         for point in descendants(placemark.element, "Point"):
             points += [_named(p, placemark.where) for p in coordinates(point, placemark.where)[:1]]
     if not points:
-        raise FileProblem("the KML file has no LineString, track or Point placemarks")
+        raise FileProblem(_("the KML file has no LineString, track or Point placemarks"))
     return RouteFile([RawRoute(points)])
 
 
@@ -163,7 +172,7 @@ def _apply_speeds(points: list[Waypoint], placemark: etree._Element) -> None:
         if len(cells) == len(points):
             for point, cell in zip(points, cells, strict=True):
                 if cell != "-":
-                    point.speed = parse_number(cell, "speed", point.where)
+                    point.speed = parse_number(cell, gettext_noop("speed"), point.where)
 
 
 def _named(point: Waypoint, where: str) -> Waypoint:
@@ -180,8 +189,9 @@ def read_field(upload: Upload) -> FieldFile:
     empty: list[str] = []
     for placemark, polygons in found:
         many = len(polygons) > 1
+        polygon_at = _("polygon %(number)s")
         read = [
-            _polygon(p, f"{placemark.where}, polygon {i}" if many else placemark.where)
+            _polygon(p, f"{placemark.where}, {place(polygon_at, i)}" if many else placemark.where)
             for i, p in enumerate(polygons, start=1)
         ]
         parts = [p for p in read if p is not None]
@@ -190,7 +200,7 @@ def read_field(upload: Upload) -> FieldFile:
         else:
             empty.append(placemark.where)
     if not fields:
-        raise FileProblem("the KML file has no Polygon placemarks with coordinates")
+        raise FileProblem(_("the KML file has no Polygon placemarks with coordinates"))
     warnings = []
     if empty:
         shown = ", ".join(empty[:5]) + (", ..." if len(empty) > 5 else "")

@@ -15,8 +15,11 @@ means nothing to a tractor and is ignored. .plan version 1 (QGroundControl
 before 3.2) kept positions in "coordinate" and params in "param1".."param4".
 """
 
+from django.utils.translation import gettext as _
+from django.utils.translation import gettext_noop
+
 from .geojson_format import load_json
-from .problems import FileProblem
+from .problems import FileProblem, place
 from .text import decode
 from .validate import RawRoute, RouteFile, Upload, Waypoint, parse_number
 
@@ -74,8 +77,8 @@ class _Mission:
             self.warnings.append(f"{where}: {name} is not a waypoint; skipped")
 
     def _change_speed(self, params: list, where: str) -> None:
-        kind = _number_or(params[0], 1.0, "speed type", where)
-        speed = _number_or(params[1], -1.0, "speed", where)
+        kind = _number_or(params[0], 1.0, gettext_noop("speed type"), where)
+        speed = _number_or(params[1], -1.0, gettext_noop("speed"), where)
         if kind in VERTICAL_SPEEDS:
             self.warnings.append(f"{where}: DO_CHANGE_SPEED sets a climb or descent speed; ignored")
             return
@@ -93,16 +96,22 @@ class _Mission:
 
     def _waypoint(self, frame: int, params: list, where: str) -> None:
         if frame not in GLOBAL_FRAMES:
-            raise FileProblem(f"frame {frame} is a local frame in metres, not lat/lon", where)
-        lat = parse_number(params[4], "latitude", where)
-        lon = parse_number(params[5], "longitude", where)
+            raise FileProblem(
+                _("frame %(frame)s is a local frame in metres, not lat/lon") % {"frame": frame},
+                where,
+            )
+        lat = parse_number(params[4], gettext_noop("latitude"), where)
+        lon = parse_number(params[5], gettext_noop("longitude"), where)
         if lat == 0 and lon == 0:
             self.warnings.append(
                 f"{where}: a waypoint at 0, 0 means the vehicle's current position "
                 "(ArduPilot); skipped"
             )
             return
-        if params[6] not in (None, "") and parse_number(params[6], "altitude", where) != 0:
+        if (
+            params[6] not in (None, "")
+            and parse_number(params[6], gettext_noop("altitude"), where) != 0
+        ):
             self.altitude_seen = True
         self.points.append(Waypoint(lat, lon, self.speed, where))
 
@@ -119,29 +128,39 @@ def _number_or(value: object, default: float, what: str, where: str) -> float:
 def _integer(value: object, what: str, where: str) -> int:
     number = parse_number(value, what, where)
     if number != int(number):
-        raise FileProblem(f"{what} {number:g} is not a whole number", where)
+        raise FileProblem(
+            _("%(what)s %(found)s is not a whole number")
+            % {"what": _(what), "found": f"{number:g}"},
+            where,
+        )
     return int(number)
 
 
 def read_wpl(upload: Upload) -> RouteFile:
     lines = decode(upload.data).splitlines()
     if not lines or not lines[0].strip().startswith("QGC WPL"):
-        raise FileProblem("a waypoint file must start with 'QGC WPL 110'", "line 1")
+        raise FileProblem(
+            _("a waypoint file must start with 'QGC WPL 110'"), place(_("line %(number)s"), 1)
+        )
     mission = _Mission()
+    line_at = _("line %(number)s")
     for number, line in enumerate(lines[1:], start=2):
         if not line.strip():
             continue
         cells = line.split("\t") if "\t" in line else line.split()
-        where = f"line {number}"
+        where = place(line_at, number)
         if len(cells) < 12:
-            raise FileProblem(f"a waypoint line needs 12 columns; found {len(cells)}", where)
+            raise FileProblem(
+                _("a waypoint line needs 12 columns; found %(count)s") % {"count": len(cells)},
+                where,
+            )
         if cells[0].strip() == "0":
             mission.warnings.append(
                 f"{where}: the home position (row 0) is not a waypoint; skipped"
             )
             continue
-        command = _integer(cells[3], "command", where)
-        frame = _integer(cells[2], "frame", where)
+        command = _integer(cells[3], gettext_noop("command"), where)
+        frame = _integer(cells[2], gettext_noop("frame"), where)
         mission.add(command, frame, cells[4:11], where)
     return mission.result()
 
@@ -149,27 +168,28 @@ def read_wpl(upload: Upload) -> RouteFile:
 def read_plan(upload: Upload) -> RouteFile:
     document = load_json(upload.data)
     if not isinstance(document, dict):
-        raise FileProblem("the .plan file must hold one object")
+        raise FileProblem(_("the .plan file must hold one object"))
     mission_part = document.get("mission")
     items = mission_part.get("items") if isinstance(mission_part, dict) else None
     if not isinstance(items, list):
-        raise FileProblem("the .plan file has no mission items")
+        raise FileProblem(_("the .plan file has no mission items"))
     mission = _Mission()
+    item_at = _("mission item %(number)s")
     for number, item in enumerate(items, start=1):
-        _plan_item(mission, item, f"mission item {number}", nested=False)
+        _plan_item(mission, item, place(item_at, number), nested=False)
     return mission.result()
 
 
 def _plan_item(mission: _Mission, item: object, where: str, nested: bool) -> None:
     if not isinstance(item, dict):
-        raise FileProblem("a mission item must be a JSON object", where)
+        raise FileProblem(_("a mission item must be a JSON object"), where)
     if item.get("type") == "ComplexItem":
         if nested:
-            raise FileProblem("a complex item inside a complex item is not a mission", where)
+            raise FileProblem(_("a complex item inside a complex item is not a mission"), where)
         _complex_item(mission, item, where)
         return
-    command = _integer(item.get("command", -1), "command", where)
-    frame = _integer(item.get("frame", 3), "frame", where)
+    command = _integer(item.get("command", -1), gettext_noop("command"), where)
+    frame = _integer(item.get("frame", 3), gettext_noop("frame"), where)
     mission.add(command, frame, _params(item, where), where)
 
 
@@ -178,7 +198,7 @@ def _params(item: dict, where: str) -> list:
     params = item.get("params")
     if isinstance(params, list):
         if len(params) < 7:
-            raise FileProblem("a mission item needs 7 params", where)
+            raise FileProblem(_("a mission item needs 7 params"), where)
         return params
     coordinate = item.get("coordinate")
     if isinstance(coordinate, list) and len(coordinate) >= 2:
@@ -186,7 +206,7 @@ def _params(item: dict, where: str) -> list:
         head = [item.get(f"param{i}") for i in range(1, 5)]
         return head + [coordinate[0], coordinate[1], altitude]
     raise FileProblem(
-        "a mission item needs 'params' (version 2) or 'coordinate' (version 1)", where
+        _("a mission item needs 'params' (version 2) or 'coordinate' (version 1)"), where
     )
 
 
@@ -194,23 +214,32 @@ def _complex_item(mission: _Mission, item: dict, where: str) -> None:
     kind = str(item.get("complexItemType", "complex item"))
     if kind.lower() == "structurescan":
         raise FileProblem(
-            "a structure scan flies circles around a building at several heights; "
-            "a ground vehicle cannot drive it (make the mission of waypoints or a survey)",
+            _(
+                "a structure scan flies circles around a building at several heights; "
+                "a ground vehicle cannot drive it (make the mission of waypoints or a survey)"
+            ),
             where,
         )
     if kind not in TRANSECTS:
-        raise FileProblem(f"a {kind} item cannot be driven; only waypoints and surveys", where)
+        raise FileProblem(
+            _("a %(kind)s item cannot be driven; only waypoints and surveys") % {"kind": kind},
+            where,
+        )
     # QGroundControl stores the transects it generated, as mission items, with the survey.
     inner = (item.get("TransectStyleComplexItem") or {}).get("Items")
     if not isinstance(inner, list) or not inner:
         raise FileProblem(
-            f"the {kind} holds no generated transects (open and save the plan again in "
-            "QGroundControl 3.5 or later)",
+            _(
+                "the %(kind)s holds no generated transects (open and save the plan again in "
+                "QGroundControl 3.5 or later)"
+            )
+            % {"kind": kind},
             where,
         )
     mission.warnings.append(
         f"{where}: the {kind}'s transects ({len(inner)} generated mission items) are "
         "driven as waypoints"
     )
+    item_at = _("item %(number)s")
     for number, sub in enumerate(inner, start=1):
-        _plan_item(mission, sub, f"{where}, item {number}", nested=True)
+        _plan_item(mission, sub, f"{where}, {place(item_at, number)}", nested=True)

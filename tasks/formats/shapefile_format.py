@@ -17,11 +17,12 @@ import struct
 
 import numpy as np
 import shapefile
+from django.utils.translation import gettext as _
 from pyproj import CRS, Transformer
 from pyproj.exceptions import CRSError
 from shapely.geometry import Point, Polygon
 
-from .problems import FileProblem
+from .problems import FileProblem, place
 from .validate import FieldFile, RawField, RawPolygon, Upload
 from .zipped import Archive, open_zip
 
@@ -44,22 +45,26 @@ def read_field(upload: Upload) -> FieldFile:
         )
         shape_type = reader.shapeType
     except _BROKEN as problem:
-        raise FileProblem(f"the shapefile cannot be read ({problem})") from None
+        raise FileProblem(
+            _("the shapefile cannot be read (%(reason)s)") % {"reason": problem}
+        ) from None
     if shape_type not in POLYGON_TYPES:
-        raise FileProblem(f"the shapefile holds {reader.shapeTypeName} shapes, not polygons")
+        raise FileProblem(
+            _("the shapefile holds %(kind)s shapes, not polygons") % {"kind": reader.shapeTypeName}
+        )
     to_wgs84 = _transformer(members.get("prj"))
     warnings = [] if to_wgs84 is None else ["coordinates converted to WGS84 from the .prj's grid"]
     names = _names(reader, warnings)
     fields = []
+    record_at = _("record %(number)s")
     for number, shape in _shapes(reader):
-        where = f"record {number}"
         name = names[number - 1] if number - 1 < len(names) else None
-        label = f"{where} ('{name}')" if name else where
+        label = place(record_at, number, name)
         polygons = _polygons(shape, label, to_wgs84, warnings)
         if polygons:
             fields.append(RawField(polygons, label, name))
     if not fields:
-        raise FileProblem("the shapefile has no polygon records")
+        raise FileProblem(_("the shapefile has no polygon records"))
     return FieldFile(fields, warnings)
 
 
@@ -75,7 +80,8 @@ def _shapes(reader: shapefile.Reader):
             return
         except _BROKEN as problem:
             raise FileProblem(
-                f"the record cannot be read ({problem})", f"record {number}"
+                _("the record cannot be read (%(reason)s)") % {"reason": problem},
+                place(_("record %(number)s"), number),
             ) from None
         yield number, shape
 
@@ -103,7 +109,7 @@ def _members(archive: Archive) -> dict[str, bytes]:
         if suffix in {"shp", "shx", "dbf", "prj"} and suffix not in found:
             found[suffix] = archive.read(name)
     if "shp" not in found:
-        raise FileProblem("the zip file holds no .shp file")
+        raise FileProblem(_("the zip file holds no .shp file"))
     return found
 
 
@@ -114,7 +120,8 @@ def _transformer(prj: bytes | None) -> Transformer | None:
         crs = CRS.from_wkt(prj.decode("latin-1"))
     except CRSError as problem:
         raise FileProblem(
-            f"the .prj file is not a coordinate system pyproj knows ({problem})"
+            _("the .prj file is not a coordinate system pyproj knows (%(reason)s)")
+            % {"reason": problem}
         ) from None
     # ESRI names WGS84 "GCS_WGS_1984", so compare the datum, not the name.
     if crs.is_geographic and crs.datum is not None and "84" in crs.datum.name:
@@ -145,8 +152,9 @@ def _polygons(
     for hole in holes:
         polygons[_holder(outsides, hole)].append(hole)
     many = len(polygons) > 1
+    polygon_at = _("polygon %(number)s")
     return [
-        RawPolygon(p, f"{where}, polygon {i}" if many else where)
+        RawPolygon(p, f"{where}, {place(polygon_at, i)}" if many else where)
         for i, p in enumerate(polygons, start=1)
     ]
 

@@ -4,6 +4,7 @@ Farmers rename files, tools save KML as .xml and GeoJSON as .json, and a
 Mission Planner file is a .txt or a .waypoints; so the bytes decide.
 """
 
+from django.utils.translation import gettext as _
 from lxml import etree
 
 from .geojson_format import load_json
@@ -28,17 +29,15 @@ def sniff(data: bytes, filename: str = "", limits: Limits | None = None) -> str:
         return _sniff_xml(data)
     if _looks_like_csv(text, filename):
         return "csv"
-    raise FileProblem(f"{_named(filename)}is not a file kind the product knows" + _KNOWN)
-
-
-_KNOWN = (
-    " (CSV with a lat/lon header, GeoJSON, GPX, KML/KMZ, QGC WPL 110, QGroundControl .plan,"
-    " ISOXML TASKDATA.XML, zipped shapefile)"
-)
-
-
-def _named(filename: str) -> str:
-    return f"'{filename}' " if filename else "the file "
+    known = _(
+        "(CSV with a lat/lon header, GeoJSON, GPX, KML/KMZ, QGC WPL 110, QGroundControl .plan,"
+        " ISOXML TASKDATA.XML, zipped shapefile)"
+    )
+    if filename:
+        unknown = _("'%(name)s' is not a file kind the product knows") % {"name": filename}
+    else:
+        unknown = _("the file is not a file kind the product knows")
+    raise FileProblem(f"{unknown} {known}")
 
 
 def _sniff_zip(data: bytes, limits: Limits | None) -> str:
@@ -50,8 +49,8 @@ def _sniff_zip(data: bytes, limits: Limits | None) -> str:
     if any(n.replace("\\", "/").rsplit("/", 1)[-1] == "taskdata.xml" for n in names):
         return "isoxml"
     raise FileProblem(
-        "the zip file holds no KML, shapefile (.shp) or TASKDATA.XML; "
-        f"it holds: {', '.join(names[:8]) or 'nothing'}"
+        _("the zip file holds no KML, shapefile (.shp) or TASKDATA.XML; it holds: %(names)s")
+        % {"names": ", ".join(names[:8]) or _("nothing")}
     )
 
 
@@ -65,10 +64,12 @@ def _sniff_json(data: bytes) -> str:
         "geometryType" in document or "spatialReference" in document
     ):
         raise FileProblem(
-            "this is an ArcGIS (Esri) JSON file, not GeoJSON; export the layer as GeoJSON, "
-            "KML or a zipped shapefile"
+            _(
+                "this is an ArcGIS (Esri) JSON file, not GeoJSON; export the layer as GeoJSON, "
+                "KML or a zipped shapefile"
+            )
         )
-    raise FileProblem("the JSON file is neither GeoJSON nor a QGroundControl .plan mission")
+    raise FileProblem(_("the JSON file is neither GeoJSON nor a QGroundControl .plan mission"))
 
 
 def _sniff_xml(data: bytes) -> str:
@@ -79,10 +80,14 @@ def _sniff_xml(data: bytes) -> str:
         return kinds[tag]
     if tag == "xfc":
         raise FileProblem(
-            "this is one of ISOXML's external files (XFC); upload the TASKDATA.XML with "
-            "the files beside it, or the TASKDATA folder zipped"
+            _(
+                "this is one of ISOXML's external files (XFC); upload the TASKDATA.XML with "
+                "the files beside it, or the TASKDATA folder zipped"
+            )
         )
-    raise FileProblem(f"the XML file's root element <{tag}> is not GPX, KML or ISOXML")
+    raise FileProblem(
+        _("the XML file's root element <%(tag)s> is not GPX, KML or ISOXML") % {"tag": tag}
+    )
 
 
 def _looks_like_csv(text: str, filename: str) -> bool:

@@ -10,11 +10,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
+from django.utils.formats import number_format
+from django.utils.translation import gettext as _
 from shapely.geometry.base import BaseGeometry
 
 from fleet.shapes import geodesic_distances_m, geodesic_length_m
 
-from .problems import FileProblem
+from .problems import FileProblem, megabytes, whole
 
 # Closer than this, two waypoints are the same place (GNSS logs repeat fixes).
 SAME_PLACE_M = 0.01
@@ -101,22 +103,27 @@ class FieldFile:
 
 def check_size(data: bytes, limits: Limits) -> None:
     if not data or not data.strip():
-        raise FileProblem("the file is empty")
+        raise FileProblem(_("the file is empty"))
     if len(data) > limits.max_bytes:
         raise FileProblem(
-            f"the file is {len(data) / 1e6:.1f} MB; the limit is {limits.max_bytes / 1e6:.1f} MB"
+            _("the file is %(size)s MB; the limit is %(limit)s MB")
+            % {"size": megabytes(len(data)), "limit": megabytes(limits.max_bytes)}
         )
 
 
 def check_count(count: int, limits: Limits) -> None:
     if count > limits.max_points:
-        raise FileProblem(f"the file has {count:,} points; the limit is {limits.max_points:,}")
+        raise FileProblem(
+            _("the file has %(count)s points; the limit is %(limit)s")
+            % {"count": whole(count), "limit": whole(limits.max_points)}
+        )
 
 
 def check_field_count(count: int, limits: Limits) -> None:
     if count > limits.max_fields:
         raise FileProblem(
-            f"the file has {count:,} fields; the most one file may hold is {limits.max_fields:,}"
+            _("the file has %(count)s fields; the most one file may hold is %(limit)s")
+            % {"count": whole(count), "limit": whole(limits.max_fields)}
         )
 
 
@@ -127,19 +134,37 @@ def parse_number(text: object, what: str, where: str) -> float:
         try:
             value = float(str(text).strip())
         except (ValueError, OverflowError):
-            raise FileProblem(f"{what} {str(text).strip()[:40]!r} is not a number", where) from None
+            raise _not_a_number(text, what, where) from None
     if value != value or value in (float("inf"), float("-inf")):
-        raise FileProblem(f"{what} {str(text).strip()[:40]!r} is not a number", where)
+        raise _not_a_number(text, what, where)
     return value
 
 
+def _not_a_number(text: object, what: str, where: str) -> FileProblem:
+    # Callers mark `what` with gettext_noop: translated only when a number is refused,
+    # not once a coordinate of every file.
+    what = _(what)
+    found = repr(str(text).strip()[:40])
+    return FileProblem(
+        _("%(what)s %(found)s is not a number") % {"what": what, "found": found}, where
+    )
+
+
+def negative_speed(speed: float, where: str) -> FileProblem:
+    return FileProblem(_("speed %(value)s m/s is negative") % {"value": f"{speed:g}"}, where)
+
+
 def check_latlon(lat: float, lon: float, where: str) -> None:
+    if -90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0:
+        return
     looks_metric = abs(lat) > 1000 or abs(lon) > 1000
-    hint = " (the numbers look like metres of a map grid, not degrees)" if looks_metric else ""
+    hint = " " + _("(the numbers look like metres of a map grid, not degrees)")
+    hint = hint if looks_metric else ""
     if not -90.0 <= lat <= 90.0:
-        raise FileProblem(f"latitude {lat:g} is out of range (-90..90){hint}", where)
-    if not -180.0 <= lon <= 180.0:
-        raise FileProblem(f"longitude {lon:g} is out of range (-180..180){hint}", where)
+        message = _("latitude %(value)s is out of range (-90..90)") % {"value": f"{lat:g}"}
+        raise FileProblem(message + hint, where)
+    message = _("longitude %(value)s is out of range (-180..180)") % {"value": f"{lon:g}"}
+    raise FileProblem(message + hint, where)
 
 
 def check_route(raw: RawRoute, limits: Limits) -> RawRoute:
@@ -154,7 +179,10 @@ def check_route(raw: RawRoute, limits: Limits) -> RawRoute:
         warnings.append(f"{len(dropped)} repeated point(s) dropped ({shown})")
     if len(kept) < 2:
         where = kept[0].where if kept else raw.where
-        raise FileProblem(f"a route needs at least two waypoints; found {len(kept)}", where)
+        raise FileProblem(
+            _("a route needs at least two waypoints; found %(count)s") % {"count": len(kept)},
+            where,
+        )
     _check_jumps(kept, limits.max_jump_m)
     return RawRoute(kept, warnings, raw.name, raw.where)
 
@@ -177,8 +205,11 @@ def _check_jumps(points: list[Waypoint], max_jump_m: float) -> None:
     i = int(np.argmax(gaps > max_jump_m))
     before, here = points[i], points[i + 1]
     raise FileProblem(
-        f"this waypoint is {gaps[i]:,.0f} m from the one before it ({before.where}); "
-        f"the most allowed between two waypoints is {max_jump_m:,.0f} m",
+        _(
+            "this waypoint is %(gap)s m from the one before it (%(before)s); "
+            "the most allowed between two waypoints is %(limit)s m"
+        )
+        % {"gap": whole(gaps[i]), "before": before.where, "limit": whole(max_jump_m)},
         here.where,
     )
 
@@ -207,7 +238,11 @@ def check_inside(
     if not inside.all():
         first = int(np.argmin(inside))
         lat, lon = points[first]
-        raise FileProblem(f"waypoint ({lat:.6f}, {lon:.6f}) is outside the farm", places[first])
+        raise FileProblem(
+            _("waypoint (%(lat)s, %(lon)s) is outside the farm")
+            % {"lat": f"{lat:.6f}", "lon": f"{lon:.6f}"},
+            places[first],
+        )
 
 
 def check_near(
@@ -226,14 +261,26 @@ def check_near(
     if distances[farthest] > max_m:
         lat, lon = points[farthest]
         raise FileProblem(
-            f"({lat:.6f}, {lon:.6f}) is {_km(distances[farthest])} from the farm's yard; "
-            f"a farm without a fence takes routes and fields within {_km(max_m)} of it",
+            _(
+                "(%(lat)s, %(lon)s) is %(distance)s from the farm's yard; "
+                "a farm without a fence takes routes and fields within %(limit)s of it"
+            )
+            % {
+                "lat": f"{lat:.6f}",
+                "lon": f"{lon:.6f}",
+                "distance": _km(distances[farthest]),
+                "limit": _km(max_m),
+            },
             places[farthest],
         )
 
 
 def _km(metres: float) -> str:
-    return f"{metres / 1000:,.1f} km" if metres < 100_000 else f"{metres / 1000:,.0f} km"
+    digits = 1 if metres < 100_000 else 0
+    return (
+        number_format(round(metres / 1000, digits), digits, use_l10n=True, force_grouping=True)
+        + " km"
+    )
 
 
 def route_length_m(points: list[tuple[float, float]]) -> float:

@@ -1,8 +1,9 @@
 """One safe XML parser for every XML format (GPX, KML, ISOXML)."""
 
+from django.utils.translation import gettext as _
 from lxml import etree
 
-from .problems import FileProblem
+from .problems import FileProblem, place
 
 
 def parse_xml(data: bytes) -> etree._ElementTree:
@@ -21,13 +22,16 @@ def parse_xml(data: bytes) -> etree._ElementTree:
     except etree.XMLSyntaxError as problem:
         line = problem.position[0] if problem.position else None
         raise FileProblem(
-            f"the XML is not well formed ({problem.msg})", f"line {line}" if line else ""
+            _("the XML is not well formed (%(reason)s)") % {"reason": problem.msg},
+            place(_("line %(number)s"), line) if line else "",
         ) from None
     dtd = tree.docinfo.internalDTD
     if dtd is not None and any(True for _ in dtd.iterentities()):
         raise FileProblem(
-            "the file declares XML entities (<!ENTITY ...>); no GPS, KML or ISOXML tool "
-            "writes them, and they are not expanded here"
+            _(
+                "the file declares XML entities (<!ENTITY ...>); no GPS, KML or ISOXML tool "
+                "writes them, and they are not expanded here"
+            )
         )
     return tree
 

@@ -11,7 +11,9 @@ import io
 import zipfile
 import zlib
 
-from .problems import FileProblem
+from django.utils.translation import gettext as _
+
+from .problems import FileProblem, megabytes, whole
 from .validate import Limits
 
 # A shapefile is read as three or four members; nothing needs more than this.
@@ -28,10 +30,11 @@ class Archive:
             self.zip = zipfile.ZipFile(io.BytesIO(data))
             infos = self.zip.infolist()
         except (zipfile.BadZipFile, zipfile.LargeZipFile, ValueError, EOFError, OSError):
-            raise FileProblem("the zip file is damaged and cannot be opened") from None
+            raise FileProblem(_("the zip file is damaged and cannot be opened")) from None
         if len(infos) > MAX_MEMBERS:
             raise FileProblem(
-                f"the zip file holds {len(infos):,} files; the limit is {MAX_MEMBERS:,}"
+                _("the zip file holds %(count)s files; the limit is %(limit)s")
+                % {"count": whole(len(infos)), "limit": whole(MAX_MEMBERS)}
             )
         self.limits = limits
         self.unpacked = 0
@@ -44,7 +47,10 @@ class Archive:
         budget = limit * MEMBERS_READ_PER_UPLOAD - self.unpacked
         info = self.zip.getinfo(name)
         if info.flag_bits & 0x1:
-            raise FileProblem(f"'{name}' in the zip file is encrypted; unpack it and upload that")
+            raise FileProblem(
+                _("'%(name)s' in the zip file is encrypted; unpack it and upload that")
+                % {"name": name}
+            )
         if info.file_size > min(limit, budget):
             raise FileProblem(_too_big(name, limit))
         data = self._read(info, min(limit, budget))
@@ -63,17 +69,21 @@ class Archive:
                     out += block
         except NotImplementedError:
             raise FileProblem(
-                f"'{info.filename}' in the zip file is packed with a method that cannot be "
-                f"unpacked here (method {info.compress_type}); zip it again with deflate"
+                _(
+                    "'%(name)s' in the zip file is packed with a method that cannot be "
+                    "unpacked here (method %(method)s); zip it again with deflate"
+                )
+                % {"name": info.filename, "method": info.compress_type}
             ) from None
         except RuntimeError as problem:  # zipfile's "File ... is encrypted, password required"
             raise FileProblem(
-                f"'{info.filename}' in the zip file cannot be read ({problem})"
+                _("'%(name)s' in the zip file cannot be read (%(reason)s)")
+                % {"name": info.filename, "reason": problem}
             ) from None
         except (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError) as problem:
             raise FileProblem(
-                f"'{info.filename}' in the zip file is damaged ({type(problem).__name__}: "
-                f"{problem})"
+                _("'%(name)s' in the zip file is damaged (%(reason)s)")
+                % {"name": info.filename, "reason": f"{type(problem).__name__}: {problem}"}
             ) from None
         if len(out) > limit:
             raise FileProblem(_too_big(info.filename, limit))
@@ -81,10 +91,9 @@ class Archive:
 
 
 def _too_big(name: str, limit: int) -> str:
-    return (
-        f"'{name}' in the zip file unpacks to more than {limit / 1e6:.1f} MB, "
-        "the most one upload may hold"
-    )
+    return _(
+        "'%(name)s' in the zip file unpacks to more than %(limit)s MB, the most one upload may hold"
+    ) % {"name": name, "limit": megabytes(limit)}
 
 
 def open_zip(data: bytes, limits: Limits | None = None) -> Archive:
