@@ -118,7 +118,9 @@ def read_route(upload: Upload) -> RouteFile:
     found = features(document)
     lines = [f for f in found if f.kind in ("LineString", "MultiLineString", "MultiPoint")]
     if lines:
-        routes = [_line(f) for f in lines]
+        # The places' words translated once a file, not once a line.
+        labels = (_("line %(number)s"), _("coordinate %(number)s"))
+        routes = [_line(f, *labels) for f in lines]
     else:
         points = [f for f in found if f.kind == "Point"]
         if not points:
@@ -141,9 +143,8 @@ def document_name(document: dict) -> str | None:
     return name.strip() or None if isinstance(name, str) else None
 
 
-def _line(feature: _Feature) -> RawRoute:
+def _line(feature: _Feature, line_at: str, coordinate_at: str) -> RawRoute:
     coordinates = _list(feature.geometry.get("coordinates") if feature.geometry else None)
-    line_at, coordinate_at = _("line %(number)s"), _("coordinate %(number)s")
     if feature.kind == "MultiLineString":
         points = [
             _coordinate(c, f"{feature.where}, {place(line_at, n)}, {place(coordinate_at, i)}")

@@ -51,16 +51,20 @@ def document(upload: Upload) -> bytes:
 
 
 class _Placemark:
-    def __init__(self, element: etree._Element, number: int) -> None:
-        self.element = element
-        self.name = _placemark_name(element)
-        named = _("placemark '%(name)s'") % {"name": self.name} if self.name else ""
-        self.where = named or place(_("placemark %(number)s"), number)
+    def __init__(self, element: etree._Element, where: str, name: str | None) -> None:
+        self.element, self.where, self.name = element, where, name
 
 
 def placemarks(data: bytes) -> list[_Placemark]:
     root = parse_xml(data).getroot()
-    return [_Placemark(p, i) for i, p in enumerate(descendants(root, "Placemark"), start=1)]
+    # Translated once a file: gettext costs more than reading a placemark.
+    named, numbered = _("placemark '%(name)s'"), _("placemark %(number)s")
+    found = []
+    for number, element in enumerate(descendants(root, "Placemark"), start=1):
+        name = _placemark_name(element)
+        where = named % {"name": name} if name else place(numbered, number)
+        found.append(_Placemark(element, where, name))
+    return found
 
 
 def _placemark_name(placemark: etree._Element) -> str | None:
@@ -78,14 +82,17 @@ def _placemark_name(placemark: etree._Element) -> str | None:
     return None
 
 
-def coordinates(element: etree._Element, where: str) -> list[Waypoint]:
-    """The <coordinates> text: "lon,lat[,alt]" tuples separated by white space."""
+def coordinates(element: etree._Element, where: str, coordinate_at: str = "") -> list[Waypoint]:
+    """The <coordinates> text: "lon,lat[,alt]" tuples separated by white space.
+
+    `coordinate_at` is the translated "coordinate %(number)s", for callers that read
+    many small elements (a file of Point placemarks)."""
     nodes = children(element, "coordinates")
     text = (nodes[0].text or "") if nodes else ""
     # Some tools write "lon, lat, alt" with spaces after the commas.
     text = re.sub(r"\s*,\s*", ",", text.strip())
     points = []
-    coordinate_at = _("coordinate %(number)s")
+    coordinate_at = coordinate_at or _("coordinate %(number)s")
     for i, item in enumerate(text.split(), start=1):
         parts = item.split(",")
         at = f"{where}, {place(coordinate_at, i)}"
@@ -135,9 +142,11 @@ def read_route(upload: Upload) -> RouteFile:
     if routes:
         return RouteFile(routes, _empty_lines(routes))
     points = []
+    coordinate_at = _("coordinate %(number)s")
     for placemark in found:
         for point in descendants(placemark.element, "Point"):
-            points += [_named(p, placemark.where) for p in coordinates(point, placemark.where)[:1]]
+            read = coordinates(point, placemark.where, coordinate_at)
+            points += [_named(p, placemark.where) for p in read[:1]]
     if not points:
         raise FileProblem(_("the KML file has no LineString, track or Point placemarks"))
     return RouteFile([RawRoute(points)])
