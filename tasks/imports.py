@@ -137,7 +137,7 @@ def parse_fields(
             )
         elif not fence.covers(field.boundary):
             # A warning, not a refusal: the fence is often drawn later and more roughly.
-            field.warnings.append("part of the field lies outside the farm's fence")
+            field.warnings.append(_("part of the field lies outside the farm's fence"))
     return parsed
 
 

@@ -178,8 +178,11 @@ def _other_lines(names: list[str], chosen: int, wanted: str | None) -> list[str]
     if len(names) < 2 or wanted is not None:
         return []
     return [
-        f"the file has {len(names)} lines ({_listed(names)}); '{names[chosen]}' is used, "
-        "another can be picked by its name"
+        _(
+            "the file has %(count)s lines (%(names)s); '%(chosen)s' is used, "
+            "another can be picked by its name"
+        )
+        % {"count": len(names), "names": _listed(names), "chosen": names[chosen]}
     ]
 
 
@@ -276,7 +279,10 @@ def unique_names(found: Sequence[str | None], kind: str, warnings: list[str]) ->
         while candidate.lower() in seen:
             candidate, n = f"{base[:94]} ({n})", n + 1
         if candidate != base:
-            warnings.append(f"'{base}' names more than one in the file; this one is '{candidate}'")
+            warnings.append(
+                _("'%(name)s' names more than one in the file; this one is '%(candidate)s'")
+                % {"name": base, "candidate": candidate}
+            )
         names.append(candidate)
         seen.add(candidate.lower())
     return names

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+from django.utils.formats import number_format
 from django.utils.translation import gettext as _
 from shapely import STRtree
 from shapely.geometry import LinearRing, MultiPolygon, Polygon
@@ -75,7 +76,7 @@ def _polygon(raw: RawPolygon, warnings: list[str], limits: Limits) -> Polygon | 
         raise FileProblem(_("a boundary needs at least three distinct corners"), raw.where)
     holes = [ring for ring in raw.rings[1:] if len(set(ring)) >= 3]
     if len(holes) < len(raw.rings) - 1:
-        warnings.append(f"{raw.where}: a hole of fewer than three corners was left out")
+        warnings.append(f"{raw.where}: " + _("a hole of fewer than three corners was left out"))
     polygon = Polygon(outer, holes)
     if polygon.is_valid:
         return polygon
@@ -111,8 +112,12 @@ def _holes_cut_out(polygon: Polygon, where: str, warnings: list[str]) -> Polygon
     holes = shapely.union_all([Polygon(ring) for ring in polygon.interiors])
     cut = _only_polygons(Polygon(polygon.exterior).difference(holes), where)
     warnings.append(
-        f"{where}: a hole reaches over the field's edge or another hole "
-        f"({explain_validity(polygon)}); the field is its outside less the holes"
+        f"{where}: "
+        + _(
+            "a hole reaches over the field's edge or another hole (%(reason)s); "
+            "the field is its outside less the holes"
+        )
+        % {"reason": explain_validity(polygon)}
     )
     return cut
 
@@ -131,7 +136,7 @@ def _repair(polygon: Polygon, where: str, warnings: list[str]) -> Polygon | Mult
         raise FileProblem(
             _("the boundary is not a valid polygon (%(reason)s)") % {"reason": reason}, where
         )
-    warnings.append(f"{where}: the boundary was repaired ({reason})")
+    warnings.append(f"{where}: " + _("the boundary was repaired (%(reason)s)") % {"reason": reason})
     return repaired
 
 
@@ -193,14 +198,16 @@ def _touching_pairs(parts: list[Polygon], where: str, limit: int) -> list[tuple[
 
 
 def _overlap_warning(places: list[str], pairs: list[tuple[int, int]], overlap_m2: float) -> str:
-    shown = "; ".join(f"{places[a]} and {places[b]}" for a, b in pairs[:3])
-    more = f" and {len(pairs) - 3} more pairs" if len(pairs) > 3 else ""
+    pair = _("%(one)s and %(other)s")
+    shown = "; ".join(pair % {"one": places[a], "other": places[b]} for a, b in pairs[:3])
+    if len(pairs) > 3:
+        shown += " " + _("and %(count)s more pairs") % {"count": len(pairs) - 3}
     if overlap_m2 < 0.5:
-        return f"{shown}{more} touch; the field is their union"
-    return (
-        f"{shown}{more} overlap by {overlap_m2 / 10_000:.2f} ha; the field is their union "
-        "(the overlap counted once)"
-    )
+        return _("%(pairs)s touch; the field is their union") % {"pairs": shown}
+    hectares = number_format(round(overlap_m2 / 10_000, 2), 2, use_l10n=True)
+    return _(
+        "%(pairs)s overlap by %(area)s ha; the field is their union (the overlap counted once)"
+    ) % {"pairs": shown, "area": hectares}
 
 
 def count_crossings(rings: list[np.ndarray], limit: int, where: str = "") -> int:

@@ -33,7 +33,9 @@ class Grid:
         return f"{self.crs.name} (EPSG:{code})" if code else self.crs.name
 
     def warnings(self) -> list[str]:
-        return [] if self.crs is None else [f"coordinates converted to WGS84 from {self.label()}"]
+        if self.crs is None:
+            return []
+        return [_("coordinates converted to WGS84 from %(grid)s") % {"grid": self.label()}]
 
     def convert_points(self, points: list[Waypoint]) -> None:
         if self._to_wgs84 is None or not points:

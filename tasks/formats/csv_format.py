@@ -203,7 +203,10 @@ def _decimal(cell: str, delimiter: str) -> str:
 
 def _skipped(rows: list[str]) -> str:
     shown = ", ".join(rows[:5]) + (", ..." if len(rows) > 5 else "")
-    return f"{len(rows)} row(s) without a position skipped ({shown})"
+    return _("%(count)s row(s) without a position skipped (%(rows)s)") % {
+        "count": len(rows),
+        "rows": shown,
+    }
 
 
 def write(

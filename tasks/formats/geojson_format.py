@@ -151,7 +151,8 @@ def _line(feature: _Feature, line_at: str, coordinate_at: str) -> RawRoute:
             for n, line in enumerate(coordinates, start=1)
             for i, c in enumerate(_list(line), start=1)
         ]
-        warnings = [f"the {len(coordinates)} lines of {feature.where} are joined into one route"]
+        joined = _("the %(count)s lines of %(where)s are joined into one route")
+        warnings = [joined % {"count": len(coordinates), "where": feature.where}]
         return RawRoute(
             points, warnings if len(coordinates) > 1 else [], feature.name, feature.where
         )
@@ -225,7 +226,9 @@ def read_field(upload: Upload) -> FieldFile:
         )
     warnings = grid.warnings()
     if skipped:
-        warnings.append(f"{skipped} feature(s) without a polygon were left out")
+        warnings.append(
+            _("%(count)s feature(s) without a polygon were left out") % {"count": skipped}
+        )
     for raw in fields:
         grid.convert_rings(raw.polygons)
     return FieldFile(fields, warnings)

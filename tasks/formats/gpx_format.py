@@ -32,7 +32,9 @@ def read(upload: Upload) -> RouteFile:
     lines = [r for r in routes + tracks if r.points]
     waypoints = children(root, "wpt")
     if lines:
-        ignored = f"{len(waypoints)} separate waypoint(s) ignored; the file's lines are used"
+        ignored = _("%(count)s separate waypoint(s) ignored; the file's lines are used") % {
+            "count": len(waypoints)
+        }
         return RouteFile(lines, [ignored] if waypoints else [])
     if waypoints:
         waypoint_at = _("waypoint %(number)s")
@@ -62,7 +64,10 @@ def _track(trk: etree._Element, number: int) -> RawRoute:
     ]
     warnings = []
     if len(segments) > 1:
-        warnings.append(f"the {len(segments)} segments of {label} are joined into one route")
+        warnings.append(
+            _("the %(count)s segments of %(where)s are joined into one route")
+            % {"count": len(segments), "where": label}
+        )
     return RawRoute(points, warnings, _name(trk), label)
 
 

@@ -37,7 +37,13 @@ from .zipped import Archive, open_zip
 
 BOUNDARY, EXTERIOR, INTERIOR, GUIDANCE = "1", "1", "2", "5"
 # GPN C: 1 AB line, 2 A+ (a point and a heading), 3 curve, 4 pivot, 5 spiral.
-GUIDANCE_KINDS = {"1": "AB line", "2": "A+ line", "3": "curve", "4": "pivot", "5": "spiral"}
+GUIDANCE_KINDS = {
+    "1": gettext_noop("AB line"),
+    "2": gettext_noop("A+ line"),
+    "3": gettext_noop("curve"),
+    "4": gettext_noop("pivot"),
+    "5": gettext_noop("spiral"),
+}
 DRIVABLE = {"1", "3", None}
 MAX_EXTERNAL_FILES = 100
 
@@ -172,8 +178,9 @@ def read_route(upload: Upload) -> RouteFile:
             where = f"{field}, {pattern}"
             kind = gpn.get("C")
             if kind not in DRIVABLE:
-                what = GUIDANCE_KINDS.get(kind or "", "unknown pattern")
-                warnings.append(f"{where}: the {what} is not a line to drive; skipped")
+                what = _(GUIDANCE_KINDS.get(kind or "", gettext_noop("unknown pattern")))
+                skipped = _("the %(kind)s is not a line to drive; skipped") % {"kind": what}
+                warnings.append(f"{where}: {skipped}")
                 continue
             lines = _direct(gpn, "LSG")
             routes += [RawRoute(_points(lsg, where), [], name, where) for lsg in lines]

@@ -157,7 +157,8 @@ def _line(element: etree._Element, placemark: _Placemark) -> RawRoute:
     if local(element) == "Track":
         points, empty = track_coordinates(element, placemark.where)
         if empty:
-            warnings.append(f"{placemark.where}: {empty} empty gx:coord (pauses) skipped")
+            skipped = _("%(count)s empty gx:coord (pauses) skipped") % {"count": empty}
+            warnings.append(f"{placemark.where}: {skipped}")
     else:
         points = coordinates(element, placemark.where)
     _apply_speeds(points, placemark.element)
@@ -168,7 +169,10 @@ def _empty_lines(routes: list[RawRoute]) -> list[str]:
     empty = [r.where for r in routes if not r.points]
     if not empty or len(empty) == len(routes):
         return []
-    return [f"{len(empty)} line(s) without coordinates: {', '.join(empty[:5])}"]
+    return [
+        _("%(count)s line(s) without coordinates: %(lines)s")
+        % {"count": len(empty), "lines": ", ".join(empty[:5])}
+    ]
 
 
 def _apply_speeds(points: list[Waypoint], placemark: etree._Element) -> None:
@@ -213,7 +217,10 @@ def read_field(upload: Upload) -> FieldFile:
     warnings = []
     if empty:
         shown = ", ".join(empty[:5]) + (", ..." if len(empty) > 5 else "")
-        warnings.append(f"{len(empty)} polygon placemark(s) without coordinates left out ({shown})")
+        warnings.append(
+            _("%(count)s polygon placemark(s) without coordinates left out (%(placemarks)s)")
+            % {"count": len(empty), "placemarks": shown}
+        )
     return FieldFile(fields, warnings)
 
 

@@ -73,26 +73,30 @@ class _Mission:
         elif command in NAVIGATION:
             self._waypoint(frame, params, where)
         else:
-            name = KNOWN_NAMES.get(command, f"command {command}")
-            self.warnings.append(f"{where}: {name} is not a waypoint; skipped")
+            name = KNOWN_NAMES.get(command) or _("command %(number)s") % {"number": command}
+            skipped = _("%(command)s is not a waypoint; skipped") % {"command": name}
+            self.warnings.append(f"{where}: {skipped}")
 
     def _change_speed(self, params: list, where: str) -> None:
         kind = _number_or(params[0], 1.0, gettext_noop("speed type"), where)
         speed = _number_or(params[1], -1.0, gettext_noop("speed"), where)
         if kind in VERTICAL_SPEEDS:
-            self.warnings.append(f"{where}: DO_CHANGE_SPEED sets a climb or descent speed; ignored")
+            ignored = _("DO_CHANGE_SPEED sets a climb or descent speed; ignored")
+            self.warnings.append(f"{where}: {ignored}")
             return
         if speed == -1:
             return  # "no change"
         if speed <= 0:
             self.speed = None
-            self.warnings.append(f"{where}: DO_CHANGE_SPEED returns to the vehicle's own speed")
+            back = _("DO_CHANGE_SPEED returns to the vehicle's own speed")
+            self.warnings.append(f"{where}: {back}")
             return
         self.speed = speed
-        self.warnings.append(
-            f"{where}: DO_CHANGE_SPEED is not a waypoint; its {speed:g} m/s "
+        used = _(
+            "DO_CHANGE_SPEED is not a waypoint; its %(speed)s m/s "
             "is used for the waypoints after it"
-        )
+        ) % {"speed": f"{speed:g}"}
+        self.warnings.append(f"{where}: {used}")
 
     def _waypoint(self, frame: int, params: list, where: str) -> None:
         if frame not in GLOBAL_FRAMES:
@@ -103,10 +107,10 @@ class _Mission:
         lat = parse_number(params[4], gettext_noop("latitude"), where)
         lon = parse_number(params[5], gettext_noop("longitude"), where)
         if lat == 0 and lon == 0:
-            self.warnings.append(
-                f"{where}: a waypoint at 0, 0 means the vehicle's current position "
-                "(ArduPilot); skipped"
+            skipped = _(
+                "a waypoint at 0, 0 means the vehicle's current position (ArduPilot); skipped"
             )
+            self.warnings.append(f"{where}: {skipped}")
             return
         if (
             params[6] not in (None, "")
@@ -117,7 +121,7 @@ class _Mission:
 
     def result(self) -> RouteFile:
         if self.altitude_seen:
-            self.warnings.append("altitudes are ignored; a ground vehicle follows the ground")
+            self.warnings.append(_("altitudes are ignored; a ground vehicle follows the ground"))
         return RouteFile([RawRoute(self.points, self.warnings)])
 
 
@@ -155,9 +159,8 @@ def read_wpl(upload: Upload) -> RouteFile:
                 where,
             )
         if cells[0].strip() == "0":
-            mission.warnings.append(
-                f"{where}: the home position (row 0) is not a waypoint; skipped"
-            )
+            home = _("the home position (row 0) is not a waypoint; skipped")
+            mission.warnings.append(f"{where}: {home}")
             continue
         command = _integer(cells[3], gettext_noop("command"), where)
         frame = _integer(cells[2], gettext_noop("frame"), where)
@@ -236,10 +239,10 @@ def _complex_item(mission: _Mission, item: dict, where: str) -> None:
             % {"kind": kind},
             where,
         )
-    mission.warnings.append(
-        f"{where}: the {kind}'s transects ({len(inner)} generated mission items) are "
-        "driven as waypoints"
-    )
+    driven = _(
+        "the %(kind)s's transects (%(count)s generated mission items) are driven as waypoints"
+    ) % {"kind": kind, "count": len(inner)}
+    mission.warnings.append(f"{where}: {driven}")
     item_at = _("item %(number)s")
     for number, sub in enumerate(inner, start=1):
         _plan_item(mission, sub, f"{where}, {place(item_at, number)}", nested=True)

@@ -53,7 +53,8 @@ def read_field(upload: Upload) -> FieldFile:
             _("the shapefile holds %(kind)s shapes, not polygons") % {"kind": reader.shapeTypeName}
         )
     to_wgs84 = _transformer(members.get("prj"))
-    warnings = [] if to_wgs84 is None else ["coordinates converted to WGS84 from the .prj's grid"]
+    converted = _("coordinates converted to WGS84 from the .prj's grid")
+    warnings = [] if to_wgs84 is None else [converted]
     names = _names(reader, warnings)
     fields = []
     record_at = _("record %(number)s")
@@ -98,7 +99,10 @@ def _names(reader: shapefile.Reader, warnings: list[str]) -> list[str | None]:
             for r in reader.iterRecords()
         ]
     except (*_BROKEN, UnicodeDecodeError) as problem:
-        warnings.append(f"the .dbf's names cannot be read ({problem}); fields are numbered")
+        warnings.append(
+            _("the .dbf's names cannot be read (%(reason)s); fields are numbered")
+            % {"reason": problem}
+        )
         return []
 
 
@@ -141,7 +145,9 @@ def _polygons(
         coords = _ring(ring, to_wgs84)
         area = _signed_area(coords)
         if len(coords) < 4 or area == 0:
-            warnings.append(f"{where}, ring {number}: a ring of no area was left out")
+            ring_at = place(_("ring %(number)s"), number)
+            left_out = _("a ring of no area was left out")
+            warnings.append(f"{where}, {ring_at}: {left_out}")
         elif area < 0:
             outsides.append(coords)  # clockwise, the ESRI way for an outside
         else:

@@ -176,7 +176,10 @@ def check_route(raw: RawRoute, limits: Limits) -> RawRoute:
     warnings = list(raw.warnings)
     if dropped:
         shown = ", ".join(dropped[:5]) + (", ..." if len(dropped) > 5 else "")
-        warnings.append(f"{len(dropped)} repeated point(s) dropped ({shown})")
+        warnings.append(
+            _("%(count)s repeated point(s) dropped (%(points)s)")
+            % {"count": len(dropped), "points": shown}
+        )
     if len(kept) < 2:
         where = kept[0].where if kept else raw.where
         raise FileProblem(

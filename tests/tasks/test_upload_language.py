@@ -150,3 +150,15 @@ def test_a_broken_json_file_names_its_line_in_norwegian(world):
     error, where = refusal(answer)
     assert error.startswith("fila er ikke gyldig JSON (")
     assert where == "linje 3"
+
+
+def test_a_preview_warns_in_norwegian_too(world):
+    with_pause = b"lat,lon,note\r\n60.8701,10.6101,\r\n,,pause\r\n60.8702,10.6102,\r\n"
+    upload = SimpleUploadedFile("rows.csv", with_pause)
+
+    answer = world.client(world.operator).post(
+        ROUTES, {"file": upload, "preview": "1"}, format="multipart", HTTP_ACCEPT_LANGUAGE="nb"
+    )
+
+    assert answer.status_code == 200
+    assert answer.json()["warnings"] == ["1 rad(er) uten posisjon hoppet over (rad 3)"]
