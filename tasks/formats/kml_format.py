@@ -13,9 +13,11 @@ Earth and GDAL write them) are left out with a warning.
 import re
 from xml.sax.saxutils import escape
 
+from django.utils.translation import gettext as _
+from django.utils.translation import gettext_noop
 from lxml import etree
 
-from .problems import FileProblem
+from .problems import FileProblem, place
 from .validate import (
     FieldFile,
     RawField,
@@ -38,7 +40,7 @@ def unzip(upload: Upload) -> bytes:
     archive = open_zip(upload.data, upload.limits)
     names = [n for n in archive.names() if n.lower().endswith(".kml")]
     if not names:
-        raise FileProblem("the KMZ file holds no .kml document")
+        raise FileProblem(_("the KMZ file holds no .kml document"))
     # doc.kml is the main document by Google's convention; else the first one.
     main = next((n for n in names if n.lower().rsplit("/", 1)[-1] == "doc.kml"), names[0])
     return archive.read(main)
@@ -49,15 +51,20 @@ def document(upload: Upload) -> bytes:
 
 
 class _Placemark:
-    def __init__(self, element: etree._Element, number: int) -> None:
-        self.element = element
-        self.name = _placemark_name(element)
-        self.where = f"placemark '{self.name}'" if self.name else f"placemark {number}"
+    def __init__(self, element: etree._Element, where: str, name: str | None) -> None:
+        self.element, self.where, self.name = element, where, name
 
 
 def placemarks(data: bytes) -> list[_Placemark]:
     root = parse_xml(data).getroot()
-    return [_Placemark(p, i) for i, p in enumerate(descendants(root, "Placemark"), start=1)]
+    # Translated once a file: gettext costs more than reading a placemark.
+    named, numbered = _("placemark '%(name)s'"), _("placemark %(number)s")
+    found = []
+    for number, element in enumerate(descendants(root, "Placemark"), start=1):
+        name = _placemark_name(element)
+        where = named % {"name": name} if name else place(numbered, number)
+        found.append(_Placemark(element, where, name))
+    return found
 
 
 def _placemark_name(placemark: etree._Element) -> str | None:
@@ -75,42 +82,51 @@ def _placemark_name(placemark: etree._Element) -> str | None:
     return None
 
 
-def coordinates(element: etree._Element, where: str) -> list[Waypoint]:
-    """The <coordinates> text: "lon,lat[,alt]" tuples separated by white space."""
+def coordinates(element: etree._Element, where: str, coordinate_at: str = "") -> list[Waypoint]:
+    """The <coordinates> text: "lon,lat[,alt]" tuples separated by white space.
+
+    `coordinate_at` is the translated "coordinate %(number)s", for callers that read
+    many small elements (a file of Point placemarks)."""
     nodes = children(element, "coordinates")
     text = (nodes[0].text or "") if nodes else ""
     # Some tools write "lon, lat, alt" with spaces after the commas.
     text = re.sub(r"\s*,\s*", ",", text.strip())
     points = []
+    coordinate_at = coordinate_at or _("coordinate %(number)s")
     for i, item in enumerate(text.split(), start=1):
         parts = item.split(",")
-        place = f"{where}, coordinate {i}"
+        at = f"{where}, {place(coordinate_at, i)}"
         if len(parts) < 2:
             raise FileProblem(
-                f"coordinate {item!r:.40} must be longitude,latitude[,altitude]", place
+                _("coordinate %(found)s must be longitude,latitude[,altitude]")
+                % {"found": f"{item!r:.40}"},
+                at,
             )
-        lon = parse_number(parts[0], "longitude", place)
-        lat = parse_number(parts[1], "latitude", place)
-        points.append(Waypoint(lat, lon, None, place))
+        lon = parse_number(parts[0], gettext_noop("longitude"), at)
+        lat = parse_number(parts[1], gettext_noop("latitude"), at)
+        points.append(Waypoint(lat, lon, None, at))
     return points
 
 
 def track_coordinates(track: etree._Element, where: str) -> tuple[list[Waypoint], int]:
     """A recorded track: <gx:coord>lon lat alt</gx:coord>; empty ones (pauses) skipped."""
     points, empty = [], 0
+    coordinate_at = _("coordinate %(number)s")
     for i, coord in enumerate(children(track, "coord"), start=1):
         parts = (coord.text or "").split()
-        place = f"{where}, coordinate {i}"
+        at = f"{where}, {place(coordinate_at, i)}"
         if not parts:
             empty += 1  # OpenTracks marks a pause with an empty <gx:coord/>
             continue
         if len(parts) < 2:
             raise FileProblem(
-                f"gx:coord {coord.text!r:.40} must be 'longitude latitude [altitude]'", place
+                _("gx:coord %(found)s must be 'longitude latitude [altitude]'")
+                % {"found": f"{coord.text!r:.40}"},
+                at,
             )
-        lon = parse_number(parts[0], "longitude", place)
-        lat = parse_number(parts[1], "latitude", place)
-        points.append(Waypoint(lat, lon, None, place))
+        lon = parse_number(parts[0], gettext_noop("longitude"), at)
+        lat = parse_number(parts[1], gettext_noop("latitude"), at)
+        points.append(Waypoint(lat, lon, None, at))
     return points, empty
 
 
@@ -126,11 +142,13 @@ def read_route(upload: Upload) -> RouteFile:
     if routes:
         return RouteFile(routes, _empty_lines(routes))
     points = []
+    coordinate_at = _("coordinate %(number)s")
     for placemark in found:
         for point in descendants(placemark.element, "Point"):
-            points += [_named(p, placemark.where) for p in coordinates(point, placemark.where)[:1]]
+            read = coordinates(point, placemark.where, coordinate_at)
+            points += [_named(p, placemark.where) for p in read[:1]]
     if not points:
-        raise FileProblem("the KML file has no LineString, track or Point placemarks")
+        raise FileProblem(_("the KML file has no LineString, track or Point placemarks"))
     return RouteFile([RawRoute(points)])
 
 
@@ -139,7 +157,8 @@ def _line(element: etree._Element, placemark: _Placemark) -> RawRoute:
     if local(element) == "Track":
         points, empty = track_coordinates(element, placemark.where)
         if empty:
-            warnings.append(f"{placemark.where}: {empty} empty gx:coord (pauses) skipped")
+            skipped = _("%(count)s empty gx:coord (pauses) skipped") % {"count": empty}
+            warnings.append(f"{placemark.where}: {skipped}")
     else:
         points = coordinates(element, placemark.where)
     _apply_speeds(points, placemark.element)
@@ -150,7 +169,10 @@ def _empty_lines(routes: list[RawRoute]) -> list[str]:
     empty = [r.where for r in routes if not r.points]
     if not empty or len(empty) == len(routes):
         return []
-    return [f"{len(empty)} line(s) without coordinates: {', '.join(empty[:5])}"]
+    return [
+        _("%(count)s line(s) without coordinates: %(lines)s")
+        % {"count": len(empty), "lines": ", ".join(empty[:5])}
+    ]
 
 
 def _apply_speeds(points: list[Waypoint], placemark: etree._Element) -> None:
@@ -163,7 +185,7 @@ def _apply_speeds(points: list[Waypoint], placemark: etree._Element) -> None:
         if len(cells) == len(points):
             for point, cell in zip(points, cells, strict=True):
                 if cell != "-":
-                    point.speed = parse_number(cell, "speed", point.where)
+                    point.speed = parse_number(cell, gettext_noop("speed"), point.where)
 
 
 def _named(point: Waypoint, where: str) -> Waypoint:
@@ -180,8 +202,9 @@ def read_field(upload: Upload) -> FieldFile:
     empty: list[str] = []
     for placemark, polygons in found:
         many = len(polygons) > 1
+        polygon_at = _("polygon %(number)s")
         read = [
-            _polygon(p, f"{placemark.where}, polygon {i}" if many else placemark.where)
+            _polygon(p, f"{placemark.where}, {place(polygon_at, i)}" if many else placemark.where)
             for i, p in enumerate(polygons, start=1)
         ]
         parts = [p for p in read if p is not None]
@@ -190,11 +213,14 @@ def read_field(upload: Upload) -> FieldFile:
         else:
             empty.append(placemark.where)
     if not fields:
-        raise FileProblem("the KML file has no Polygon placemarks with coordinates")
+        raise FileProblem(_("the KML file has no Polygon placemarks with coordinates"))
     warnings = []
     if empty:
         shown = ", ".join(empty[:5]) + (", ..." if len(empty) > 5 else "")
-        warnings.append(f"{len(empty)} polygon placemark(s) without coordinates left out ({shown})")
+        warnings.append(
+            _("%(count)s polygon placemark(s) without coordinates left out (%(placemarks)s)")
+            % {"count": len(empty), "placemarks": shown}
+        )
     return FieldFile(fields, warnings)
 
 
