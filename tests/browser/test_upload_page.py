@@ -27,30 +27,19 @@ def test_a_farmer_previews_a_kmz_on_the_map_and_saves_it(open_page):
     expect(page.locator("#upload-status")).to_have_text("Saved as “Road from the browser”.")
 
 
-def test_a_bad_file_shows_its_place_and_cannot_be_saved(open_page):
-    page = open_page("farmer", path=UPLOAD)
-
-    page.set_input_files(
-        "#upload-file",
-        files=[
-            {
-                "name": "rows.csv",
-                "mimeType": "text/csv",
-                "buffer": b"lat;lon\r\n60,8701;10,6101\r\n91,2;10,6104\r\n",
-            }
-        ],
-    )
-
-    expect(page.locator("#upload-error")).to_have_text(
-        "row 3: latitude 91.2 is out of range (-90..90)"
-    )
-    expect(page.locator("#upload-save")).to_be_disabled()
-
-
-def test_a_bad_file_is_explained_in_norwegian_on_a_norwegian_page(open_page, live):
+@pytest.mark.parametrize(
+    ("language", "said"),
+    [
+        ("en", "row 3: latitude 91.2 is out of range (-90..90)"),
+        ("nb", "rad 3: breddegrad 91.2 er utenfor gyldig område (-90..90)"),
+    ],
+)
+def test_a_bad_file_shows_its_place_in_the_pages_language_and_cannot_be_saved(
+    open_page, live, language, said
+):
     page = open_page("farmer", path=UPLOAD)
     # The cookie the page's language switch sets; the upload's answer follows it.
-    page.context.add_cookies([{"name": "fleet_language", "value": "nb", "url": live.url}])
+    page.context.add_cookies([{"name": "fleet_language", "value": language, "url": live.url}])
     page.reload()
 
     page.set_input_files(
@@ -64,9 +53,7 @@ def test_a_bad_file_is_explained_in_norwegian_on_a_norwegian_page(open_page, liv
         ],
     )
 
-    expect(page.locator("#upload-error")).to_have_text(
-        "rad 3: breddegrad 91.2 er utenfor gyldig område (-90..90)"
-    )
+    expect(page.locator("#upload-error")).to_have_text(said)
     expect(page.locator("#upload-save")).to_be_disabled()
 
 
