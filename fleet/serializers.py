@@ -6,7 +6,7 @@ from rest_framework import serializers
 from fleet.models import Farm, Field, Place
 from fleet.permissions import farms_of
 from fleet.query import SLUG
-from fleet.shapes import polygon_from_geojson
+from fleet.shapes import metres_outside, polygon_from_geojson
 
 
 class MemberFarm(serializers.SlugRelatedField):
@@ -53,12 +53,34 @@ class FarmSerializer(serializers.ModelSerializer):
         return farm.role_of(self.context["request"].user)
 
 
+# A robot sent to a field drives to its entry point and leaves through its exit: a
+# point out in the next field or the yard would take it there. A tap a little off
+# the edge is still taken: a finger is wide, and the gate stands beside the headland.
+POINT_REACH_M = 20.0
+POINT_WORDS = {"entry": "an entry point", "exit": "an exit point"}
+
+
 def _check_point(attrs: dict, prefix: str) -> None:
     lat, lon = attrs.get(f"{prefix}_lat"), attrs.get(f"{prefix}_lon")
     if (lat is None) != (lon is None):
-        raise serializers.ValidationError({f"{prefix}_lat": "give both latitude and longitude"})
-    if lat is not None and lon is not None and not (-90 <= lat <= 90 and -180 <= lon <= 180):
-        raise serializers.ValidationError({f"{prefix}_lat": "outside -90..90 / -180..180"})
+        raise serializers.ValidationError(
+            {f"{prefix}_lat": "give both latitude and longitude, or neither"}
+        )
+    if lat is not None and not -90 <= lat <= 90:
+        raise serializers.ValidationError({f"{prefix}_lat": "latitude must be within -90..90"})
+    if lon is not None and not -180 <= lon <= 180:
+        raise serializers.ValidationError({f"{prefix}_lon": "longitude must be within -180..180"})
+
+
+def _check_point_reaches(shape, lat: float, lon: float, prefix: str) -> None:
+    outside = metres_outside(shape, lat, lon)
+    if outside > POINT_REACH_M:
+        raise serializers.ValidationError(
+            {
+                f"{prefix}_lat": f"{outside:.0f} m outside the field; {POINT_WORDS[prefix]} "
+                f"must lie in the field or within {POINT_REACH_M:.0f} m of its edge"
+            }
+        )
 
 
 class FieldSerializer(serializers.ModelSerializer):
@@ -92,9 +114,27 @@ class FieldSerializer(serializers.ModelSerializer):
         return value
 
     def validate(self, attrs):
-        _check_point(attrs, "entry")
-        _check_point(attrs, "exit")
+        for prefix in ("entry", "exit"):
+            _check_point(attrs, prefix)
+        self._check_points_reach_the_field(attrs)
         return attrs
+
+    def _check_points_reach_the_field(self, attrs) -> None:
+        """The points as they will be stored, against the boundary as it will be: moving
+        the corners away from an entry point is refused as moving the point would be."""
+        try:
+            shape = polygon_from_geojson(self._after(attrs, "boundary"))
+        except ValueError:
+            return  # an old field's broken boundary: nothing to measure against
+        for prefix in ("entry", "exit"):
+            if not {"boundary", f"{prefix}_lat", f"{prefix}_lon"} & attrs.keys():
+                continue  # neither the point nor the corners change
+            lat, lon = self._after(attrs, f"{prefix}_lat"), self._after(attrs, f"{prefix}_lon")
+            if lat is not None and lon is not None:
+                _check_point_reaches(shape, lat, lon, prefix)
+
+    def _after(self, attrs, name: str):
+        return attrs[name] if name in attrs else getattr(self.instance, name, None)
 
     def save(self, **kwargs):
         if self.instance is None:

@@ -4,8 +4,9 @@ geodesic lengths and areas."""
 from collections.abc import Sequence
 
 import numpy as np
-from pyproj import Geod
-from shapely.geometry import MultiPolygon, Polygon, shape
+import shapely
+from pyproj import Geod, Transformer
+from shapely.geometry import MultiPolygon, Point, Polygon, shape
 from shapely.validation import explain_validity
 
 
@@ -64,3 +65,30 @@ def geodesic_distances_m(lat: float, lon: float, lats, lons) -> np.ndarray:
     lons = np.atleast_1d(np.asarray(lons, dtype=float))
     _, _, distance = WGS84.inv(np.full_like(lons, lon), np.full_like(lats, lat), lons, lats)
     return np.asarray(distance)
+
+
+# Beyond this a map centred on the point bends a polygon out of shape (at the far side
+# of the earth it wraps round the point); the nearest corner is then near enough.
+FAR_M = 100_000.0
+
+
+def metres_outside(polygon: Polygon | MultiPolygon, lat: float, lon: float) -> float:
+    """How far a point lies outside a (lon, lat) polygon, in metres: 0 on or inside it.
+
+    Measured in a map centred on the point (azimuthal equidistant), where distances from
+    it are true anywhere on earth, the poles too, where a UTM zone would refuse it."""
+    corners = np.concatenate(
+        [np.asarray(p.exterior.coords) for p in getattr(polygon, "geoms", [polygon])]
+    )
+    nearest_corner = float(geodesic_distances_m(lat, lon, corners[:, 1], corners[:, 0]).min())
+    if nearest_corner > FAR_M:
+        return nearest_corner
+    around = Transformer.from_pipeline(
+        "+proj=pipeline +step +proj=unitconvert +xy_in=deg +xy_out=rad "
+        f"+step +proj=aeqd +lat_0={lat} +lon_0={lon} +ellps=WGS84"
+    )
+
+    def to_metres(lonlat):
+        return np.column_stack(around.transform(lonlat[:, 0], lonlat[:, 1]))
+
+    return float(shapely.transform(polygon, to_metres).distance(Point(0.0, 0.0)))
