@@ -57,7 +57,8 @@ drawFence(map, config.farm.boundary);
 const spreader = new Spreader(map);
 let drawing = null;
 const farmLayer = new FarmLayer(map, uncoveredPadding, spreader, (field) => {
-  if (!drawing) return;
+  // While "Set entry" waits for its tap, a tap on a field is that tap, not another field.
+  if (!drawing || drawing.placing) return;
   closeSheets();
   drawing.edit(field);
 });
@@ -145,7 +146,8 @@ $("vehicle-bar").addEventListener("click", (event) => {
 
 function closeSheets() {
   $("side-panel").hidden = true;
-  $("draw-sheet").hidden = true;
+  if (drawing) drawing.cancel(); // its shapes and markers go with the sheet
+  else $("draw-sheet").hidden = true;
   if (!$("vehicle-sheet").hidden) menu.close();
 }
 
@@ -347,6 +349,7 @@ $("stop-all").addEventListener("click", async () => {
 
 if ($("draw-field")) {
   drawing = new FieldDrawing({ map, sheet: $("draw-sheet"), farm: config.farm.slug,
+    onEdit: (field) => farmLayer.hidePoints(field?.id),
     onSaved: (field) => {
       toast(interpolate(gettext("Field %(name)s saved (%(area)s)."), { name: field.name, area: area(field.area_ha) }, true));
       loadFarm();

@@ -38,9 +38,10 @@ export function placeIcon(place) {
   });
 }
 
-export function pointIcon(which) {
+// `also` marks one apart (the "editing" ones a farmer drags, over the saved ones).
+export function pointIcon(which, also = "") {
   return L.divIcon({
-    className: "point-icon",
+    className: `point-icon ${also}`.trim(),
     html: `<div class="point ${which}">${which === "entry" ? gettext("IN") : gettext("OUT")}</div>`,
     iconSize: [28, 28],
     iconAnchor: [14, 14],

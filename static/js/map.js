@@ -75,12 +75,13 @@ export class FarmLayer {
   // from vehicles on top of them (spread.js) and open a card when tapped.
   constructor(map, padding = () => ({ padding: [40, 40] }), spreader = null, onField = null) {
     this.map = map;
-    this.onField = onField; // a tap on a field (the dashboard: edit its corners)
+    this.onField = onField; // a tap on a field (the dashboard: change its corners and points)
     this.padding = padding;
     this.fields = L.layerGroup().addTo(map);
     this.places = L.layerGroup().addTo(map);
     this.preview = L.layerGroup().addTo(map);
     this.placeMarkers = [];
+    this.pointMarkers = []; // { fieldId, marker }: a field's entry and exit
     this.spreader = spreader;
     spreader?.add(() => this.placeMarkers.map(({ marker, place }) => ({
       marker, face: marker.getElement()?.querySelector(".place"), order: -1, name: place.name,
@@ -89,20 +90,28 @@ export class FarmLayer {
 
   showFields(fields, style = { color: "#2e7d32", weight: 2, fillColor: "#81c784", fillOpacity: 0.18 }) {
     this.fields.clearLayers();
+    this.pointMarkers = [];
     for (const field of fields) {
       const shape = L.geoJSON(field.boundary, { style: { ...style, className: "field-shape" } });
       shape.bindTooltip(escapeHtml(field.name), { permanent: true, direction: "center",
         className: "field-label", pane: "fieldLabels" });
       if (this.onField) shape.on("click", () => this.onField(field));
       shape.addTo(this.fields);
-      if (field.entry_lat != null) {
-        L.marker([field.entry_lat, field.entry_lon], { icon: pointIcon("entry"),
-          title: interpolate(gettext("%(field)s: entry"), { field: field.name }, true), zIndexOffset: -100 }).addTo(this.fields);
+      for (const which of ["entry", "exit"]) {
+        if (field[`${which}_lat`] == null) continue;
+        const title = which === "entry" ? gettext("%(field)s: entry") : gettext("%(field)s: exit");
+        const marker = L.marker([field[`${which}_lat`], field[`${which}_lon`]], { icon: pointIcon(which),
+          title: interpolate(title, { field: field.name }, true), zIndexOffset: -100 }).addTo(this.fields);
+        this.pointMarkers.push({ fieldId: field.id, marker });
       }
-      if (field.exit_lat != null) {
-        L.marker([field.exit_lat, field.exit_lon], { icon: pointIcon("exit"),
-          title: interpolate(gettext("%(field)s: exit"), { field: field.name }, true), zIndexOffset: -100 }).addTo(this.fields);
-      }
+    }
+  }
+
+  // A field's saved entry and exit out of sight while the farmer drags new ones
+  // (`fieldId` null: all shown again), so only one IN and one OUT are on the map.
+  hidePoints(fieldId) {
+    for (const { fieldId: id, marker } of this.pointMarkers) {
+      marker.setOpacity(id === fieldId ? 0 : 1);
     }
   }
 

@@ -2,7 +2,7 @@
 
 The server is the integration suite's FleetServer (tests/integration/conftest.py)
 on its own SQLite copy of the seeded demo farm, plus what these tests need: a
-viewer of Apelsvoll, a route to follow, and a second farm (Nordgard) whose
+viewer and an operator of Apelsvoll, a route to follow, and a second farm (Nordgard) whose
 robot reports right beside Apelsvoll's vehicles but must never appear on its map.
 Map tiles point at a closed local port: the page must work with no tiles at all,
 as it must in a field with no network.
@@ -41,7 +41,12 @@ ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
 # An expectation holds as soon as the page shows it; the bound only says when to give
 # up, and on a busy CI machine a menu took more than playwright's 5 s to fill in.
 expect.set_options(timeout=15_000)
-PASSWORDS = {"farmer": "apelsvoll", "viewer": "viewer-pass-123", "outsider": "outsider-pass-123"}
+PASSWORDS = {
+    "farmer": "apelsvoll",
+    "viewer": "viewer-pass-123",
+    "operator": "operator-pass-123",
+    "outsider": "outsider-pass-123",
+}
 DESKTOP = {"width": 1280, "height": 800}
 PHONE = {"width": 360, "height": 740}
 
@@ -59,6 +64,8 @@ users = get_user_model().objects
 apelsvoll = Farm.objects.get(slug="apelsvoll")
 viewer = users.create_user("viewer", password="viewer-pass-123")
 Membership.objects.create(user=viewer, farm=apelsvoll, role=Role.VIEWER)
+operator = users.create_user("operator", password="operator-pass-123")
+Membership.objects.create(user=operator, farm=apelsvoll, role=Role.OPERATOR)
 outsider = users.create_user("outsider", password="outsider-pass-123")
 nordgard = Farm.objects.create(name="Nordgard", slug="nordgard", lat=60.8707, lon=10.6108)
 Membership.objects.create(user=outsider, farm=nordgard, role=Role.OWNER)
@@ -72,7 +79,7 @@ Route.objects.create(farm=apelsvoll, name="Old headland", points=json.loads(sys.
 from django.contrib.auth import BACKEND_SESSION_KEY, HASH_SESSION_KEY, SESSION_KEY
 from django.contrib.sessions.backends.db import SessionStore
 sessions = {}
-for user in (users.get(username="farmer"), viewer, outsider):
+for user in (users.get(username="farmer"), viewer, operator, outsider):
     session = SessionStore()
     session.update({SESSION_KEY: str(user.pk), HASH_SESSION_KEY: user.get_session_auth_hash(),
                     BACKEND_SESSION_KEY: "django.contrib.auth.backends.ModelBackend"})

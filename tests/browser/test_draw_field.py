@@ -107,7 +107,8 @@ def test_a_saved_fields_corners_are_moved_with_the_same_checks(open_page, live):
     )
     page.locator("path.field-shape").first.dispatch_event("click")
     sheet = page.locator("#draw-sheet")
-    expect(sheet.locator("h2")).to_contain_text("Corners of")
+    expect(sheet.locator("h2")).to_contain_text("Change ")
+    page.wait_for_function("() => !fleet.map._animatingZoom")  # the corners stay put
     corner = page.locator(".leaflet-editing-icon").first
     expect(corner).to_be_visible()
     box = corner.bounding_box()
@@ -115,7 +116,7 @@ def test_a_saved_fields_corners_are_moved_with_the_same_checks(open_page, live):
     page.mouse.down()
     page.mouse.move(box["x"] + 40, box["y"] + 30, steps=8)
     page.mouse.up()
-    sheet.get_by_role("button", name="Save corners").click()
+    sheet.get_by_role("button", name="Save changes").click()
     expect(page.locator("#toast")).to_contain_text("saved")
     after = farmer.get(f"/api/v1/fields/{field['id']}/").json()
     assert after["boundary"] != field["boundary"]
