@@ -122,7 +122,7 @@ export class FieldDrawing {
       this.cancel();
       this.onSaved(field);
     } catch (problem) {
-      form.querySelector(".result").innerHTML = `<div class="alert" role="alert">${escapeHtml(problem.message)}</div>`;
+      form.querySelector(".result").innerHTML = `<div class="alert" role="alert">${escapeHtml(pointProblem(problem))}</div>`;
     }
   }
 
