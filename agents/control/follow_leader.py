@@ -157,6 +157,7 @@ class FollowLeader:
         if self.halted or self.clearing_way:  # back from a halt, or from driving blind
             self.halted, self.clearing_way, self.rejoining = False, False, True
         leader = self._leader_now(now, fix)
+        self.follower.catching_up = self.rejoining
         u, r = self._drive(now, robot, leader, fix, mode, lambda_m)
         u, r = scale_to(u, r, careful_speed_mps(fix.age_s, limit, self.timeout_s))
         if self.rejoining:

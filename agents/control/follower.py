@@ -20,6 +20,8 @@ from agents.control.slot import SlotPlanner
 from agents.control.smoothing import LeaderSmoother, RobotSmoother
 from agents.geo import wrap_angle
 
+CATCH_UP_M = 1.0  # this far behind its slot, a rejoining robot turns without braking
+
 
 def field_mode(mode: str, leader_in_field: bool) -> str:
     """Follow-me ('back') on the road, the farmer's mode in the field."""
@@ -29,6 +31,8 @@ def field_mode(mode: str, leader_in_field: bool) -> str:
 class Follower(Protocol):
     saturated: bool
     slot_error_m: float
+    # Rejoining after a link loss, metres behind: hurry rather than keep the curve.
+    catching_up: bool
 
     def command(
         self, robot: Pose, leader: LeaderState, mode: str, lambda_m: float, dt: float
@@ -54,12 +58,17 @@ class Follower(Protocol):
         ...
 
 
-def saturate(u_mps: float, r_rps: float, limits: Limits) -> tuple[float, float, bool]:
+def saturate(
+    u_mps: float, r_rps: float, limits: Limits, keep_speed: bool = False
+) -> tuple[float, float, bool]:
     """Scale (u, r) together into the limits, keeping the curvature r/u.
 
     Clamping each on its own would change the path the robot drives: at the
     speed limit in a curve it would keep turning at full rate on a wider
-    circle; scaled, it drives the same curve, only slower.
+    circle; scaled, it drives the same curve, only slower. With `keep_speed`
+    (catching up metres behind, after a link loss) the yaw limit clamps the
+    yaw rate alone: the heading comes round just as fast at the limit, and
+    turning on the spot would give away the ground the robot has to make up.
     """
     scale = 1.0
     if u_mps > limits.max_speed_mps:
@@ -67,6 +76,9 @@ def saturate(u_mps: float, r_rps: float, limits: Limits) -> tuple[float, float, 
     elif u_mps < limits.min_speed_mps:
         scale = limits.min_speed_mps / u_mps
     if abs(r_rps) * scale > limits.max_yaw_rate_rps:
+        if keep_speed:
+            r_limit = math.copysign(limits.max_yaw_rate_rps, r_rps)
+            return u_mps * scale, r_limit, True
         scale = limits.max_yaw_rate_rps / abs(r_rps)
     return u_mps * scale, r_rps * scale, scale < 0.999
 
@@ -103,6 +115,7 @@ class PaperFollower:
     def reset(self) -> None:
         self.saturated = False
         self.slot_error_m = 0.0
+        self.catching_up = False  # nothing to change: equation (5) clamps u and r each alone
         self._integral = 0.0
         self._alpha_prev: float | None = None
         self._alpha_rate = 0.0
@@ -198,6 +211,7 @@ class SlotFollower:
         self.saturated = False
         self.slot_error_m = 0.0
         self.reference: RefPose | None = None
+        self.catching_up = False  # set by FollowLeader while rejoining after a link loss
 
     def link_lost(self) -> None:
         # The planner keeps the side, the row and the turn: a reset here once sent the
@@ -231,7 +245,9 @@ class SlotFollower:
         u_mps, r_rps = self._track(robot, ref)
         if self.smooth:  # ask the wheels for what the ground will make of it
             u_mps, r_rps = self._robot_filter.wheel_command(u_mps, r_rps)
-        u_mps, r_rps, self.saturated = saturate(u_mps, r_rps, self.limits)
+        slot_ahead_m = to_body(robot.x, robot.y, robot.theta, ref.x, ref.y)[0]
+        keep_speed = self.catching_up and slot_ahead_m > CATCH_UP_M
+        u_mps, r_rps, self.saturated = saturate(u_mps, r_rps, self.limits, keep_speed)
         if self.smooth:
             self._robot_filter.predict(u_mps, r_rps, dt)
         return u_mps, r_rps

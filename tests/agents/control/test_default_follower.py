@@ -3,7 +3,8 @@ import math
 import pytest
 
 from agents.control.follower import SlotFollower, field_mode, make_follower, saturate
-from agents.control.kinematics import Limits
+from agents.control.kinematics import Limits, Pose
+from agents.control.reference import LeaderState
 
 from .helpers import after, run_follower
 
@@ -55,6 +56,36 @@ def test_saturation_keeps_the_curvature() -> None:
     u, r, saturated = saturate(1.0, 1.2, limits)
     assert (u, r) == pytest.approx((0.5, 0.6))
     assert saturate(1.0, 0.1, limits) == (1.0, 0.1, False)
+
+
+def test_catching_up_the_yaw_limit_clamps_the_turn_alone() -> None:
+    limits = Limits(max_speed_mps=2.0, max_yaw_rate_rps=0.6)
+    assert saturate(1.0, 1.2, limits, keep_speed=True) == (1.0, 0.6, True)
+    u, r, _ = saturate(4.0, -2.0, limits, keep_speed=True)  # the speed limit still applies
+    assert (u, r) == pytest.approx((2.0, -0.6))
+
+
+def test_metres_behind_and_off_heading_a_rejoining_robot_turns_without_braking() -> None:
+    """Back from a link loss 5 m behind its slot and 45 degrees off the row: keeping the
+    curvature, it would crawl round at a fraction of its speed while the slot drives
+    away; catching up, it turns at its yaw limit just as fast and keeps its speed."""
+    limits = Limits(max_speed_mps=2.5)
+    tractor = LeaderState(0.0, 0.0, math.pi / 2, 1.75, 0.0)  # up the row, due north
+    robot = Pose(7.0, -5.0, math.pi / 2 + math.radians(45.0))  # behind its right slot
+
+    def command(catching_up: bool) -> tuple[float, float]:
+        follower = SlotFollower(limits)
+        follower.catching_up = catching_up
+        return follower.command(robot, tractor, "right", 7.0, 0.05)
+
+    (u_curve, r_curve), (u_fast, r_fast) = command(False), command(True)
+    assert r_curve == pytest.approx(-0.6) and r_fast == pytest.approx(-0.6)
+    assert u_curve < 1.0 and u_fast > 2.0 * u_curve
+    near = Pose(7.0, -0.5, math.pi / 2 + math.radians(45.0))  # in its slot: keep the curve
+    follower = SlotFollower(limits)
+    follower.catching_up = True
+    u_near, r_near = follower.command(near, tractor, "right", 7.0, 0.05)
+    assert abs(r_near) == pytest.approx(0.6) and u_near < 1.0
 
 
 def test_follow_me_on_the_road_becomes_parallel_in_the_field_without_a_jump() -> None:

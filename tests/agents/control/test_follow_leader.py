@@ -122,7 +122,10 @@ def test_a_follower_halts_after_the_link_timeout_and_resumes_on_its_side():
     after = [u for age, u in moving if age > 1.0]
     assert min(before_timeout) > 0.5  # the prediction bridges the gap
     assert after and set(after) == {0.0} and field.follow.halted
+    field.step()
+    assert field.follow.rejoining and field.follow.follower.catching_up
     field.run(12.0)
+    assert not field.follow.follower.catching_up
     assert not field.follow.waiting_for_leader and not field.follow.rejoining
     assert field.follow.follower.slot_error_m < 0.2
     assert max(field.left_of_tractor) < -6.0  # right of the tractor all along: never across
