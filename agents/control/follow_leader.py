@@ -41,7 +41,13 @@ from agents.control.slot import TurnDetector
 MIN_SEPARATION_M = 3.0  # closer than this to the tractor, the follower only backs off
 CLEAR_SEPARATION_M = 4.0
 GAP_GRACE_S = 0.3  # a gap this short is bridged at full speed
-CAREFUL_AT_TIMEOUT = 0.4  # of the speed limit, reached as the gap reaches the link timeout
+# Of the speed limit, reached as the gap reaches the link timeout. Not lower: what the
+# robot gives up in a gap it must make up after it (at 40 % an outage in a headland
+# turn left it 4 m behind and 11.8 s to reconverge; at 85 % 8.9 s), and the prediction
+# is still good at 1 s. The price: 0.7-1.4 m more coasting once it halts, blind; every
+# command is still checked by ClearanceGuard, and the closest approach in the realistic
+# scenario's 20 seeds stayed 3.7 m (docs/leader_follower.md, "Reconvergence").
+CAREFUL_AT_TIMEOUT = 0.85
 CLEAR_WAY_MAX_S = 8.0  # past the timeout, at most this long on the prediction out of the way
 REJOINED_M = 0.3  # back in the slot: rejoin is over
 
