@@ -25,6 +25,7 @@ from .validate import (
     Upload,
     Waypoint,
     check_field_count,
+    lon_lat_point,
     parse_number,
 )
 
@@ -200,9 +201,7 @@ def _coordinate(value: object, where: str) -> Waypoint:
             % {"found": f"{value!r:.60}"},
             where,
         )
-    lon = parse_number(value[0], gettext_noop("longitude"), where)
-    lat = parse_number(value[1], gettext_noop("latitude"), where)
-    return Waypoint(lat, lon, None, where)
+    return lon_lat_point(value[0], value[1], where)
 
 
 def read_field(upload: Upload) -> FieldFile:

@@ -27,6 +27,7 @@ from .validate import (
     Upload,
     Waypoint,
     check_field_count,
+    lon_lat_point,
     parse_number,
 )
 from .xml import children, descendants, local, parse_xml
@@ -102,9 +103,7 @@ def coordinates(element: etree._Element, where: str, coordinate_at: str = "") ->
                 % {"found": f"{item!r:.40}"},
                 at,
             )
-        lon = parse_number(parts[0], gettext_noop("longitude"), at)
-        lat = parse_number(parts[1], gettext_noop("latitude"), at)
-        points.append(Waypoint(lat, lon, None, at))
+        points.append(lon_lat_point(parts[0], parts[1], at))
     return points
 
 
@@ -124,9 +123,7 @@ def track_coordinates(track: etree._Element, where: str) -> tuple[list[Waypoint]
                 % {"found": f"{coord.text!r:.40}"},
                 at,
             )
-        lon = parse_number(parts[0], gettext_noop("longitude"), at)
-        lat = parse_number(parts[1], gettext_noop("latitude"), at)
-        points.append(Waypoint(lat, lon, None, at))
+        points.append(lon_lat_point(parts[0], parts[1], at))
     return points, empty
 
 

@@ -12,6 +12,7 @@ import numpy as np
 import shapely
 from django.utils.formats import number_format
 from django.utils.translation import gettext as _
+from django.utils.translation import gettext_noop
 from shapely.geometry.base import BaseGeometry
 
 from fleet.shapes import geodesic_distances_m, geodesic_length_m
@@ -138,6 +139,16 @@ def parse_number(text: object, what: str, where: str) -> float:
     if value != value or value in (float("inf"), float("-inf")):
         raise _not_a_number(text, what, where)
     return value
+
+
+def lon_lat_point(lon: object, lat: object, where: str) -> Waypoint:
+    """A position given longitude first (GeoJSON, KML), as the file wrote its numbers."""
+    return Waypoint(
+        parse_number(lat, gettext_noop("latitude"), where),
+        parse_number(lon, gettext_noop("longitude"), where),
+        None,
+        where,
+    )
 
 
 def _not_a_number(text: object, what: str, where: str) -> FileProblem:
