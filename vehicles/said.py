@@ -144,6 +144,8 @@ def _shown(name: str, value: object) -> str:
         return gettext("unknown")
     if isinstance(value, bool) or not isinstance(value, int | float):
         return str(value)
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)  # 5 s, not 5.0 s (as the browser shows it)
     return number_format(value, use_l10n=True, force_grouping=False)
 
 

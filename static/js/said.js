@@ -25,7 +25,8 @@ function fill(template, values) {
 }
 
 function shownNumber(text) {
-  return /^[0-9]+(\.[0-9]+)?$/.test(text) ? number(Number(text), text.includes(".") ? 1 : 0) : phrase(text);
+  if (!/^[0-9]+(\.[0-9]+)?$/.test(text)) return phrase(text);
+  return number(Number(text), (text.split(".")[1] || "").length);  // as many decimals as said
 }
 
 // A vehicle's words: translated when they are one of the known phrases.

@@ -82,3 +82,8 @@ def test_every_phrase_pattern_is_one_the_browser_can_run():
     # The browser compiles the same patterns: no Python-only syntax.
     for pattern, _template in said.PHRASES:
         assert "(?P" not in pattern and "(?<" not in pattern and "\\A" not in pattern, pattern
+
+
+def test_a_whole_number_of_seconds_reads_without_decimals():
+    offline = said.Words("offline", {"vehicle": "Alsvinn", "seconds": 5.0})
+    assert offline.english() == "Alsvinn has not reported for 5 s"
