@@ -86,7 +86,7 @@ def running_task(live) -> None:
                 "revision": directive["revision"],
                 "status": "running",
                 "progress": 0.42,
-                "message": "row 2 of 5",
+                "message": "",  # as this project's robot reports a route: progress only
             }
         ],
     )
