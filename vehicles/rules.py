@@ -140,14 +140,18 @@ class Rule:
     on_after_s: float = 0.0
 
 
-def _said(key: str, **values) -> Callable[[Vehicle], Words]:
-    """The words of a vehicle's event: its name, its battery in whole percent, `values`."""
+def _said(key: str) -> Callable[[Vehicle], Words]:
+    """The words of a vehicle's event: its name and its battery in whole percent."""
 
     def words(vehicle: Vehicle) -> Words:
         battery = None if vehicle.battery is None else round(vehicle.battery)
-        return Words(key, {"vehicle": vehicle.name, "battery": battery, **values})
+        return Words(key, {"vehicle": vehicle.name, "battery": battery})
 
     return words
+
+
+def _offline(vehicle: Vehicle) -> Words:
+    return Words("offline", {"vehicle": vehicle.name, "seconds": settings.OFFLINE_AFTER})
 
 
 RULES: dict[str, Rule] = {
@@ -171,7 +175,7 @@ RULES: dict[str, Rule] = {
     "offline": Rule(
         lambda vehicle, seen: None,
         EventKind.OFFLINE,
-        lambda v: _said("offline", seconds=settings.OFFLINE_AFTER)(v),
+        _offline,
         EventKind.ONLINE,
         _said("online"),
     ),

@@ -2,6 +2,7 @@
 // the templates over already translated): an event from its words' key and values, and
 // a vehicle's phrase through the patterns of what this project's agents say. Anything
 // else (an older event, a robot written by someone else) is shown as it was said.
+import { config } from "./api.js";
 import { COMMAND_LABELS } from "./forms.js";
 import { number } from "./format.js";
 
@@ -10,8 +11,8 @@ let known = null;
 
 function catalogue() {
   if (!known) {
-    const element = document.getElementById("fleet-config");
-    const said = element ? JSON.parse(element.textContent).said : null;
+    // The cab screen has a config of its own, without the templates: shown as said there.
+    const said = document.getElementById("fleet-config") ? config().said : null;
     known = {
       events: said?.events || {},
       phrases: (said?.phrases || []).map(([pattern, template]) => [new RegExp(`^${pattern}$`), template]),

@@ -330,3 +330,23 @@ def start_robot(
     )
     agents.append(robot)
     return robot
+
+
+def start_tractor(
+    server: FleetServer,
+    agents: list[AgentProcess],
+    tmp_path: Path,
+    start_m: tuple[float, float],
+    speedup: float = 10.0,
+) -> AgentProcess:
+    """The demo's manned tractor Arvaker as an agent process, heading east from `start_m`."""
+    tractor = AgentProcess(
+        tmp_path,
+        server.url,
+        server.keys["Arvaker"],
+        "tractor",
+        "Arvaker",
+        *robot_args(start_m, speedup=speedup),
+    )
+    agents.append(tractor)
+    return tractor

@@ -3,8 +3,7 @@ on, the robot stays where it stands (no task, even on a low battery)."""
 
 import pytest
 
-from agents import demo_farm
-from tests.integration.conftest import AgentProcess, start_robot, wait_until
+from tests.integration.conftest import start_robot, start_tractor, wait_until
 
 pytestmark = pytest.mark.integration
 
@@ -21,16 +20,7 @@ def latest(server, vehicle_id: int, boot: str) -> tuple:
 def test_stop_all_then_release_the_tractor_drives_on_and_the_robot_stays(
     fleet_server, agents, tmp_path
 ):
-    lat, lon = demo_farm.latlon(20.0, 40.0)
-    tractor = AgentProcess(
-        tmp_path,
-        fleet_server.url,
-        fleet_server.keys["Arvaker"],
-        "tractor",
-        "Arvaker",
-        *("--lat", str(lat), "--lon", str(lon), "--heading", "90", "--speedup", "1"),
-    )
-    agents.append(tractor)
+    tractor = start_tractor(fleet_server, agents, tmp_path, (20.0, 40.0), speedup=1.0)
     robot = start_robot(fleet_server, agents, tmp_path, "--battery", "20", speedup=1.0)  # low
     arvaker, alsvinn = fleet_server.vehicle_id("Arvaker"), fleet_server.vehicle_id("Alsvinn")
     boots = {}

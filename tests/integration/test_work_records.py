@@ -13,7 +13,7 @@ from shapely.ops import unary_union
 
 from agents import demo_farm
 from fleet.shapes import geodesic_area_m2
-from tests.integration.conftest import AgentProcess, start_robot, wait_until
+from tests.integration.conftest import start_robot, start_tractor, wait_until
 
 pytestmark = pytest.mark.integration
 
@@ -124,16 +124,7 @@ def test_the_follow_leader_session_records_two_swaths_side_by_side(fleet_server,
     farmer = fleet_server.farmer()
     arvaker, alsvinn = fleet_server.vehicle_id("Arvaker"), fleet_server.vehicle_id("Alsvinn")
     field = field_id(fleet_server, "Storåker")
-    lat, lon = demo_farm.latlon(*demo_farm.VEHICLES["Arvaker"][2])
-    tractor = AgentProcess(
-        tmp_path,
-        fleet_server.url,
-        fleet_server.keys["Arvaker"],
-        "tractor",
-        "Arvaker",
-        *("--lat", str(lat), "--lon", str(lon), "--heading", "90", "--speedup", "10"),
-    )
-    agents.append(tractor)
+    tractor = start_tractor(fleet_server, agents, tmp_path, demo_farm.VEHICLES["Arvaker"][2])
     robot = start_robot(fleet_server, agents, tmp_path, speedup=10.0)
     wait_until(
         lambda: fleet_server.query("SELECT m2m_port FROM vehicles_vehicle WHERE id = ?", arvaker)[
