@@ -102,7 +102,7 @@ def _count_stored(figures: dict) -> dict:
 def _raw_inserts(vehicle_id: int, rows_per_commit: int, seconds: float) -> dict:
     """The same rows into the same table on one connection of the DB-API driver (no
     Django cursor), a transaction per `rows_per_commit` rows, as the server opens it
-    (SQLite: BEGIN IMMEDIATE, WAL, synchronous=NORMAL)."""
+    (SQLite: BEGIN IMMEDIATE, WAL, synchronous=FULL)."""
     boot_id, seq, commits = secrets.token_hex(8), 0, 0
     marks = ", ".join(["?" if connection.vendor == "sqlite" else "%s"] * 10)
     sql = (

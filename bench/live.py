@@ -16,6 +16,7 @@ import time
 from collections import defaultdict
 
 import orjson
+import psutil
 from websockets.asyncio.client import connect
 
 from bench.common import LIMITS, latency_summary, print_table
@@ -68,10 +69,18 @@ def _measure(ctx, server: Server, agents, seconds: float) -> dict:
     sent: dict[tuple[int, int], float] = {}
     runs = [AgentRun(agent) for agent in agents]
     meter = ProcessMeter(server.processes())
+    # The load generator (the agents and the dashboards) is Python, in this process:
+    # near a whole core it would delay what it measures.
+    began_cpu, began = time.process_time(), time.monotonic()
+    psutil.cpu_percent()
     dashboards, measure_from = asyncio.run(_drive(server, ctx.farmer, runs, sent, seconds, meter))
+    generator_cpu = 100 * (time.process_time() - began_cpu) / (time.monotonic() - began)
+    machine_busy = psutil.cpu_percent()  # of all cores: the database and Redis are here too
     measured = sum(1 for at in sent.values() if at >= measure_from)
     return _account(runs, sent, dashboards, measure_from) | {
         "server": meter.result(),
+        "load_generator_cpu_pct": round(generator_cpu, 1),
+        "machine_busy_pct": machine_busy,
         "reports": spread(runs),
         # Offered: vehicles x rate. Fewer means the server answered too slowly for it.
         "reports_per_s": round(measured / seconds, 1),
@@ -195,6 +204,8 @@ def _show(config: str, f: dict) -> None:
             "dropped",
             "server CPU %",
             "RSS MB",
+            "load generator CPU %",
+            "machine busy %",
             "limit",
         )
     ]
@@ -221,6 +232,8 @@ def _show(config: str, f: dict) -> None:
                 part["dropped"],
                 server["cpu_pct_of_one_core"],
                 server["rss_max_mb"],
+                part.get("load_generator_cpu_pct", ""),
+                part.get("machine_busy_pct", ""),
                 f"p99 {LIMITS['live_p99_ms']}",
             )
         )

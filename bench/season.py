@@ -4,7 +4,8 @@ Run as `python -m bench --config season --only ingest,season`: the ingest
 benchmark first on the empty table, then this. The season is written with COPY
 (not through the API) into the month partitions (vehicles/partitions.py): each
 vehicle works every fifth day from 1 June, 25,000 samples a day at 1 Hz from
-07:00, a million samples each. Then, on the full table: the ingest benchmark
+07:00, a million samples each; then vacuumed and checkpointed, as autovacuum
+keeps a table that fills over months. Then, on the full table: the ingest benchmark
 again (against its rate on the empty table: the limit is within 10 %), the
 track benchmark (a robot's day at 10 Hz, simplified and as GPX), and the
 retention job: the oldest month dropped whole, against a DELETE of a month of
@@ -91,8 +92,15 @@ def _copy(vehicles: list[int]) -> dict:
                 for row in _rows(vehicle_id, index):
                     copy.write_row(row)
     copied = time.monotonic() - started
+    # A season that came in over months was vacuumed and checkpointed as it came
+    # (autovacuum); one that arrived in one COPY is not, and the first minutes on it
+    # measured the autovacuum of 20 million fresh rows (BENCHMARKS.md). Settled first.
+    settled = time.monotonic()
     with connection.cursor() as cursor:
-        cursor.execute("ANALYZE vehicles_telemetrysample")
+        cursor.execute("VACUUM (ANALYZE) vehicles_telemetrysample")
+        cursor.execute("CHECKPOINT")
+    settled = time.monotonic() - settled
+    with connection.cursor() as cursor:
         cursor.execute(
             "SELECT sum(pg_total_relation_size(inhrelid)) FROM pg_inherits"
             " WHERE inhparent = 'vehicles_telemetrysample'::regclass"
@@ -102,6 +110,7 @@ def _copy(vehicles: list[int]) -> dict:
     return {
         "seconds": round(copied, 1),
         "rows_per_s": round(rows / copied),
+        "vacuum_and_checkpoint_s": round(settled, 1),
         "table_gb": round(float(size) / 2**30, 2),
     }
 

@@ -20,7 +20,7 @@ import os
 import sys
 from typing import Any
 
-APP = "fleet.asgi:application"
+APP = "fleet.served:application"
 # A browser's websocket frame is a command or a ping; a megabyte is plenty.
 WS_MAX_BYTES = 1024 * 1024
 # Seconds a stopping server waits for open requests: a doorbell waits up to 20 s,

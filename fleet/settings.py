@@ -127,16 +127,34 @@ def _database() -> dj_database_url.DBConfig:
     # connection pool shared by all threads instead.
     config = dj_database_url.parse(url, conn_max_age=0)
     if config["ENGINE"].endswith("postgresql"):
-        config.setdefault("OPTIONS", {})["pool"] = {
+        options = config.setdefault("OPTIONS", {})
+        options["pool"] = {
             "min_size": 1,
             "max_size": env_int("DB_POOL_SIZE", 8, 1),
             "timeout": 10,
         }
+        # The report path's statements are prepared once per connection and bound by
+        # the server (fleet/rows.py), the ORM's still bound on the client as Django
+        # does by default. Django turns preparing off for poolers in transaction mode;
+        # this connects straight to PostgreSQL (a pgbouncer needs 1.21 or later).
+        options["prepare_threshold"] = 5
     if config["ENGINE"].endswith("sqlite3"):
         # WAL lets the map read while reports write; IMMEDIATE avoids the
         # lock-upgrade deadlock two concurrent writers hit in DEFERRED mode.
+        # FULL: a commit is on the disk before it is answered. An agent deletes the
+        # samples the server acknowledged, so with NORMAL a power cut of the farm's
+        # PC (WAL not yet synced) lost them for good. The report writers commit in
+        # groups, so the flush is paid once per group (BENCHMARKS.md).
+        # A 64 MB page cache: with SQLite's 2 MB default a growing telemetry table's
+        # index pages fell out of it, and batched reports slowed by a third within a
+        # minute of load (bench/).
+        pragmas = [
+            "journal_mode=WAL",
+            "synchronous=FULL",
+            f"cache_size=-{64 * 1024}",
+        ]
         config["OPTIONS"] = {
-            "init_command": "PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL;",
+            "init_command": "; ".join(f"PRAGMA {pragma}" for pragma in pragmas) + ";",
             "transaction_mode": "IMMEDIATE",
             "timeout": 20,
         }

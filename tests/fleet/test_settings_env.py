@@ -118,3 +118,26 @@ def test_the_helpers(monkeypatch):
     with pytest.raises(BadSetting, match="X_NUM"):
         env_float("X_NUM", 1.0, minimum=0)
     assert env_url("X_UNSET", ("redis",)) is None
+
+
+def test_the_embedded_database_is_on_disk_before_a_report_is_answered(tmp_path):
+    """An agent deletes the samples the server acknowledged: with SQLite's NORMAL a
+    power cut of the farm's PC lost the last of them, so every commit is flushed (FULL)."""
+    code = (
+        "import django; django.setup(); from django.db import connection; "
+        "c = connection.cursor(); "
+        "print(c.execute('PRAGMA synchronous').fetchone()[0], "
+        "c.execute('PRAGMA journal_mode').fetchone()[0])"
+    )
+    full = {k: v for k, v in os.environ.items() if k not in {"FLEET_PROFILE", "SECRET_KEY"}}
+    env = full | {
+        "DJANGO_SETTINGS_MODULE": "fleet.settings",
+        "DATABASE_URL": f"sqlite:///{tmp_path / 'fleet.sqlite3'}",
+        "FLEET_PROFILE": "production",
+        "SECRET_KEY": secrets.token_urlsafe(50),
+    }
+    done = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["2", "wal"]  # 2 is FULL

@@ -46,19 +46,19 @@ AFTER = """
 from datetime import UTC, datetime
 from django.db import connection
 from vehicles import partitions, retention
-from vehicles.agent.store import INSERT_SAMPLE
+from vehicles.agent import writes
 from vehicles.models import TelemetrySample, Vehicle
 robot = Vehicle.objects.get(name="Robot")
 assert partitions.is_partitioned()
 ids = sorted(TelemetrySample.objects.values_list("id", flat=True))
 assert ids == list(range(1, 16)), ids
-# The report path's insert: a new id after the old ones; a re-sent sample skipped.
-row = [robot.id, "boot-before", 0, datetime(2026, 8, 10, 12, 0, 0, tzinfo=UTC),
+# The report path's writes: a new id after the old ones; a re-sent sample skipped.
+row = ["boot-before", 0, datetime(2026, 8, 10, 12, 0, 0, tzinfo=UTC),
        60.0, 10.0, None, None, None, "idle", None]
-new = [robot.id, "boot-after", 1, datetime(2026, 12, 11, 8, 0, 0, tzinfo=UTC),
+new = ["boot-after", 1, datetime(2026, 12, 11, 8, 0, 0, tzinfo=UTC),
        60.0, 10.0, None, None, None, "idle", '{"note": "json text"}']
-with connection.cursor() as cursor:
-    cursor.executemany(INSERT_SAMPLE, [row, new])
+writes.save(robot, [row, new])
+writes.save(robot, [row])
 assert TelemetrySample.objects.count() == 16
 latest = TelemetrySample.objects.get(boot_id="boot-after")
 assert latest.id > 15 and latest.extras == {"note": "json text"}, (latest.id, latest.extras)

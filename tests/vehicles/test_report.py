@@ -1,7 +1,7 @@
 """POST /api/agent/v1/report: keys, idempotent samples, atomic batches, directives, stop."""
 
 import math
-from datetime import UTC, datetime, timedelta
+from datetime import UTC, datetime, timedelta, timezone
 
 import orjson
 import pytest
@@ -9,6 +9,7 @@ import pytest
 from tasks import services
 from tasks.models import State, Task
 from tests.conftest import report_sample as sample
+from tests.conftest import square
 from vehicles.models import TelemetrySample
 
 URL = "/api/agent/v1/report"
@@ -62,6 +63,33 @@ def test_a_resent_batch_stores_nothing_twice(world):
     again = post(world, world.robot_key, body | {"samples": body["samples"] + [sample(3)]})
     assert again.json()["acked_seq"] == 3
     assert TelemetrySample.objects.filter(vehicle=world.robot).count() == 3
+
+
+def test_a_sample_keeps_its_time_whatever_zone_it_was_written_in(world):
+    at = datetime.now(UTC).replace(microsecond=123456) - timedelta(minutes=5)
+    oslo = at.astimezone(timezone(timedelta(hours=1))).isoformat()
+    utc = (at + timedelta(seconds=1)).isoformat().replace("+00:00", "Z")
+    body = {"boot_id": "boot-0001", "samples": [sample(1, t=oslo), sample(2, t=utc)]}
+    assert post(world, world.robot_key, body).status_code == 200
+    stored = TelemetrySample.objects.filter(vehicle=world.robot).order_by("seq")
+    assert [s.t for s in stored] == [at, at + timedelta(seconds=1)]
+
+
+def test_a_redrawn_farm_fence_reaches_the_robot_with_its_next_answer(world):
+    first = post(world, world.robot_key, {"boot_id": "boot-0001", "samples": [sample(1)]})
+    fence = first.json()["config"]["farm_boundary"]
+    assert fence == ring_of(world.farm_a)
+    world.farm_a.boundary = square(world.farm_a.lat, world.farm_a.lon, 0.02)
+    world.farm_a.save()
+    second = post(world, world.robot_key, {"boot_id": "boot-0001", "samples": [sample(2)]})
+    assert second.json()["config"]["farm_boundary"] == ring_of(world.farm_a) != fence
+    # Another farm's robot hears its own farm's fence (it has none), not farm A's.
+    other = post(world, world.robot_b_key, {"boot_id": "boot-0001", "samples": [sample(1)]})
+    assert other.json()["config"]["farm_boundary"] is None
+
+
+def ring_of(farm) -> list[list[float]]:
+    return [[lat, lon] for lon, lat in farm.boundary["coordinates"][0]]
 
 
 def test_acked_seq_follows_the_boot_of_each_report(world):

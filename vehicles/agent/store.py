@@ -7,17 +7,17 @@ reports of one vehicle cannot interleave.
 
 import time
 
-import orjson
 from django.conf import settings
-from django.db import models, transaction
+from django.db import transaction
 from django.utils import timezone
 
 from fleet.live import send_to_farm
 from fleet.models import Farm
-from fleet.rows import Rows, default_db, hot
+from fleet.rows import Rows, default_db, hot, time_adapter
 from tasks.plans import station_position
 from tasks.services import apply_task_status, current_directive
 from vehicles import rules, track_hours
+from vehicles.agent import writes
 from vehicles.agent.validate import Report
 from vehicles.commands import Kind
 from vehicles.models import TelemetrySample, Vehicle, VehicleKey, hash_key, iso_ms
@@ -38,54 +38,6 @@ VEHICLE_FOR_KEY = (
     f" JOIN {FARM_ROWS.table} f ON f.id = v.farm_id"
     " WHERE k.hashed = %s AND k.revoked_at IS NULL"
 )
-SAMPLE_COLUMNS = (
-    "vehicle_id",
-    "boot_id",
-    "seq",
-    "t",
-    "lat",
-    "lon",
-    "heading",
-    "speed",
-    "battery",
-    "state",
-    "extras",
-)
-# What a report changes in the vehicle's row; everything else (stop, revision)
-# belongs to the farmer's commands and is never written back from here.
-REPORTED = (
-    "lat",
-    "lon",
-    "heading",
-    "speed",
-    "battery",
-    "state",
-    "extras",
-    "last_seen",
-    "sample_time",
-    "online",
-    "boot_id",
-    "acked_seq",
-    "m2m_host",
-    "m2m_port",
-)
-# A re-sent sample hits the unique (vehicle, boot_id, seq) and is skipped.
-INSERT_SAMPLE = (
-    f"INSERT INTO {TelemetrySample._meta.db_table} ({', '.join(SAMPLE_COLUMNS)})"
-    f" VALUES ({', '.join(['%s'] * len(SAMPLE_COLUMNS))}) ON CONFLICT DO NOTHING"
-)
-_VEHICLE_FIELDS = {f.name: f for f in Vehicle._meta.concrete_fields}
-REPORTED_FIELDS = [_VEHICLE_FIELDS[name] for name in REPORTED]
-# How each reported column goes to the driver: as the field's get_db_prep_save would
-# make it, without the per-field calls (they were half of the UPDATE's cost, py-spy).
-REPORTED_TIMES = [isinstance(f, models.DateTimeField) for f in REPORTED_FIELDS]
-REPORTED_JSON = [isinstance(f, models.JSONField) for f in REPORTED_FIELDS]
-UPDATE_REPORTED = (
-    f"UPDATE {VEHICLE_ROWS.table} SET "
-    + ", ".join(f"{name} = %s" for name in REPORTED)
-    + " WHERE id = %s"
-)
-
 _key_touched: dict[str, float] = {}  # by the key's hash, never reused
 _stations: dict[int, tuple[float, dict]] = {}  # farm id: (kept until, station)
 
@@ -133,7 +85,7 @@ def _vehicle_for_key(secret: str, *, lock: bool, touch: bool = True) -> Vehicle 
         return None
     split = len(VEHICLE_ROWS.fields)
     vehicle = VEHICLE_ROWS.instance(row[:split])
-    vehicle.farm = FARM_ROWS.instance(row[split:-1])
+    vehicle.farm = FARM_ROWS.kept_instance(row[split:-1])
     if touch:
         _touch_key(row[-1], hashed)
     return vehicle
@@ -149,7 +101,6 @@ def _touch_key(key_id: int, hashed: str) -> None:
 
 def _ingest(vehicle: Vehicle, report: Report, samples: list[list], now) -> dict:
     before = rules.Snapshot.of(vehicle)
-    _store_samples(vehicle.id, samples)
     # A late backlog into an hour whose map track is built makes that piece stale.
     track_hours.samples_stored(vehicle.id, [s["t"] for s in report.samples], now)
     acked = _acked_seq(vehicle, report)
@@ -159,7 +110,7 @@ def _ingest(vehicle: Vehicle, report: Report, samples: list[list], now) -> dict:
         if vehicle.kind == Kind.CHARGING_STATION and vehicle.m2m() != report.m2m:
             _stations.pop(vehicle.farm_id, None)  # the robots must hear the new endpoint
         vehicle.m2m_host, vehicle.m2m_port = report.m2m["host"], report.m2m["port"]
-    _save_reported(vehicle)
+    writes.save(vehicle, samples)
     rules.after_report(vehicle, before, now)
     apply_task_status(vehicle, report.task_status)
     if report.set_aside:
@@ -175,24 +126,11 @@ def _ingest(vehicle: Vehicle, report: Report, samples: list[list], now) -> dict:
     }
 
 
-def _save_reported(vehicle: Vehicle) -> None:
-    adapt_time = default_db().ops.adapt_datetimefield_value
-    values = []
-    for name, is_time, is_json in zip(REPORTED, REPORTED_TIMES, REPORTED_JSON, strict=True):
-        value = getattr(vehicle, name)
-        if value is not None and is_time:
-            value = adapt_time(value)
-        elif value is not None and is_json:
-            value = orjson.dumps(value).decode()
-        values.append(value)
-    hot(UPDATE_REPORTED, [*values, vehicle.id])
-
-
 def sample_rows(report: Report) -> list[list]:
     """The samples' columns after vehicle_id, adapted as the ORM would (times); the
     extras go as the JSON text vehicles.agent.validate measured (both databases cast text
     to their JSON column, and orjson wrote it faster than the ORM would)."""
-    adapt_time = default_db().ops.adapt_datetimefield_value
+    adapt_time = time_adapter(default_db())
     return [
         [
             report.boot_id,
@@ -210,18 +148,15 @@ def sample_rows(report: Report) -> list[list]:
     ]
 
 
-def _store_samples(vehicle_id: int, samples: list[list]) -> None:
-    if samples:
-        hot(INSERT_SAMPLE, [[vehicle_id, *row] for row in samples], many=True)
-
-
 def _acked_seq(vehicle: Vehicle, report: Report) -> int | None:
     batch_top = max((s["seq"] for s in report.samples), default=None)
     if report.boot_id == vehicle.boot_id and vehicle.acked_seq is not None:
         top = vehicle.acked_seq if batch_top is None else max(vehicle.acked_seq, batch_top)
     else:
-        # A boot we are not tracking (a backlog from before a restart): ask the table.
-        top = TelemetrySample.objects.highest_seq(vehicle, report.boot_id)
+        # A boot we are not tracking (a backlog from before a restart): ask the table,
+        # which gets this report's samples only with the vehicle's row (writes.save).
+        stored = TelemetrySample.objects.highest_seq(vehicle, report.boot_id)
+        top = max((seq for seq in (stored, batch_top) if seq is not None), default=None)
     newest = max((s["t"] for s in report.samples), default=None)
     if report.boot_id == vehicle.boot_id or (
         newest is not None and (vehicle.sample_time is None or newest >= vehicle.sample_time)

@@ -236,6 +236,9 @@ def _not_finite(value, where: str) -> str | None:
 
 
 def _number(index: int, name: str, value, problems: list[Problem]) -> float | None:
+    low, high = NUMBER_RANGES[name]
+    if type(value) is float and low <= value <= high:
+        return value  # most values of every sample: NaN and infinities fail the range
     if value is None:
         return None
     if isinstance(value, bool) or not isinstance(value, int | float):
@@ -244,7 +247,6 @@ def _number(index: int, name: str, value, problems: list[Problem]) -> float | No
     if not math.isfinite(value):
         problems.append(Problem(index, name, "must be a finite number"))
         return None
-    low, high = NUMBER_RANGES[name]
     if not low <= value <= high:
         problems.append(Problem(index, name, f"must be between {low:g} and {high:g}"))
         return None
