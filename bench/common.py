@@ -20,6 +20,7 @@ LIMITS = {
     "single_reports_per_s": ">= 1000",
     "batch_samples_per_s": ">= 20000",
     "live_p99_ms": "<= 100",
+    "big_fleet_live_p99_ms": "<= 250",  # 1,000 vehicles at 1 Hz, 50 dashboards (issue 18)
     "track_simplified_ms": "<= 300",
     "stop_latency_ms": "<= 250",
     "agent_rss_mb": "<= 60",

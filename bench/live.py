@@ -234,7 +234,7 @@ def _show(config: str, f: dict) -> None:
                 server["rss_max_mb"],
                 part.get("load_generator_cpu_pct", ""),
                 part.get("machine_busy_pct", ""),
-                f"p99 {LIMITS['live_p99_ms']}",
+                f"p99 {LIMITS['big_fleet_live_p99_ms' if _FLEET else 'live_p99_ms']}",
             )
         )
     print_table(

@@ -87,9 +87,11 @@ def run(ctx) -> dict:
     Vehicle.objects.filter(id__in=[v.id for v in vehicles]).update(implement_width_m=WIDTH_M)
     fields = list(Field.objects.filter(farm__slug="apelsvoll").order_by("name"))
     drivers = [Driver(fields[n % len(fields)], n // len(fields), n) for n in range(VEHICLES)]
-    start = datetime.now(UTC).replace(minute=0, second=0, microsecond=0) - timedelta(hours=12)
+    # Three days back: a 10-hour day then ends before the track benchmark's (yesterday).
+    start = datetime.now(UTC).replace(minute=0, second=0, microsecond=0) - timedelta(days=3)
     costs: dict[str, list[tuple[float, float, int]]] = {"first": [], "last": []}
     tracker._rasters.clear()
+    drained = _drain(start)
     played_s, written, started = 0.0, 0, time.perf_counter()
     for period_s, window in _periods(hours):
         per_vehicle = int(period_s * RATE_HZ)
@@ -114,6 +116,7 @@ def run(ctx) -> dict:
         "hours": hours,
         "samples": written * VEHICLES,
         "swath_pieces": WorkSwath.objects.count(),
+        "other_samples_read_first": drained,
         "first": _per_sample(costs["first"]),
         "last": _per_sample(costs["last"]),
         "window_minutes": round(len(costs["first"]) * JOB_S / 60, 1),
@@ -121,6 +124,19 @@ def run(ctx) -> dict:
     }
     _show(figures)
     return figures
+
+
+def _drain(start: datetime) -> int:
+    """Untimed: the job reads whatever other benchmarks left before the day starts. The
+    day started 12 hours back and the job's first runs read the track benchmark's day
+    (864,000 samples of a robot without a task, a few microseconds each) with its own:
+    the first window's cost per sample came out 67 us against 1,808 for the last."""
+    drained = 0
+    while read := tracker.update_all(now=start):
+        drained += read
+    if drained:
+        print(f"   {drained:,} samples of other benchmarks read first, untimed", flush=True)
+    return drained
 
 
 def _periods(hours: float):

@@ -75,6 +75,22 @@ def test_a_sample_keeps_its_time_whatever_zone_it_was_written_in(world):
     assert [s.t for s in stored] == [at, at + timedelta(seconds=1)]
 
 
+def test_extras_are_stored_as_sent_in_a_lone_sample_and_in_a_batch(world):
+    # PostgreSQL writes a lone sample and a batch with different statements (writes.py).
+    alone = {"boot_id": "boot-0001", "samples": [sample(1, extras={"slot_error_m": 0.04})]}
+    batch = [sample(2, extras={"mode": "follow", "trace": [1, 2]}), sample(3)]
+    assert post(world, world.robot_key, alone).status_code == 200
+    assert (
+        post(world, world.robot_key, {"boot_id": "boot-0001", "samples": batch}).status_code == 200
+    )
+    stored = TelemetrySample.objects.filter(vehicle=world.robot).order_by("seq")
+    assert [s.extras for s in stored] == [
+        {"slot_error_m": 0.04},
+        {"mode": "follow", "trace": [1, 2]},
+        None,
+    ]
+
+
 def test_a_redrawn_farm_fence_reaches_the_robot_with_its_next_answer(world):
     first = post(world, world.robot_key, {"boot_id": "boot-0001", "samples": [sample(1)]})
     fence = first.json()["config"]["farm_boundary"]
