@@ -52,6 +52,12 @@ PHONE = {"width": 360, "height": 740}
 
 # Beside the demo yard (60.8707 N, 10.6108 E), inside the field Storåker.
 YARD = (60.8707, 10.6108)
+# Where report_all puts the demo farm's vehicles (near where the demo does).
+PLACED = {
+    "Alsvinn": (YARD[0] + 0.00018, YARD[1] + 0.0011),
+    "Arvaker": (YARD[0] + 0.00054, YARD[1] + 0.0015),
+    "ACS": (YARD[0], YARD[1] + 0.00018),
+}
 ROUTE = [(60.87065, 10.61175), (60.87065, 10.61400), (60.87040, 10.61400), (60.87040, 10.61175)]
 
 EXTRAS = """
@@ -149,9 +155,9 @@ class BrowserServer:
     def report_all(self) -> None:
         """Every vehicle reports near where the demo puts it, so all are online and placed."""
         lat, lon = YARD
-        self.agents["Alsvinn"].report(lat + 0.00018, lon + 0.0011, battery=81)
-        self.agents["Arvaker"].report(lat + 0.00054, lon + 0.0015, battery=64, state="driving")
-        self.agents["ACS"].report(lat, lon + 0.00018, heading=0, battery=100, state="at_wall")
+        self.agents["Alsvinn"].report(*PLACED["Alsvinn"], battery=81)
+        self.agents["Arvaker"].report(*PLACED["Arvaker"], battery=64, state="driving")
+        self.agents["ACS"].report(*PLACED["ACS"], heading=0, battery=100, state="at_wall")
         # Farm B's robot works right beside Apelsvoll: it must still never show there.
         self.agents["Robbie"].report(lat + 0.0003, lon + 0.0008)
 
@@ -266,6 +272,15 @@ def sessions(live):
         return {"cookies": [cookie], "origins": []}
 
     return session
+
+
+def drawn_where_placed(page, name: str) -> None:
+    """Wait until the map draws the vehicle where report_all put it: a report is answered
+    once it is stored, and its live message reaches the page a moment later."""
+    from playwright.sync_api import expect
+
+    marker = page.locator(f'.vehicle[data-name="{name}"]')
+    expect(marker).to_have_attribute("data-lat", str(PLACED[name][0]))
 
 
 def live_and_fresh(page, live) -> None:

@@ -5,18 +5,21 @@ never covers the vehicle it commands."""
 import pytest
 from playwright.sync_api import expect
 
-from tests.browser.conftest import DESKTOP, PHONE, YARD, live_and_fresh
+from tests.browser.conftest import DESKTOP, PHONE, PLACED, YARD, drawn_where_placed, live_and_fresh
 from tests.browser.test_cab import TABLET
 
 pytestmark = pytest.mark.browser
 
-STATION = (YARD[0], YARD[1] + 0.00018)  # where report_all puts ACS
+STATION = PLACED["ACS"]
 ZOOMS = [14, 16, 18, 20]
 
 
-def dock_the_robot(live) -> None:
-    """Alsvinn stands on the station, as it does while it charges (a metre off it)."""
+def dock_the_robot(live, page) -> None:
+    """Alsvinn stands on the station, as it does while it charges (a metre off it),
+    and the map has drawn it there."""
     live.agents["Alsvinn"].report(STATION[0] - 0.00001, STATION[1], heading=0, state="charging")
+    robot = page.locator('.vehicle[data-name="Alsvinn"]')
+    expect(robot).to_have_attribute("data-lat", str(STATION[0] - 0.00001))
 
 
 def overlap(a: dict, b: dict) -> bool:
@@ -49,10 +52,9 @@ def test_the_station_opens_with_a_tap_while_a_robot_is_docked_on_it(open_page, l
     live.reset()
     page = open_page(viewport=viewport)
     live_and_fresh(page, live)
-    dock_the_robot(live)
+    dock_the_robot(live, page)
     station = page.locator('.vehicle[data-name="ACS"]')
     robot = page.locator('.vehicle[data-name="Alsvinn"]')
-    expect(robot).to_have_attribute("data-lat", str(STATION[0] - 0.00001))
     sheet = page.locator("#vehicle-sheet")
     for zoom in ZOOMS:
         at_zoom(page, zoom)
@@ -77,7 +79,7 @@ def test_the_place_under_the_station_opens_too(open_page, live):
     live.reset()
     page = open_page()
     live_and_fresh(page, live)
-    dock_the_robot(live)
+    dock_the_robot(live, page)
     at_zoom(page, 17)
     place = page.locator(".place.charging_station")
     for other in ("ACS", "Alsvinn"):
@@ -101,10 +103,17 @@ def test_the_vehicle_bar_opens_any_vehicles_menu_and_shows_its_status(open_page,
     expect(bar.get_by_role("button", name="Alsvinn")).to_have_attribute("data-status", "moving")
 
 
+ROBOT_BESIDE_THE_MENU = """() => {
+  const robot = document.querySelector('.vehicle[data-name="Alsvinn"]').getBoundingClientRect();
+  return robot.left > document.querySelector("#vehicle-sheet").getBoundingClientRect().right;
+}"""
+
+
 def test_on_a_tablet_the_menu_never_covers_the_vehicle_it_commands(open_page, live):
     live.reset()
     page = open_page(viewport={"width": 768, "height": 1024})
     live_and_fresh(page, live)
+    drawn_where_placed(page, "Alsvinn")  # not still where the test before left it
     robot = page.locator('.vehicle[data-name="Alsvinn"]')
     # Put the robot where the menu will be (the left of the screen), then open it.
     page.evaluate(
@@ -116,12 +125,12 @@ def test_on_a_tablet_the_menu_never_covers_the_vehicle_it_commands(open_page, li
     page.get_by_role("navigation", name="Vehicles").get_by_role("button", name="Alsvinn").click()
     sheet = page.locator("#vehicle-sheet")
     expect(sheet.locator("h2")).to_have_text("Alsvinn")
-    assert robot.bounding_box()["x"] > sheet.bounding_box()["x"] + sheet.bounding_box()["width"]
+    # The map pans the robot out from under the menu (a pan takes a few frames).
+    page.wait_for_function(ROBOT_BESIDE_THE_MENU)
     # A taller menu with a route drawn: the route and the robot fit beside the menu.
     sheet.get_by_role("button", name="Follow waypoints").click()
     expect(page.locator("path.route-preview")).to_have_count(1)
-    page.wait_for_function("() => new Promise((done) => requestAnimationFrame(() => done(true)))")
-    assert robot.bounding_box()["x"] > sheet.bounding_box()["x"] + sheet.bounding_box()["width"]
+    page.wait_for_function(ROBOT_BESIDE_THE_MENU)
 
 
 def test_the_tablet_cab_layout_is_unaffected(open_page, live):
