@@ -180,6 +180,20 @@ def world(db) -> World:
 
 
 @pytest.fixture(autouse=True)
+def a_channel_layer_per_test():
+    """Each test gets channel layers of its own, as each server process has. A test runs
+    on an event loop of its own, and channels_redis keeps per-channel locks that a task
+    on the loop releases: when a loop closes with such a task pending (a busy machine,
+    a test that failed), the lock stays held in the shared layer and every later test
+    that receives fails with "bound to a different event loop"."""
+    from channels.layers import channel_layers
+
+    channel_layers.backends.clear()
+    yield
+    channel_layers.backends.clear()
+
+
+@pytest.fixture(autouse=True)
 def no_server_errors():
     """No request in the suite may end in a 500: Django signals every unhandled exception."""
     from django.core.signals import got_request_exception

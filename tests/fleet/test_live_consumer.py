@@ -51,25 +51,25 @@ async def sockets():
 
     yield connect
     for communicator in opened:
-        await communicator.disconnect()
+        await communicator.disconnect(timeout=5)
 
 
 async def connected_with_snapshot(sockets, slug, cookie) -> tuple[WebsocketCommunicator, dict]:
     socket, connected, _ = await sockets(slug, cookie)
     assert connected
-    snapshot = await socket.receive_json_from(timeout=2)
+    snapshot = await socket.receive_json_from(timeout=5)
     assert snapshot["type"] == "snapshot"
     return socket, snapshot
 
 
-async def messages_of_next_frame(socket, timeout: float = 2) -> list[dict]:
+async def messages_of_next_frame(socket, timeout: float = 5) -> list[dict]:
     """The live messages of the next frame (the feed sends them in batches)."""
     frame = await socket.receive_json_from(timeout=timeout)
     assert frame["type"] == "batch" and frame["server_time"].endswith("Z")
     return frame["messages"]
 
 
-async def messages_until(socket, count: int, timeout: float = 2) -> list[dict]:
+async def messages_until(socket, count: int, timeout: float = 5) -> list[dict]:
     received: list[dict] = []
     while len(received) < count:
         received += await messages_of_next_frame(socket, timeout)
@@ -139,7 +139,7 @@ async def test_a_socket_from_a_foreign_site_is_refused(world, cookies):
         headers=[(b"origin", b"http://evil.example"), cookies["owner"]],
     )
     connected, _ = await communicator.connect()
-    await communicator.disconnect()
+    await communicator.disconnect(timeout=5)
     assert not connected
 
 
@@ -177,7 +177,7 @@ async def test_every_browser_of_the_farm_gets_the_same_frames(world, cookies, so
     owner, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
     viewer, _ = await connected_with_snapshot(sockets, "farm-a", cookies["viewer"])
     await report(world.robot_key, "boot-farm-a", 1, FARM_A_LAT, FARM_A_LON + 0.001)
-    frames = [await owner.receive_from(timeout=2), await viewer.receive_from(timeout=2)]
+    frames = [await owner.receive_from(timeout=5), await viewer.receive_from(timeout=5)]
     assert frames[0] == frames[1] and "Alsvinn" in frames[0]
 
 
@@ -185,7 +185,7 @@ async def test_a_browser_joining_after_the_others_left_still_hears_the_farm(
     world, cookies, sockets
 ):
     first, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
-    await first.disconnect()
+    await first.disconnect(timeout=5)
     again, _ = await connected_with_snapshot(sockets, "farm-a", cookies["viewer"])
     await report(world.robot_key, "boot-farm-a", 1, FARM_A_LAT, FARM_A_LON + 0.002)
     assert [m["name"] for m in await messages_of_next_frame(again)] == ["Alsvinn"]
@@ -194,7 +194,9 @@ async def test_a_browser_joining_after_the_others_left_still_hears_the_farm(
 async def test_a_burst_of_positions_is_coalesced_and_the_newest_wins(
     world, cookies, sockets, settings
 ):
-    settings.LIVE_MIN_INTERVAL = 0.5
+    # The interval is long enough for the whole burst to pass through Redis within it
+    # on a busy machine; the figures are about the order, not the speed.
+    settings.LIVE_MIN_INTERVAL = 2.0
     socket, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
     layer = get_channel_layer()
     for step in range(10):
@@ -202,11 +204,11 @@ async def test_a_burst_of_positions_is_coalesced_and_the_newest_wins(
             farm_group(world.farm_a.id), vehicle_message(world.robot.id, 60.0 + step)
         )
     # The first goes out at once: well before the interval is over.
-    first = await messages_of_next_frame(socket, timeout=0.3)
+    first = await messages_of_next_frame(socket, timeout=1.0)
     assert [m["lat"] for m in first] == [60.0]
-    newest = await messages_of_next_frame(socket)
+    newest = await messages_of_next_frame(socket, timeout=5)
     assert [m["lat"] for m in newest] == [69.0], "the newest position, not a stale one"
-    assert await socket.receive_nothing(timeout=0.7)
+    assert await socket.receive_nothing(timeout=2.5), "nothing stale after the newest"
 
 
 async def test_coalescing_is_per_vehicle_and_leaves_other_messages_alone(
@@ -223,7 +225,8 @@ async def test_coalescing_is_per_vehicle_and_leaves_other_messages_alone(
             group,
             {"type": "farm.message", "kind": "event", "payload": {"id": event_id, "kind": "stop"}},
         )
-    received = await messages_until(socket, 4, timeout=1)
+    # All four within the interval: none of them waited for it.
+    received = await messages_until(socket, 4, timeout=4)
     assert [(m["type"], m["id"]) for m in received] == [
         ("vehicle", world.robot.id),
         ("vehicle", world.tractor.id),
@@ -279,7 +282,7 @@ def test_a_browser_that_falls_behind_is_sent_a_snapshot_not_the_backlog():
 async def test_a_ping_is_answered_with_the_server_clock(world, cookies, sockets):
     socket, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
     await socket.send_json_to({"type": "ping"})
-    pong = await socket.receive_json_from(timeout=1)
+    pong = await socket.receive_json_from(timeout=10)
     assert pong["type"] == "pong" and pong["server_time"].endswith("Z")
 
 
@@ -291,7 +294,7 @@ async def test_a_member_removed_from_the_farm_loses_the_live_view_at_the_next_pi
     socket, _ = await connected_with_snapshot(sockets, "farm-a", cookies["viewer"])
     await sync_to_async(Membership.objects.filter(user=world.viewer).delete)()
     await socket.send_json_to({"type": "ping"})
-    closed = await socket.receive_output(timeout=2)
+    closed = await socket.receive_output(timeout=5)
     assert closed == {"type": "websocket.close", "code": 4403}
 
 
@@ -348,7 +351,7 @@ async def test_a_map_left_open_for_longer_than_the_layer_keeps_groups_stays_live
 async def test_a_path_that_matches_no_socket_is_refused_at_the_handshake(world, cookies, path):
     communicator = WebsocketCommunicator(application, path, headers=[ORIGIN, cookies["owner"]])
     connected, code = await communicator.connect()
-    await communicator.disconnect()
+    await communicator.disconnect(timeout=5)
     assert not connected and code == 4404
 
 
@@ -362,16 +365,16 @@ async def test_a_frame_that_is_not_json_is_answered_with_an_error_and_the_map_st
 ):
     socket, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
     await socket.send_to(**frame)
-    error = await socket.receive_json_from(timeout=1)
+    error = await socket.receive_json_from(timeout=10)
     assert error["type"] == "error" and "JSON" in error["error"]
     await socket.send_json_to({"type": "ping"})
-    assert (await socket.receive_json_from(timeout=1))["type"] == "pong"
+    assert (await socket.receive_json_from(timeout=10))["type"] == "pong"
 
 
 async def test_an_oversized_frame_closes_the_socket_with_a_4xxx_code(world, cookies, sockets):
     socket, _ = await connected_with_snapshot(sockets, "farm-a", cookies["owner"])
     await socket.send_to(text_data='{"type": "ping", "pad": "' + "x" * 70_000 + '"}')
-    closed = await socket.receive_output(timeout=2)
+    closed = await socket.receive_output(timeout=5)
     assert closed == {"type": "websocket.close", "code": 4413}
 
 

@@ -18,7 +18,7 @@ async def post(key: str | None, body: bytes) -> tuple[int, dict, dict]:
         headers.append((b"authorization", f"Bearer {key}".encode()))
     answer = await HttpCommunicator(
         application, "POST", URL, body=body, headers=headers
-    ).get_response()
+    ).get_response(timeout=10)
     return answer["status"], orjson.loads(answer["body"]), dict(answer["headers"])
 
 
@@ -46,7 +46,7 @@ async def test_a_bad_sample_is_a_400_naming_it_and_nothing_is_stored(world):
 async def test_other_paths_still_go_to_django(world):
     answer = await HttpCommunicator(
         application, "GET", "/api/v1/farms/", headers=[(b"host", b"testserver")]
-    ).get_response()
+    ).get_response(timeout=10)
     assert answer["status"] == 403  # Django REST framework's answer to an anonymous caller
 
 
@@ -61,7 +61,7 @@ async def test_the_lean_routes_take_json_only(world, path, content_type):
     body = orjson.dumps({"boot_id": "boot-0001", "samples": [sample(1)], "revision": None})
     answer = await HttpCommunicator(
         application, "POST", path, body=body, headers=headers
-    ).get_response()
+    ).get_response(timeout=10)
     assert answer["status"] == 415
     assert b"application/json" in answer["body"]
     assert await TelemetrySample.objects.acount() == 0
