@@ -10,8 +10,12 @@ this order; the second fails without tests/conftest.py's a_channel_layer_per_tes
 
 import asyncio
 
+import pytest
 from channels.layers import get_channel_layer
 
+# Among the live tests, which is where it bit: pytest-django runs the transactional
+# tests before the browser tests, whose Playwright keeps an event loop running.
+pytestmark = pytest.mark.django_db(transaction=True)
 _left_by_the_first_test = []
 
 

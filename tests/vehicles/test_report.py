@@ -75,6 +75,19 @@ def test_a_sample_keeps_its_time_whatever_zone_it_was_written_in(world):
     assert [s.t for s in stored] == [at, at + timedelta(seconds=1)]
 
 
+def test_a_stored_time_is_found_by_the_times_the_orm_asks_with(world):
+    # The report path writes times itself (fleet.rows.time_adapter); with SQLite they
+    # are text, so they must be the ORM's text to the character, whole seconds too.
+    whole = datetime.now(UTC).replace(microsecond=0) - timedelta(minutes=5)
+    times = [whole, whole + timedelta(microseconds=250_000)]
+    written = [t.isoformat().replace("+00:00", "Z") for t in times]
+    body = {"boot_id": "boot-0001", "samples": [sample(n, t=t) for n, t in enumerate(written)]}
+    assert post(world, world.robot_key, body).status_code == 200
+    samples = TelemetrySample.objects.filter(vehicle=world.robot)
+    assert [samples.get(t=t).seq for t in times] == [0, 1]
+    assert list(samples.filter(t__gt=whole).values_list("seq", flat=True)) == [1]
+
+
 def test_extras_are_stored_as_sent_in_a_lone_sample_and_in_a_batch(world):
     # PostgreSQL writes a lone sample and a batch with different statements (writes.py).
     alone = {"boot_id": "boot-0001", "samples": [sample(1, extras={"slot_error_m": 0.04})]}

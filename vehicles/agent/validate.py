@@ -37,6 +37,7 @@ NUMBER_RANGES = {
     "speed": (-50.0, 50.0),
     "battery": (0.0, 100.0),
 }
+_RANGES = tuple(NUMBER_RANGES.items())
 
 
 @dataclass
@@ -129,7 +130,12 @@ def _sample(index: int, item, checks: _SampleChecks):
     if not _whole(seq):
         problems.append(Problem(index, "seq", f"required: a whole number from 0 to {BIGINT - 1}"))
     t = _time(index, item.get("t"), checks)
-    values = {name: _number(index, name, item.get(name), problems) for name in NUMBER_RANGES}
+    values = {}
+    for name, (low, high) in _RANGES:
+        value = item.get(name)
+        # Most values of every sample are floats in range (NaN and infinities are not).
+        in_range = type(value) is float and low <= value <= high
+        values[name] = value if in_range else _number(index, name, value, problems)
     if (item.get("lat") is None) != (item.get("lon") is None):
         problems.append(Problem(index, "lat", "lat and lon come together or not at all"))
     state = item.get("state", "")
@@ -237,8 +243,6 @@ def _not_finite(value, where: str) -> str | None:
 
 def _number(index: int, name: str, value, problems: list[Problem]) -> float | None:
     low, high = NUMBER_RANGES[name]
-    if type(value) is float and low <= value <= high:
-        return value  # most values of every sample: NaN and infinities fail the range
     if value is None:
         return None
     if isinstance(value, bool) or not isinstance(value, int | float):
