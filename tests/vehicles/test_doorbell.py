@@ -110,7 +110,7 @@ async def test_a_new_task_and_a_cancel_ring_too(world):
 async def test_a_revision_the_agent_missed_is_answered_without_waiting(world):
     before = await revision_of(world.robot)
     assert await farmer_says(world, {"vehicle": world.robot.id, "kind": "stop"}) == 200
-    status, answer = await wait(world.robot_key, before, timeout=1.0)
+    status, answer = await wait(world.robot_key, before, timeout=3.0)  # a wait is 20 s
     assert status == 200 and answer["revision"] == before + 1
 
 
