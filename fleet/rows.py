@@ -118,9 +118,7 @@ def time_adapter(db: BaseDatabaseWrapper) -> Callable[[datetime | None], object]
         # What Django stores for an aware time: the naive UTC time as text, which is
         # the ISO text without its "+00:00" (a third cheaper than making it naive).
         return (
-            value.isoformat(" ")[:-6]
-            if value is not None and value.tzinfo is UTC
-            else adapt(value)
+            value.isoformat(" ")[:-6] if value is not None and value.tzinfo is UTC else adapt(value)
         )
 
     return sqlite_utc
