@@ -25,9 +25,12 @@ from vehicles.models import CameraFrame, Vehicle, iso_ms
 logger = logging.getLogger(__name__)
 
 _SQLITE = settings.DATABASES["default"]["ENGINE"].endswith("sqlite3")
-# SQLite: one writer per process (the file takes one writer at a time anyway);
-# PostgreSQL takes concurrent writers, and more of them hide the round trips.
-WRITER = ReportWriter(threads=1 if _SQLITE else 4, sqlite=_SQLITE)
+# One writer thread per process. SQLite takes one writer at a time anyway. PostgreSQL
+# takes concurrent writers, but they come from the server processes: a process's
+# threads share one GIL with its event loop, and with four writers each statement's
+# answer waited for it (bench/, 100 vehicles x 5 Hz: live p99 156-700 ms with four,
+# 90-170 ms with one, the same reports taken, 8-20 % less CPU a report).
+WRITER = ReportWriter(threads=1, sqlite=_SQLITE)
 
 
 async def _on_report_thread(work, *args, samples: int = 0):
