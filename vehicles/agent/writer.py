@@ -1,4 +1,4 @@
-"""The agents' reports are written by threads the server process keeps, in groups.
+"""The agents' reports are written by a thread each server process keeps, in groups.
 
 Why a thread: under ASGI each request would run its database work in a thread
 made for it, with a connection made for it; with SQLite 64 agents then held 64
