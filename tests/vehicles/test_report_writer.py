@@ -66,7 +66,7 @@ async def test_concurrent_reports_of_several_vehicles_are_all_stored(world):
 
 
 async def test_a_report_that_fails_is_rolled_back_alone_and_the_group_commits(world):
-    writer = ReportWriter(threads=1, sqlite=connection.vendor == "sqlite")
+    writer = ReportWriter(sqlite=connection.vendor == "sqlite")
     gate, holding = threading.Event(), threading.Event()
 
     def note(text: str, fail: bool = False):
@@ -104,7 +104,7 @@ async def test_a_database_failure_is_a_503_that_asks_to_send_again(world, monkey
 
 
 async def test_the_writer_answers_and_carries_on_when_its_lock_file_fails(world):
-    writer = ReportWriter(threads=1, sqlite=connection.vendor == "sqlite")
+    writer = ReportWriter(sqlite=connection.vendor == "sqlite")
 
     class FailsOnce:  # the disk under the lock file, at the edge of the world
         calls = 0

@@ -30,7 +30,7 @@ _SQLITE = settings.DATABASES["default"]["ENGINE"].endswith("sqlite3")
 # threads share one GIL with its event loop, and with four writers each statement's
 # answer waited for it (bench/, 100 vehicles x 5 Hz: live p99 156-700 ms with four,
 # 90-170 ms with one, the same reports taken, 8-20 % less CPU a report).
-WRITER = ReportWriter(threads=1, sqlite=_SQLITE)
+WRITER = ReportWriter(sqlite=_SQLITE)
 
 
 async def _on_report_thread(work, *args, samples: int = 0):

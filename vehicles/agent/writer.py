@@ -50,9 +50,9 @@ class _Job:
 
 
 class ReportWriter:
-    def __init__(self, threads: int, sqlite: bool) -> None:
+    def __init__(self, sqlite: bool) -> None:
         self.jobs: queue.SimpleQueue[_Job] = queue.SimpleQueue()
-        self.threads, self.sqlite = threads, sqlite
+        self.sqlite = sqlite
         self.turn: SqliteTurn | NoTurn = SqliteTurn() if sqlite else NoTurn()
         self.started = False
         self.lock = threading.Lock()
@@ -73,10 +73,7 @@ class ReportWriter:
     def _start(self) -> None:
         with self.lock:
             if not self.started:
-                for n in range(self.threads):
-                    threading.Thread(
-                        target=self._serve, name=f"agent-reports-{n}", daemon=True
-                    ).start()
+                threading.Thread(target=self._serve, name="agent-reports", daemon=True).start()
                 self.started = True
 
     def _serve(self) -> None:
