@@ -1,6 +1,14 @@
 from django.contrib import admin, messages
 
-from vehicles.models import CameraFrame, Event, TelemetrySample, TrackHour, Vehicle, VehicleKey
+from vehicles.models import (
+    REPORTED,
+    CameraFrame,
+    Event,
+    TelemetrySample,
+    TrackHour,
+    Vehicle,
+    VehicleKey,
+)
 
 
 class KeyInline(admin.TabularInline):
@@ -28,24 +36,7 @@ class VehicleAdmin(admin.ModelAdmin):
     ]
     list_filter = ["kind", "farm", "online", "state"]
     search_fields = ["name", "model"]
-    readonly_fields = [
-        "lat",
-        "lon",
-        "heading",
-        "speed",
-        "battery",
-        "state",
-        "extras",
-        "last_seen",
-        "sample_time",
-        "online",
-        "boot_id",
-        "acked_seq",
-        "m2m_host",
-        "m2m_port",
-        "revision",
-        "stop_requested",
-    ]
+    readonly_fields = [*REPORTED, "revision"]  # set by its reports; the revision by commands
     inlines = [KeyInline]
     actions = ["create_key"]
 

@@ -24,6 +24,27 @@ def offline_cutoff(now: datetime | None = None) -> datetime:
     return (now or timezone.now()) - timedelta(seconds=settings.OFFLINE_AFTER)
 
 
+# What a report changes in the vehicle's row; everything else (stop, revision)
+# belongs to the farmer's commands and the report path (vehicles/agent/writes.py)
+# never writes it; the admin shows these read-only.
+REPORTED = (
+    "lat",
+    "lon",
+    "heading",
+    "speed",
+    "battery",
+    "state",
+    "extras",
+    "last_seen",
+    "sample_time",
+    "online",
+    "boot_id",
+    "acked_seq",
+    "m2m_host",
+    "m2m_port",
+)
+
+
 class VehicleQuerySet(models.QuerySet):
     def gone_silent(self, now: datetime | None = None) -> "VehicleQuerySet":
         """Vehicles still marked online that are offline by the rule (is_online)."""

@@ -14,7 +14,7 @@ import orjson
 from django.db import models
 
 from fleet.rows import default_db, hot, time_adapter
-from vehicles.models import TelemetrySample, Vehicle
+from vehicles.models import REPORTED, TelemetrySample, Vehicle
 
 SAMPLES = TelemetrySample._meta.db_table
 SAMPLE_COLUMNS = (
@@ -29,24 +29,6 @@ SAMPLE_COLUMNS = (
     "battery",
     "state",
     "extras",
-)
-# What a report changes in the vehicle's row; everything else (stop, revision)
-# belongs to the farmer's commands and is never written back from here.
-REPORTED = (
-    "lat",
-    "lon",
-    "heading",
-    "speed",
-    "battery",
-    "state",
-    "extras",
-    "last_seen",
-    "sample_time",
-    "online",
-    "boot_id",
-    "acked_seq",
-    "m2m_host",
-    "m2m_port",
 )
 _COLUMNS = ", ".join(SAMPLE_COLUMNS)
 # A re-sent sample hits the unique (vehicle, boot_id, seq) and is skipped.
