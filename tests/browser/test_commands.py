@@ -6,6 +6,7 @@ from playwright.sync_api import expect
 
 from tests.browser.conftest import YARD
 from tests.browser.test_menus import ROBOT_MENU, open_menu
+from tests.waiting import wait_until
 
 pytestmark = pytest.mark.browser
 
@@ -79,8 +80,15 @@ def test_stop_all_stops_every_vehicle_of_the_farm_and_no_other(open_page, live):
     live.reset()
     page = open_page()
     expect(page.locator('.vehicle[data-name="Alsvinn"]')).to_be_visible()
+    # Each vehicle's Stop event takes the toast next, and on a busy machine it can
+    # do so before a look at it: what the toast said is kept as it changes.
+    page.evaluate(
+        """() => { const toast = document.querySelector("#toast"); window.said = [];
+        new MutationObserver(() => said.push(toast.textContent))
+            .observe(toast, {childList: true, characterData: true, subtree: true}); }"""
+    )
     page.get_by_role("button", name="Stop all").click()
-    expect(page.locator("#toast")).to_contain_text("3 vehicles")
+    page.wait_for_function("window.said.some(text => text.includes('3 vehicles'))")
     for name in ("Alsvinn", "Arvaker", "ACS"):
         assert live.agents[name].report(YARD[0], YARD[1] + 0.0002)["stop"] is True, name
         expect(page.locator(f'.vehicle[data-name="{name}"]')).to_have_attribute(
@@ -150,5 +158,8 @@ def test_the_task_panel_cancels_and_the_events_panel_acknowledges(open_page, liv
     expect(page.locator(f'#events-panel .event[data-event="{event_id}"]')).not_to_have_class(
         "event open"
     )
-    answer = farmer.get(f"/api/v1/events/{event_id}/").json()
-    assert answer["acknowledged"] is True
+    # On a busy machine the API read can come before the acknowledgement is stored.
+    wait_until(
+        lambda: farmer.get(f"/api/v1/events/{event_id}/").json()["acknowledged"] is True,
+        what="the event acknowledged on the server",
+    )
